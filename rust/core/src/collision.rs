@@ -1,0 +1,71 @@
+//! Hand-object intersection: the test that qualified-grasp sampling is made of.
+//!
+//! A box intersects the object when it crosses the surface (parry, box solid against the mesh
+//! triangles, so a triangle inside the box counts) or lies inside a closed object.
+
+use crate::hand::PlacedBox;
+use crate::object::ObjectShape;
+use rapier3d::math::Pose;
+use rapier3d::parry::query;
+
+/// Whether one box at `pose` (object frame) intersects the object.
+pub fn box_intersects(obj: &ObjectShape, pose: &Pose, b: &PlacedBox) -> bool {
+    let world = *pose * b.pose;
+    // bounding-sphere reject
+    if world.translation.length() > obj.radius + b.cuboid.half_extents.length() {
+        return false;
+    }
+    let hit = query::intersection_test(&world, &b.cuboid, &Pose::IDENTITY, &*obj.mesh)
+        .map(|r| r.intersecting)
+        .unwrap_or(false);
+    hit || obj.contains(world.translation)
+}
+
+/// Whether any of `boxes` (hand frame) intersects the object when the hand is at `hand_pose`.
+pub fn hand_intersects(obj: &ObjectShape, hand_pose: &Pose, boxes: &[PlacedBox]) -> bool {
+    boxes.iter().any(|b| box_intersects(obj, hand_pose, b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hand::HandModel;
+    use rapier3d::math::Vector;
+    use rapier3d::parry::shape::Cuboid;
+
+    fn unit_box() -> PlacedBox {
+        PlacedBox { link: 0, pose: Pose::IDENTITY, cuboid: Cuboid::new(Vector::splat(0.01)) }
+    }
+
+    #[test]
+    fn box_against_box_object() {
+        let (v, f) = ObjectShape::box_mesh([0.1, 0.1, 0.1]);
+        let o = ObjectShape::new(&v, &f).unwrap();
+        let b = unit_box();
+        // crossing the face x = 0.05
+        assert!(box_intersects(&o, &Pose::from_translation(Vector::new(0.055, 0.0, 0.0)), &b));
+        // inside the solid, away from the surface
+        assert!(box_intersects(&o, &Pose::from_translation(Vector::ZERO), &b));
+        // outside, 1 mm gap
+        assert!(!box_intersects(&o, &Pose::from_translation(Vector::new(0.061, 0.0, 0.0)), &b));
+    }
+
+    #[test]
+    fn object_inside_a_box_intersects() {
+        let (v, f) = ObjectShape::box_mesh([0.01, 0.01, 0.01]);
+        let o = ObjectShape::new(&v, &f).unwrap();
+        let big = PlacedBox { link: 0, pose: Pose::IDENTITY, cuboid: Cuboid::new(Vector::splat(0.05)) };
+        assert!(box_intersects(&o, &Pose::IDENTITY, &big));
+    }
+
+    #[test]
+    fn hand_far_away_is_free() {
+        let h = HandModel::robotiq();
+        let (v, f) = ObjectShape::box_mesh([0.05, 0.05, 0.05]);
+        let o = ObjectShape::new(&v, &f).unwrap();
+        let far = Pose::from_translation(Vector::new(1.0, 0.0, 0.0));
+        assert!(!hand_intersects(&o, &far, h.open_boxes()));
+        assert!(!hand_intersects(&o, &far, h.closed_boxes()));
+        assert!(hand_intersects(&o, &Pose::IDENTITY, h.open_boxes()));
+    }
+}

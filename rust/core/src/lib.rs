@@ -1,0 +1,22 @@
+//! grasp6d-core: the pure-Rust core of grasp6d. It knows nothing of Python.
+//!
+//! Data flow: [`hand`] (the RobotiQ 3-finger hand) and [`object`] (validated meshes, shapes built
+//! once) feed the geometry queries [`sampling`] (qualified grasps), [`distance`] (hand-object
+//! signed distance and its gradient) and [`depth`] (top-down depth images), and the physics in
+//! [`sim`] (grasp labels).
+
+pub mod error;
+pub mod math;
+pub mod rng;
+pub mod parallel;
+pub mod urdf;
+pub mod hand;
+pub mod object;
+pub mod collision;
+pub mod sampling;
+pub mod distance;
+pub mod depth;
+
+pub use error::{Error, Result};
+pub use hand::HandModel;
+pub use object::ObjectShape;

@@ -1,0 +1,203 @@
+//! Qualified grasps (paper III.A, Fig. 3): a pose where the open hand does not touch the object
+//! but the closing hand would.
+//!
+//! Each *line* is one work item with its own generator (seed, line index): a uniform random hand
+//! orientation R and a uniform random direction d. The line passes through a point o chosen
+//! uniformly in a disk of radius `offset_fraction * object radius` perpendicular to d through the
+//! object's centre of mass; the hand slides along it with R fixed, its grasp centre at o + t d,
+//! t stepping by `step` across every position where the hand's bounding sphere meets the
+//! object's. A position is qualified when the open hand (g = 0) is free and the unobstructed
+//! hand at one of the `closing` commands intersects the object.
+
+use crate::collision::hand_intersects;
+use crate::error::{Error, Result};
+use crate::hand::{HandModel, PlacedBox};
+use crate::object::ObjectShape;
+use crate::rng::Rng;
+use rapier3d::math::{Pose, Vector};
+use rayon::prelude::*;
+
+/// Generator stream used by sampling lines.
+const STREAM: u64 = 0x5A4D_504C;
+
+/// Parameters of qualified-grasp sampling.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SamplingParams {
+    /// Distance between tested positions along a line (m).
+    pub step: f32,
+    /// Commands g (same on every finger) at which the closing hand is tested; the grasp is
+    /// qualified if any of them intersects. The paper tests the closed hand (g = 255); the
+    /// default also tests the way there, so an object enclosed by the closed fingers counts.
+    pub closing: Vec<f64>,
+    /// Radius of the disk of line offsets, as a fraction of the object's radius.
+    pub offset_fraction: f32,
+    /// Lines evaluated per parallel batch (results are in line order whatever the threads).
+    pub batch_lines: usize,
+    /// Give up after this many lines.
+    pub max_lines: usize,
+}
+
+impl Default for SamplingParams {
+    fn default() -> Self {
+        SamplingParams {
+            step: 0.005,
+            closing: vec![64.0, 96.0, 128.0, 160.0, 192.0, 224.0, 255.0],
+            offset_fraction: 0.5,
+            batch_lines: 64,
+            max_lines: 200_000,
+        }
+    }
+}
+
+impl SamplingParams {
+    /// Checks the parameters.
+    pub fn validate(&self, hand: &HandModel) -> Result<()> {
+        if !(self.step.is_finite() && self.step > 1e-5) {
+            return Err(Error::Invalid(format!("step must be > 1e-5 m, got {}", self.step)));
+        }
+        if self.closing.is_empty() || self.closing.iter().any(|g| !(0.0..=hand.params.command_max).contains(g)) {
+            return Err(Error::Invalid(format!("closing commands must be in [0, {}]", hand.params.command_max)));
+        }
+        if !(self.offset_fraction.is_finite() && self.offset_fraction >= 0.0) {
+            return Err(Error::Invalid("offset_fraction must be >= 0".into()));
+        }
+        if self.batch_lines == 0 || self.max_lines == 0 {
+            return Err(Error::Invalid("batch_lines and max_lines must be positive".into()));
+        }
+        Ok(())
+    }
+}
+
+/// What one line produced.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LineStats {
+    /// Positions tested (inside the bounding-sphere range).
+    pub positions: u32,
+    /// Of those, qualified.
+    pub qualified: u32,
+}
+
+/// Qualified poses with their diagnostics.
+#[derive(Clone, Debug, Default)]
+pub struct Sampled {
+    /// Hand poses in the object frame.
+    pub poses: Vec<Pose>,
+    /// Line index of each pose.
+    pub line: Vec<u32>,
+    /// One entry per line evaluated (in line order).
+    pub lines: Vec<LineStats>,
+}
+
+/// The finger boxes of the hand at each closing command (the palm does not move when closing,
+/// and is already known free at a position whose open hand is free).
+fn closing_boxes(hand: &HandModel, closing: &[f64]) -> Vec<Vec<PlacedBox>> {
+    closing
+        .iter()
+        .map(|&g| hand.boxes(&hand.joint_angles([g; 3], 0.0)).into_iter().filter(|b| b.link != hand.palm).collect())
+        .collect()
+}
+
+/// Evaluates one line: returns its qualified poses and stats.
+fn sample_line(hand: &HandModel, obj: &ObjectShape, closing: &[Vec<PlacedBox>], center: Vector, p: &SamplingParams, seed: u64, line: u64) -> (Vec<Pose>, LineStats) {
+    let mut rng = Rng::for_item(seed, STREAM, line);
+    let rot = rng.rotation();
+    let dir = rng.direction();
+    // offset uniform in the disk perpendicular to dir
+    let a = if dir.x.abs() < 0.9 { Vector::X } else { Vector::Y };
+    let u = dir.cross(a).normalize();
+    let w = dir.cross(u);
+    let r = (rng.uniform() as f32).sqrt() * p.offset_fraction * obj.radius;
+    let phi = rng.range(0.0, std::f64::consts::TAU) as f32;
+    let origin = u * (r * phi.cos()) + w * (r * phi.sin());
+    // grasp centre at origin + t dir; hand origin = that - R * center
+    let reach = obj.radius + hand.radius() + center.length();
+    // |origin + t dir| <= reach  <=>  t in [-h, h] about -(origin . dir) (= 0 here: origin is perpendicular)
+    let h = (reach * reach - origin.length_squared()).max(0.0).sqrt();
+    let n = (2.0 * h / p.step).floor() as i64;
+    let mut poses = Vec::new();
+    let mut stats = LineStats::default();
+    for k in 0..=n {
+        let t = -h + k as f32 * p.step;
+        let pose = Pose::from_parts(origin + dir * t - rot * center, rot);
+        stats.positions += 1;
+        if hand_intersects(obj, &pose, hand.open_boxes()) {
+            continue;
+        }
+        if closing.iter().any(|boxes| hand_intersects(obj, &pose, boxes)) {
+            stats.qualified += 1;
+            poses.push(pose);
+        }
+    }
+    (poses, stats)
+}
+
+/// Samples `n` qualified grasps (fewer only if `max_lines` lines do not yield them), in line
+/// order, parallel over lines on the current rayon pool, identical for any thread count.
+pub fn sample_qualified(hand: &HandModel, obj: &ObjectShape, n: usize, seed: u64, p: &SamplingParams) -> Result<Sampled> {
+    p.validate(hand)?;
+    let closing = closing_boxes(hand, &p.closing);
+    let center = hand.grasp_center();
+    let mut out = Sampled::default();
+    let mut next_line = 0usize;
+    while out.poses.len() < n && next_line < p.max_lines {
+        let end = (next_line + p.batch_lines).min(p.max_lines);
+        let batch: Vec<(Vec<Pose>, LineStats)> = (next_line..end)
+            .into_par_iter()
+            .map(|l| sample_line(hand, obj, &closing, center, p, seed, l as u64))
+            .collect();
+        for (k, (poses, stats)) in batch.into_iter().enumerate() {
+            if out.poses.len() >= n {
+                break;
+            }
+            let line = (next_line + k) as u32;
+            let take = poses.len().min(n - out.poses.len());
+            out.line.extend(std::iter::repeat_n(line, take));
+            out.poses.extend(poses.into_iter().take(take));
+            out.lines.push(stats);
+        }
+        next_line = end;
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::parallel::with_threads;
+
+    fn cube(s: f64) -> ObjectShape {
+        let (v, f) = ObjectShape::box_mesh([s, s, s]);
+        ObjectShape::new(&v, &f).unwrap()
+    }
+
+    #[test]
+    fn every_pose_is_qualified_and_runs_reproduce() {
+        let h = HandModel::robotiq();
+        let o = cube(0.05);
+        let p = SamplingParams::default();
+        let a = sample_qualified(&h, &o, 200, 3, &p).unwrap();
+        assert_eq!(a.poses.len(), 200);
+        let closing = closing_boxes(&h, &p.closing);
+        for pose in &a.poses {
+            assert!(!hand_intersects(&o, pose, h.open_boxes()));
+            assert!(closing.iter().any(|b| hand_intersects(&o, pose, b)));
+        }
+        let b = with_threads(Some(1), || sample_qualified(&h, &o, 200, 3, &p).unwrap()).unwrap();
+        let c = with_threads(Some(2), || sample_qualified(&h, &o, 200, 3, &p).unwrap()).unwrap();
+        assert_eq!(a.poses, b.poses);
+        assert_eq!(b.poses, c.poses);
+        let d = sample_qualified(&h, &o, 200, 4, &p).unwrap();
+        assert_ne!(a.poses, d.poses);
+        assert_eq!(a.lines.iter().map(|l| l.qualified as usize).sum::<usize>().min(200), 200);
+    }
+
+    #[test]
+    fn bad_parameters_are_refused() {
+        let h = HandModel::robotiq();
+        let o = cube(0.05);
+        let p = SamplingParams { step: 0.0, ..Default::default() };
+        assert!(sample_qualified(&h, &o, 1, 0, &p).is_err());
+        let p = SamplingParams { closing: vec![300.0], ..Default::default() };
+        assert!(sample_qualified(&h, &o, 1, 0, &p).is_err());
+    }
+}
