@@ -18,5 +18,7 @@ pub mod distance;
 pub mod depth;
 
 pub use error::{Error, Result};
+/// The rapier (and through it parry) that the core is built with.
+pub use rapier3d;
 pub use hand::HandModel;
 pub use object::ObjectShape;

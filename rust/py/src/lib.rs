@@ -1,7 +1,23 @@
-//! grasp6d._core: thin PyO3 bindings of grasp6d-core.
+//! grasp6d._core: thin PyO3 bindings of grasp6d-core. Each function checks array shapes, releases
+//! the GIL around the Rust work, and turns core errors into ValueError and Rust panics into
+//! RuntimeError (never an abort). Arrays come in without copies when C-contiguous float64.
+
 use pyo3::prelude::*;
 
+mod convert;
+mod depth;
+mod geometry;
+mod hand;
+mod object;
+mod sim;
+
 #[pymodule]
-fn _core(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    hand::register(m)?;
+    object::register(m)?;
+    geometry::register(m)?;
+    depth::register(m)?;
+    sim::register(m)?;
     Ok(())
 }
