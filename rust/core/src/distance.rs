@@ -13,7 +13,8 @@
 use crate::hand::PlacedBox;
 use crate::object::ObjectShape;
 use rapier3d::math::{Pose, Vector};
-use rapier3d::parry::query::{self, ClosestPoints};
+use rapier3d::parry::query;
+use rapier3d::parry::bounding_volume::BoundingVolume;
 
 /// Distance of the hand to the object at one pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,19 +30,193 @@ pub struct HandDistance {
     pub object_point: Vector,
 }
 
+type V3 = [f64; 3];
+
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn add(a: V3, b: V3) -> V3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+fn scale(a: V3, s: f64) -> V3 {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+fn dot(a: V3, b: V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn d2(a: V3, b: V3) -> f64 {
+    let d = sub(a, b);
+    dot(d, d)
+}
+fn v64(v: Vector) -> V3 {
+    [v.x as f64, v.y as f64, v.z as f64]
+}
+fn v32(v: V3) -> Vector {
+    Vector::new(v[0] as f32, v[1] as f32, v[2] as f32)
+}
+
+/// Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection, 5.1.5).
+fn closest_on_triangle(p: V3, a: V3, b: V3, c: V3) -> V3 {
+    let (ab, ac, ap) = (sub(b, a), sub(c, a), sub(p, a));
+    let (d1, d2_) = (dot(ab, ap), dot(ac, ap));
+    if d1 <= 0.0 && d2_ <= 0.0 {
+        return a;
+    }
+    let bp = sub(p, b);
+    let (d3, d4) = (dot(ab, bp), dot(ac, bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2_;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return add(a, scale(ab, d1 / (d1 - d3)));
+    }
+    let cp = sub(p, c);
+    let (d5, d6) = (dot(ab, cp), dot(ac, cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2_ - d1 * d6;
+    if vb <= 0.0 && d2_ >= 0.0 && d6 <= 0.0 {
+        return add(a, scale(ac, d2_ / (d2_ - d6)));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return add(b, scale(sub(c, b), (d4 - d3) / ((d4 - d3) + (d5 - d6))));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    add(a, add(scale(ab, vb * denom), scale(ac, vc * denom)))
+}
+
+/// Closest points of segments [p1, q1] and [p2, q2] (Ericson 5.1.9).
+fn closest_segments(p1: V3, q1: V3, p2: V3, q2: V3) -> (V3, V3) {
+    let (d1, d2v, r) = (sub(q1, p1), sub(q2, p2), sub(p1, p2));
+    let (a, e, f) = (dot(d1, d1), dot(d2v, d2v), dot(d2v, r));
+    let eps = 1e-18;
+    let (s, t);
+    if a <= eps && e <= eps {
+        return (p1, p2);
+    }
+    if a <= eps {
+        s = 0.0;
+        t = (f / e).clamp(0.0, 1.0);
+    } else {
+        let c = dot(d1, r);
+        if e <= eps {
+            t = 0.0;
+            s = (-c / a).clamp(0.0, 1.0);
+        } else {
+            let b = dot(d1, d2v);
+            let denom = a * e - b * b;
+            let mut s0 = if denom > eps { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
+            let mut t0 = (b * s0 + f) / e;
+            if t0 < 0.0 {
+                t0 = 0.0;
+                s0 = (-c / a).clamp(0.0, 1.0);
+            } else if t0 > 1.0 {
+                t0 = 1.0;
+                s0 = ((b - c) / a).clamp(0.0, 1.0);
+            }
+            s = s0;
+            t = t0;
+        }
+    }
+    (add(p1, scale(d1, s)), add(p2, scale(d2v, t)))
+}
+
+/// A box in the object frame, in f64: centre, unit axes, half extents.
+struct Box64 {
+    c: V3,
+    axes: [V3; 3],
+    h: V3,
+}
+
+impl Box64 {
+    fn new(world: &Pose, b: &PlacedBox) -> Self {
+        let r = world.rotation;
+        Box64 {
+            c: v64(world.translation),
+            axes: [v64(r * Vector::X), v64(r * Vector::Y), v64(r * Vector::Z)],
+            h: v64(b.cuboid.half_extents),
+        }
+    }
+    fn vertex(&self, i: usize) -> V3 {
+        let mut p = self.c;
+        for k in 0..3 {
+            let s = if i >> k & 1 == 1 { self.h[k] } else { -self.h[k] };
+            p = add(p, scale(self.axes[k], s));
+        }
+        p
+    }
+    fn closest(&self, p: V3) -> V3 {
+        let d = sub(p, self.c);
+        let mut q = self.c;
+        for k in 0..3 {
+            q = add(q, scale(self.axes[k], dot(d, self.axes[k]).clamp(-self.h[k], self.h[k])));
+        }
+        q
+    }
+}
+
+/// Exact closest points (on the box, on the triangle) of a box and a triangle that do not
+/// intersect: the minimum over vertex-face and edge-edge feature pairs.
+fn box_triangle_closest(b: &Box64, t: [V3; 3]) -> (f64, V3, V3) {
+    let mut best = (f64::INFINITY, b.c, t[0]);
+    let mut consider = |pb: V3, pt: V3| {
+        let d = d2(pb, pt);
+        if d < best.0 {
+            best = (d, pb, pt);
+        }
+    };
+    let verts: [V3; 8] = std::array::from_fn(|i| b.vertex(i));
+    for &v in &verts {
+        consider(v, closest_on_triangle(v, t[0], t[1], t[2]));
+    }
+    for &v in &t {
+        consider(b.closest(v), v);
+    }
+    for i in 0..8 {
+        for k in 0..3 {
+            let j = i | (1 << k);
+            if j == i {
+                continue;
+            }
+            for e in 0..3 {
+                let (pb, pt) = closest_segments(verts[i], verts[j], t[e], t[(e + 1) % 3]);
+                consider(pb, pt);
+            }
+        }
+    }
+    (best.0.sqrt(), best.1, best.2)
+}
+
+/// Exact distance from a box (not intersecting the surface) to the mesh surface: parry's
+/// composite query gives an upper bound (its GJK stops at a relative tolerance of ~3e-3 in f32),
+/// then every triangle within that bound is measured exactly.
+fn box_surface_closest(obj: &ObjectShape, world: &Pose, b: &PlacedBox, upper: f32) -> Option<(f64, V3, V3)> {
+    let bx = Box64::new(world, b);
+    let reach = upper * 1.01 + 1e-5;
+    let aabb = b.cuboid.local_aabb().transform_by(world).loosened(reach);
+    let mesh = &*obj.mesh;
+    let mut best: Option<(f64, V3, V3)> = None;
+    for i in mesh.bvh().intersect_aabb(&aabb) {
+        let tri = mesh.triangle(i);
+        let r = box_triangle_closest(&bx, [v64(tri.a), v64(tri.b), v64(tri.c)]);
+        if best.is_none_or(|b| r.0 < b.0) {
+            best = Some(r);
+        }
+    }
+    best
+}
+
 fn signed_box_distance(obj: &ObjectShape, world: &Pose, b: &PlacedBox) -> Option<(f32, Vector, Vector, Vector)> {
     let id = Pose::IDENTITY;
     let mesh = &*obj.mesh;
-    // parry's composite `closest_points` may stop at a near-closest triangle; `distance` is exact
-    // and names the triangle, whose witness points then come from a convex-convex query.
     let sd = query::distance(world, &b.cuboid, &id, mesh).ok()?;
     if sd.distance > 0.0 {
-        let tri = mesh.triangle(sd.subshape2);
-        let ClosestPoints::WithinMargin(ph, po) = query::closest_points(world, &b.cuboid, &id, &tri, f32::MAX).ok()? else {
-            return None;
-        };
-        let d = sd.distance;
-        let n = (ph - po) / (ph - po).length().max(1e-12);
+        let (d, ph, po) = box_surface_closest(obj, world, b, sd.distance)?;
+        let n = scale(sub(ph, po), 1.0 / d.max(1e-300));
+        let (d, n, ph, po) = (d as f32, v32(n), v32(ph), v32(po));
         if obj.contains(world.translation) {
             // wholly inside: the way out is toward the nearest surface point
             Some((-d, -n, ph, po))

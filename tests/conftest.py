@@ -1,0 +1,46 @@
+"""Shared fixtures: the default hand, simple objects, and exact geometry used as independent truth."""
+
+import numpy as np
+import pytest
+import trimesh
+
+import grasp6d
+
+
+@pytest.fixture(scope="session")
+def hand():
+    return grasp6d.Hand.default()
+
+
+@pytest.fixture(scope="session")
+def box_object():
+    return grasp6d.Object.from_trimesh(trimesh.creation.box((0.06, 0.04, 0.08)), name="box")
+
+
+@pytest.fixture(scope="session")
+def torus_object():
+    return grasp6d.Object.from_trimesh(trimesh.creation.torus(0.05, 0.018, major_sections=48, minor_sections=24), name="torus")
+
+
+def box_corners(T, half):
+    """The 8 corners (8,3) of a box of half extents `half` at pose T."""
+    s = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
+    return (T[:3, :3] @ (s * half).T).T + T[:3, 3]
+
+
+def box_overlap(T1, h1, T2, h2):
+    """Exact separating-axis test of two boxes: the smallest overlap along the 15 candidate axes
+    (positive: they intersect by at least that much along every axis; negative: separated)."""
+    A, B = T1[:3, :3], T2[:3, :3]
+    axes = [A[:, i] for i in range(3)] + [B[:, i] for i in range(3)]
+    axes += [np.cross(A[:, i], B[:, j]) for i in range(3) for j in range(3)]
+    c1, c2 = box_corners(T1, h1), box_corners(T2, h2)
+    worst = np.inf
+    for a in axes:
+        n = np.linalg.norm(a)
+        if n < 1e-9:
+            continue
+        a = a / n
+        p1, p2 = c1 @ a, c2 @ a
+        worst = min(worst, min(p1.max(), p2.max()) - max(p1.min(), p2.min()))
+    return worst
