@@ -1,7 +1,145 @@
-//! depth bindings (being written).
+//! Depth-image bindings: rendering, the camera pose and point projection. Every function takes the
+//! camera as the same keyword arguments (those of `grasp6d.images.Camera`); the conventions are
+//! documented once, in grasp6d-core's `depth` module.
 
+use crate::convert::{check_shape, guard, slice};
+use crate::object::PyObjectShape;
+use grasp6d_core::depth::{render_depth as core_render, Camera, Projection};
+use grasp6d_core::parallel::with_threads;
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+type Arr<'py, T, D> = Bound<'py, numpy::PyArray<T, D>>;
+
+/// Builds and validates a camera from the keyword arguments shared by this module's functions.
+#[allow(clippy::too_many_arguments)]
+fn camera(width: usize, height: usize, distance: f64, projection: &str, fov: f64, window: f64, near: f64, far: f64) -> PyResult<Camera> {
+    let projection = match projection {
+        "perspective" => Projection::Perspective { fov },
+        "orthographic" => Projection::Orthographic { window },
+        other => return Err(PyValueError::new_err(format!("camera: projection must be 'perspective' or 'orthographic', got {other:?}"))),
+    };
+    let cam = Camera { width, height, distance, projection, near, far };
+    guard(|| cam.validate())?;
+    Ok(cam)
+}
+
+/// Renders k depth images (k, H, W) float32 (m) of the object at k rotations (k,3,3) or object
+/// poses in the world (k,4,4), float64. Background pixels read `far`.
+#[pyfunction]
+#[pyo3(signature = (obj, transforms, *, width, height, distance, projection, fov, window, near, far, threads=None))]
+#[allow(clippy::too_many_arguments)]
+fn render_depth<'py>(
+    py: Python<'py>,
+    obj: &PyObjectShape,
+    transforms: PyReadonlyArrayDyn<'py, f64>,
+    width: usize,
+    height: usize,
+    distance: f64,
+    projection: &str,
+    fov: f64,
+    window: f64,
+    near: f64,
+    far: f64,
+    threads: Option<usize>,
+) -> PyResult<Arr<'py, f32, numpy::Ix3>> {
+    let cam = camera(width, height, distance, projection, fov, window, near, far)?;
+    let shape = transforms.shape();
+    let n = match shape {
+        [_, 3, 3] => 3,
+        [_, 4, 4] => 4,
+        _ => return Err(PyValueError::new_err(format!("rotations must have shape (k, 3, 3) or (k, 4, 4), got {shape:?}"))),
+    };
+    let k = shape[0];
+    let m = slice("rotations", &transforms)?;
+    let o = obj.inner.clone();
+    let img = py.detach(|| guard(|| with_threads(threads, || core_render(&o, m, n, &cam))?))?;
+    PyArray1::from_vec(py, img).reshape([k, height, width])
+}
+
+/// The camera frame's pose in the world (4, 4) float64.
+#[pyfunction]
+#[pyo3(signature = (*, width, height, distance, projection, fov, window, near, far))]
+#[allow(clippy::too_many_arguments)]
+fn camera_pose<'py>(
+    py: Python<'py>,
+    width: usize,
+    height: usize,
+    distance: f64,
+    projection: &str,
+    fov: f64,
+    window: f64,
+    near: f64,
+    far: f64,
+) -> PyResult<Arr<'py, f64, numpy::Ix2>> {
+    let cam = camera(width, height, distance, projection, fov, window, near, far)?;
+    PyArray1::from_vec(py, cam.pose().to_vec()).reshape([4, 4])
+}
+
+/// Projects world points (n, 3) float64: (n, 3) of (u, v, depth), pixel coordinates with pixel
+/// centres at integers; perspective points at or behind the camera plane get NaN (u, v).
+#[pyfunction]
+#[pyo3(signature = (points, *, width, height, distance, projection, fov, window, near, far))]
+#[allow(clippy::too_many_arguments)]
+fn project_points<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArrayDyn<'py, f64>,
+    width: usize,
+    height: usize,
+    distance: f64,
+    projection: &str,
+    fov: f64,
+    window: f64,
+    near: f64,
+    far: f64,
+) -> PyResult<Arr<'py, f64, numpy::Ix2>> {
+    let cam = camera(width, height, distance, projection, fov, window, near, far)?;
+    check_shape("points", points.shape(), &[None, Some(3)])?;
+    let p: &[[f64; 3]] = slice("points", &points)?.as_chunks::<3>().0;
+    if let Some(i) = p.iter().position(|q| q.iter().any(|x| !x.is_finite())) {
+        return Err(PyValueError::new_err(format!("points: point {i} is not finite: {:?}", p[i])));
+    }
+    let out: Vec<f64> = p.iter().flat_map(|q| cam.project(*q)).collect();
+    PyArray1::from_vec(py, out).reshape([p.len(), 3])
+}
+
+/// Whether a ball of `radius` (m) about the centre of mass is seen whole (inside the image and
+/// within [near, far]); true for an object's bounding-sphere radius means it fits in every
+/// orientation.
+#[pyfunction]
+#[pyo3(signature = (radius, *, width, height, distance, projection, fov, window, near, far))]
+#[allow(clippy::too_many_arguments)]
+fn camera_fits(radius: f64, width: usize, height: usize, distance: f64, projection: &str, fov: f64, window: f64, near: f64, far: f64) -> PyResult<bool> {
+    let cam = camera(width, height, distance, projection, fov, window, near, far)?;
+    Ok(cam.fits(radius))
+}
+
+/// The core's default camera as the keyword arguments above (the one source of the defaults).
+#[pyfunction]
+fn camera_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let (p, o) = (Camera::default(), Camera::orthographic());
+    let (Projection::Perspective { fov }, Projection::Orthographic { window }) = (p.projection, o.projection) else {
+        unreachable!("the default cameras are perspective and orthographic")
+    };
+    let d = PyDict::new(py);
+    d.set_item("width", p.width)?;
+    d.set_item("height", p.height)?;
+    d.set_item("distance", p.distance)?;
+    d.set_item("projection", "perspective")?;
+    d.set_item("fov", fov)?;
+    d.set_item("window", window)?;
+    d.set_item("near", p.near)?;
+    d.set_item("far", p.far)?;
+    Ok(d)
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(camera_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(render_depth, m)?)?;
+    m.add_function(wrap_pyfunction!(camera_pose, m)?)?;
+    m.add_function(wrap_pyfunction!(project_points, m)?)?;
+    m.add_function(wrap_pyfunction!(camera_fits, m)?)?;
     Ok(())
 }
