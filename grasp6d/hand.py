@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from . import _core
+from .data import FIXTURES
 
 #: The hand description shipped with the project (the same text is embedded in the extension).
-FIXTURE_DIR = Path(__file__).resolve().parent.parent / "fixtures" / "hand"
+HAND_DIR = FIXTURES / "hand"
 
 
 class Hand:

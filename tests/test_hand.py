@@ -69,3 +69,12 @@ def test_bad_hand_descriptions(tmp_path):
     (tmp_path / "h.hand.json").write_text("{}")
     with pytest.raises(ValueError, match="parameter file"):
         grasp6d.Hand.load(tmp_path / "h.urdf")
+
+
+def test_shipped_files_are_the_embedded_hand():
+    from grasp6d.hand import HAND_DIR
+
+    a, b = grasp6d.Hand.load(HAND_DIR / "robotiq_3f.urdf"), grasp6d.Hand.default()
+    assert a.joint_names == b.joint_names
+    q = b.state("closed")
+    np.testing.assert_array_equal(a.boxes(q)[0], b.boxes(q)[0])

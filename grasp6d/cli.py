@@ -1,0 +1,47 @@
+"""The `grasp6d` command line. Each subcommand lives in the module of its stage; this file only
+dispatches. Commands that measure something take `--json PATH`."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+#: command -> (module, help). `bench` has its own sub-commands.
+COMMANDS = {
+    "demo": ("grasp6d.demo", "the main job: qualified grasps and pictures on the fixture objects"),
+}
+BENCHES = {
+    "geometry": ("grasp6d.bench_geometry", "depth images, intersection, distance and sampling rates (vs Open3D)"),
+    "sim": ("grasp6d.bench_sim", "labelled grasps per core-second and the label distribution"),
+}
+
+
+def _usage() -> str:
+    lines = ["usage: grasp6d <command> [options]", "", "commands:"]
+    lines += [f"  {k:<16} {h}" for k, (_, h) in COMMANDS.items()]
+    lines += [f"  bench {k:<10} {h}" for k, (_, h) in BENCHES.items()]
+    lines += ["", "`grasp6d <command> --help` describes a command's options."]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_usage())
+        return 0 if argv else 2
+    cmd, rest = argv[0], argv[1:]
+    if cmd == "bench":
+        if not rest or rest[0] not in BENCHES:
+            print("usage: grasp6d bench {" + ",".join(BENCHES) + "} [options]", file=sys.stderr)
+            return 2
+        module, rest = BENCHES[rest[0]][0], rest[1:]
+    elif cmd in COMMANDS:
+        module = COMMANDS[cmd][0]
+    else:
+        print(f"grasp6d: unknown command {cmd!r}\n\n{_usage()}", file=sys.stderr)
+        return 2
+    return int(importlib.import_module(module).main(rest) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,88 @@
+"""Pictures, headless (matplotlib's Agg backend): the hand and object in 3-D, depth images.
+
+Meshes are drawn as shaded triangle collections; good enough to see where a grasp sits.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def draw_meshes(ax, meshes, light=(0.3, -0.5, 0.8)) -> None:
+    """Adds [(trimesh.Trimesh, rgb, alpha), ...] to a 3-D axis as ONE collection (so matplotlib
+    depth-sorts faces across meshes), Lambert-shaded from the direction `light`."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    light = np.asarray(light, dtype=float) / np.linalg.norm(light)
+    tris, colors = [], []
+    for mesh, color, alpha in meshes:
+        shade = 0.35 + 0.65 * np.clip(mesh.face_normals @ light, 0, 1)
+        rgb = np.clip(np.asarray(color[:3], dtype=float)[None] * shade[:, None], 0, 1)
+        tris.append(mesh.vertices[mesh.faces])
+        colors.append(np.c_[rgb, np.full(len(rgb), alpha)])
+    ax.add_collection3d(Poly3DCollection(np.concatenate(tris), facecolors=np.concatenate(colors), edgecolors="none"))
+
+
+def _frame(ax, points, margin: float = 0.01) -> None:
+    lo, hi = points.min(0) - margin, points.max(0) + margin
+    c, r = (lo + hi) / 2, (hi - lo).max() / 2
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(c[2] - r, c[2] + r)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_axis_off()
+
+
+def draw_grasp(ax, hand, obj, pose, q=None, title: str | None = None, elev: float = 25, azim: float = -60) -> None:
+    """The object (orange) and the hand (grey palm, blue fingers) at `pose` on a 3-D axis."""
+    hm = hand.mesh(pose=pose, q=q)
+    draw_meshes(ax, [(obj.mesh, (0.95, 0.6, 0.2), 1.0), (hm, (0.35, 0.5, 0.85), 0.9)])
+    _frame(ax, np.vstack([obj.mesh.vertices, hm.vertices]))
+    ax.view_init(elev=elev, azim=azim)
+    if title:
+        ax.set_title(title, fontsize=9)
+
+
+def draw_depth(ax, depth, title: str | None = None, background: float | None = None) -> None:
+    """A depth image (metres) with a colour bar; `background` pixels are shown white."""
+    img = np.ma.masked_where(depth == background, depth) if background is not None else depth
+    plt = _plt()
+    cmap = plt.get_cmap("viridis_r").copy()
+    cmap.set_bad("white")
+    im = ax.imshow(img, cmap=cmap, interpolation="nearest")
+    ax.figure.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="depth (m)")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title, fontsize=9)
+
+
+def grasps_figure(hand, obj, poses, path, depth=None, background=None, titles=None, q=None, cols: int = 3) -> Path:
+    """Writes a PNG: the hand at each pose on the object, and the depth image if given."""
+    plt = _plt()
+    k = len(poses) + (depth is not None)
+    cols = min(cols, k)
+    rows = int(np.ceil(k / cols))
+    fig = plt.figure(figsize=(4 * cols, 4 * rows), dpi=100)
+    for i, P in enumerate(poses):
+        ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
+        draw_grasp(ax, hand, obj, P, q=q, title=titles[i] if titles else None)
+    if depth is not None:
+        draw_depth(fig.add_subplot(rows, cols, k), depth, "top-down depth image", background)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
