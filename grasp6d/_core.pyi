@@ -12,6 +12,8 @@ import numpy.typing as npt
 
 __version__: str
 
+def _panic_for_tests() -> None: ...
+
 # --- hand ---
 class Hand:
     @staticmethod
@@ -53,6 +55,8 @@ class ObjectShape:
     def volume(self) -> float: ...
     @property
     def watertight(self) -> bool: ...
+    @property
+    def solid(self) -> bool: ...
     @property
     def dropped_faces(self) -> int: ...
     @property

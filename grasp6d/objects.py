@@ -45,6 +45,8 @@ class Object:
             warnings.warn(f"{name}: dropped {shape.dropped_faces} degenerate (zero-area) faces", stacklevel=3)
         if not shape.watertight:
             warnings.warn(f"{name}: mesh is not watertight; containment tests treat it as a surface", stacklevel=3)
+        elif not shape.solid:
+            warnings.warn(f"{name}: mesh encloses no volume (flat); containment tests treat it as a surface", stacklevel=3)
         return obj
 
     @classmethod
@@ -114,6 +116,11 @@ class Object:
     @property
     def watertight(self) -> bool:
         return self.shape.watertight
+
+    @property
+    def solid(self) -> bool:
+        """Watertight and enclosing a volume: inside tests are meaningful."""
+        return self.shape.solid
 
     @property
     def bounds(self) -> np.ndarray:

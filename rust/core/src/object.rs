@@ -26,6 +26,9 @@ pub struct ObjectShape {
     pub volume: f64,
     /// Whether every edge is shared by exactly two consistently oriented triangles.
     pub watertight: bool,
+    /// Watertight and enclosing a volume: the mesh bounds a solid, so inside tests are meaningful
+    /// (a flat, two-sided sheet is watertight but not solid).
+    pub solid: bool,
     /// Number of zero-area triangles dropped from the input.
     pub dropped_faces: usize,
     /// The parry mesh with its BVH (and pseudo-normals when watertight, for inside tests).
@@ -126,7 +129,7 @@ impl ObjectShape {
                 c_area[k] += s * (a[k] + b[k] + c[k]) / 3.0;
             }
         }
-        let volume_ok = watertight && vol6.abs() / 6.0 > 1e-12;
+        let volume_ok = watertight && vol6.abs() / 6.0 > 1e-6 * extent.powi(3);
         if watertight && vol6 < 0.0 {
             for t in indices.iter_mut() {
                 t.swap(1, 2);
@@ -137,7 +140,7 @@ impl ObjectShape {
             .iter()
             .map(|p| Vector::new((p[0] - center[0]) as f32, (p[1] - center[1]) as f32, (p[2] - center[2]) as f32))
             .collect();
-        let flags = if watertight { TriMeshFlags::ORIENTED } else { TriMeshFlags::empty() };
+        let flags = if volume_ok { TriMeshFlags::ORIENTED } else { TriMeshFlags::empty() };
         let mesh = TriMesh::with_flags(verts.clone(), indices.clone(), flags)
             .map_err(|e| Error::Mesh(format!("parry refused the mesh: {e:?}")))?;
         let radius = verts.iter().map(|p| p.length()).fold(0.0, f32::max);
@@ -147,6 +150,7 @@ impl ObjectShape {
             input_center: center,
             volume: if volume_ok { vol6.abs() / 6.0 } else { 0.0 },
             watertight,
+            solid: volume_ok,
             dropped_faces,
             mesh: Arc::new(mesh),
             radius,
@@ -158,10 +162,10 @@ impl ObjectShape {
         self.mesh.local_aabb()
     }
 
-    /// Whether a point (object frame) is inside the solid. Always false for open meshes, which
-    /// have no inside.
+    /// Whether a point (object frame) is inside the solid. Always false for meshes that bound
+    /// no solid (open, or flat), which have no inside.
     pub fn contains(&self, p: Vector) -> bool {
-        self.watertight && self.mesh.contains_local_point(p)
+        self.solid && self.mesh.contains_local_point(p)
     }
 
     /// An axis-aligned box of the given size (m), centred at the origin (for tests and fixtures).
@@ -225,5 +229,13 @@ mod tests {
         assert!(!o.watertight);
         assert!(!o.contains(Vector::ZERO));
         assert_eq!(o.volume, 0.0);
+    }
+
+    #[test]
+    fn flat_two_sided_sheet_has_no_inside() {
+        let v = [[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.0, 0.05, 0.0]];
+        let o = ObjectShape::new(&v, &[[0, 1, 2], [0, 2, 1]]).unwrap();
+        assert!(o.watertight && !o.solid);
+        assert!(!o.contains(Vector::new(0.01, 0.01, 0.2)));
     }
 }

@@ -19,5 +19,13 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     geometry::register(m)?;
     depth::register(m)?;
     sim::register(m)?;
+    m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     Ok(())
+}
+
+/// Panics inside the Rust core's guard, with the GIL released: lets the tests check that a panic
+/// becomes a RuntimeError and never aborts the interpreter.
+#[pyfunction]
+fn _panic_for_tests(py: Python<'_>) -> PyResult<()> {
+    py.detach(|| convert::guard(|| -> Result<(), grasp6d_core::Error> { panic!("deliberate test panic") }))
 }

@@ -55,6 +55,12 @@ impl PyObjectShape {
         self.inner.watertight
     }
 
+    /// Watertight and enclosing a volume (inside tests are meaningful).
+    #[getter]
+    fn solid(&self) -> bool {
+        self.inner.solid
+    }
+
     #[getter]
     fn dropped_faces(&self) -> usize {
         self.inner.dropped_faces
