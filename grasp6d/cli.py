@@ -9,10 +9,13 @@ import sys
 #: command -> (module, help). `bench` has its own sub-commands.
 COMMANDS = {
     "demo": ("grasp6d.demo", "the main job: qualified grasps and pictures on the fixture objects"),
+    "generate": ("grasp6d.generate", "make (or resume) a dataset: grasps, simulated labels, depth images"),
+    "dataset": ("grasp6d.dataset", "dataset info DIR | dataset show DIR --sample I --out FILE.png"),
 }
 BENCHES = {
     "geometry": ("grasp6d.bench_geometry", "depth images, intersection, distance and sampling rates (vs Open3D)"),
     "sim": ("grasp6d.bench_sim", "labelled grasps per core-second and the label distribution"),
+    "datagen": ("grasp6d.bench_datagen", "end-to-end generation rates and the dataset's random-read rate"),
 }
 
 

@@ -86,3 +86,55 @@ def grasps_figure(hand, obj, poses, path, depth=None, background=None, titles=No
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def draw_grasp_on_depth(ax, depth, camera, hand, grasp_world, background=None, title=None) -> None:
+    """A depth image with the hand's box outlines (at `grasp_world`, the hand pose in the world
+    frame of the image) projected onto it."""
+    from .images import project
+
+    draw_depth(ax, depth, title, background)
+    poses, half, _ = hand.boxes(pose=grasp_world)
+    s = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
+    edges = [(a, b) for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
+    for T, h in zip(poses, half):
+        c = (T[:3, :3] @ (s * h).T).T + T[:3, 3]
+        uv = project(camera, c)
+        for a, b in edges:
+            ax.plot(uv[[a, b], 0], uv[[a, b], 1], color="red", lw=0.6)
+    H, W = depth.shape
+    ax.set_xlim(-0.5, W - 0.5)
+    ax.set_ylim(H - 0.5, -0.5)
+
+
+def sample_figure(data, i: int, image: int, grasp: int, path) -> Path:
+    """A training sample as a person would check it: the depth image with the grasp drawn on it,
+    beside a 3-D rendering of hand and object in the same (rotated) frame."""
+    from .hand import Hand
+
+    plt = _plt()
+    hand = Hand.default()
+    obj = data.mesh(i)
+    R = np.eye(4)
+    R[:3, :3] = data.rotations(i)[image]
+    G = R @ data.poses(i)[grasp]
+    label = data.label_names[int(data.labels(i)[grasp])]
+    fig = plt.figure(figsize=(10, 4.6), dpi=100)
+    ax = fig.add_subplot(1, 2, 1)
+    cam = data.camera
+    draw_grasp_on_depth(ax, data.depth(i, image), cam, hand, G, cam.background, f"image {image}, grasp {grasp} ({label})")
+    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+    import trimesh
+
+    rotated = trimesh.Trimesh(obj.vertices @ R[:3, :3].T, obj.faces, process=False)
+    hm = hand.mesh(pose=G)
+    draw_meshes(ax3, [(rotated, (0.95, 0.6, 0.2), 1.0), (hm, (0.35, 0.5, 0.85), 0.9)])
+    _frame(ax3, np.vstack([rotated.vertices, hm.vertices]))
+    ax3.view_init(elev=60, azim=-90)
+    ax3.set_title(f"{data.objects[i]['name']}: hand and object (world frame)", fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

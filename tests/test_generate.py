@@ -1,0 +1,159 @@
+"""Dataset generation and reading: determinism over workers, resume after a kill, broken meshes,
+sample poses, and the paper's splits."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+import grasp6d
+from grasp6d.dataset import GraspData, GraspDataset, make_splits, sample_pose, PARTS
+from grasp6d.generate import GenerateConfig, generate
+
+SMALL = dict(grasps_per_object=16, images_per_object=4, shakes=2, seed=7)
+
+
+def shard_contents(root: Path) -> dict:
+    """Every dataset and attribute of every shard (timings excluded): what "same dataset" means."""
+    import h5py
+
+    out = {}
+    for p in sorted((root / "shards").glob("*.h5")):
+        with h5py.File(p, "r") as f:
+            items = {}
+            f.visititems(lambda k, v: items.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
+            attrs = {k: v for k, v in f.attrs.items() if k != "seconds"}
+            out[p.name] = (items, attrs)
+    return out
+
+
+def assert_same(a: dict, b: dict) -> None:
+    assert sorted(a) == sorted(b)
+    for name in a:
+        (ia, aa), (ib, ab) = a[name], b[name]
+        assert sorted(ia) == sorted(ib), name
+        for k in ia:
+            np.testing.assert_array_equal(ia[k], ib[k], err_msg=f"{name}:{k}")
+        assert {k: str(v) for k, v in aa.items()} == {k: str(v) for k, v in ab.items()}
+
+
+@pytest.fixture(scope="module")
+def small_dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ds1")
+    generate(GenerateConfig(objects="procedural:3", **SMALL), out, workers=1, progress=False)
+    return out
+
+
+def test_manifest_and_info(small_dataset):
+    m = json.loads((small_dataset / "manifest.json").read_text())
+    assert m["units"] == m["done"] == 3 and len(m["objects"]) == 3
+    assert m["grasps"] == 3 * SMALL["grasps_per_object"] and m["images"] == 3 * SMALL["images_per_object"]
+    info = GraspData(small_dataset).info()
+    assert sum(info["labels"].values()) == info["grasps"]
+    assert abs(sum(info["fractions"].values()) - 1) < 1e-9
+
+
+def test_two_workers_give_the_same_dataset(small_dataset, tmp_path):
+    generate(GenerateConfig(objects="procedural:3", **SMALL), tmp_path, workers=2, progress=False)
+    assert_same(shard_contents(small_dataset), shard_contents(tmp_path))
+
+
+def test_rerun_is_a_no_op_and_other_configs_are_refused(small_dataset):
+    before = shard_contents(small_dataset)
+    generate(GenerateConfig(objects="procedural:3", **SMALL), small_dataset, workers=1, progress=False)
+    assert_same(before, shard_contents(small_dataset))
+    with pytest.raises(ValueError, match="another configuration"):
+        generate(GenerateConfig(objects="procedural:3", **{**SMALL, "seed": 8}), small_dataset, progress=False)
+
+
+def test_killed_run_resumes_to_the_same_dataset(small_dataset, tmp_path):
+    cmd = [sys.executable, "-m", "grasp6d.cli", "generate", "--objects", "procedural:3", "--out", str(tmp_path), "--workers", "1", "--no-progress"]
+    cmd += ["--grasps-per-object", str(SMALL["grasps_per_object"]), "--images-per-object", str(SMALL["images_per_object"])]
+    cmd += ["--shakes", str(SMALL["shakes"]), "--seed", str(SMALL["seed"])]
+    rng = np.random.default_rng(int(time.time()))
+    for attempt in range(3):  # kill at random moments, twice, then let it finish
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        if attempt < 2:
+            time.sleep(float(rng.uniform(1.5, 5.0)))
+            p.send_signal(signal.SIGKILL)
+        assert p.wait(timeout=600) in (0, -signal.SIGKILL)
+    assert not list((tmp_path / "shards").glob("*.partial"))
+    assert_same(shard_contents(small_dataset), shard_contents(tmp_path))
+
+
+def test_half_written_or_corrupt_shards_are_redone(small_dataset, tmp_path):
+    import shutil
+
+    shutil.copytree(small_dataset, tmp_path / "ds")
+    shards = sorted((tmp_path / "ds" / "shards").glob("*.h5"))
+    shards[0].write_bytes(shards[0].read_bytes()[:1000])  # truncated
+    (shards[1].parent / (shards[1].name + ".partial")).write_bytes(b"junk")
+    generate(GenerateConfig(objects="procedural:3", **SMALL), tmp_path / "ds", workers=1, progress=False)
+    assert_same(shard_contents(small_dataset), shard_contents(tmp_path / "ds"))
+
+
+def test_broken_meshes_are_skipped(tmp_path):
+    src = tmp_path / "meshes"
+    src.mkdir()
+    trimesh.creation.box((0.05, 0.04, 0.06)).export(src / "good.stl")
+    (src / "empty.obj").write_text("")
+    bad = trimesh.creation.box((0.05, 0.05, 0.05))
+    bad.vertices[0, 0] = np.nan
+    (src / "nan.obj").write_text("".join(f"v {a} {b} {c}\n" for a, b, c in bad.vertices) + "".join(f"f {a+1} {b+1} {c+1}\n" for a, b, c in bad.faces))
+    m = generate(GenerateConfig(objects=str(src), **SMALL), tmp_path / "out", workers=1, progress=False)
+    assert [o["name"] for o in m["objects"]] == ["good"]
+    reasons = {s["name"]: s["reason"] for s in m["skipped"]}
+    assert set(reasons) == {"empty", "nan"} and "empty" in reasons["empty"] and "not finite" in reasons["nan"]
+
+
+def test_sample_pose_is_the_grasp_seen_from_the_camera(small_dataset):
+    data = GraspData(small_dataset)
+    cam = data.camera
+    hand = grasp6d.Hand.default()
+    for i in range(len(data)):
+        obj = data.mesh(i)
+        for image in range(len(data.rotations(i))):
+            for grasp in range(0, len(data.poses(i)), 5):
+                f = sample_pose(data, i, image, grasp)
+                T_cam = grasp6d.poses.decode(f)
+                R = np.eye(4)
+                R[:3, :3] = data.rotations(i)[image]
+                back = np.linalg.inv(R) @ grasp6d.images.camera_pose(cam) @ T_cam
+                np.testing.assert_allclose(back, data.poses(i)[grasp], atol=1e-9)
+                # the object point nearest the hand projects onto the object in the image
+                _, _, _, po = grasp6d.hand_distance(hand, obj, data.poses(i)[grasp], return_points=True)
+                u, v = np.round(grasp6d.images.project(cam, R[:3, :3] @ po[0])).astype(int)
+                patch = data.depth(i, image)[max(v - 1, 0) : v + 2, max(u - 1, 0) : u + 2]
+                assert (patch < cam.background).any(), (i, image, grasp)
+
+
+def test_splits_do_not_leak(small_dataset):
+    data = GraspData(small_dataset)
+    s = make_splits(data, seed=3, min_robust=0)
+    assert not set(s.seen) & set(s.unseen)
+    assert sorted(s.seen + s.unseen) == list(range(len(data)))
+    robust, failed = data.label_code("robust"), data.label_code("failed")
+    for i in s.seen:
+        assert not set(s.image_train[i]) & set(s.image_test[i])
+        assert not set(s.grasp_train[i]) & set(s.grasp_test[i])
+        for part in (s.grasp_train[i], s.grasp_test[i]):
+            lab = data.labels(i)[part]
+            assert set(lab) <= {robust, failed}
+            assert (lab == failed).sum() <= (lab == robust).sum()
+    assert make_splits(data, seed=3, min_robust=0).to_json() == s.to_json()
+    for part in PARTS:
+        ds = GraspDataset(data, s, part)
+        if len(ds):
+            depth, pose, label = ds[len(ds) - 1]
+            assert tuple(depth.shape) == (1,) + cam_shape(data) and pose.shape == (6,) and int(label) in (0, 1)
+
+
+def cam_shape(data):
+    return data.camera.shape
