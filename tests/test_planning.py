@@ -1,0 +1,82 @@
+"""The planner's objective: gradients against central finite differences (logit and barrier
+parts separately), and the optimisation on an untrained network."""
+
+import numpy as np
+import pytest
+import torch
+
+import grasp6d
+from grasp6d.images import Camera, render_depth
+from grasp6d.model import MixinCNN, ModelConfig
+from grasp6d.planning import PlanConfig, Planner
+from grasp6d.poses import encode
+
+
+@pytest.fixture(scope="module")
+def planner():
+    torch.manual_seed(0)
+    cam = Camera()
+    model = MixinCNN(ModelConfig.from_camera(cam)).double()
+    hand = grasp6d.Hand.default()
+    obj = grasp6d.data.fixture_object("bottle")
+    R = grasp6d.random_rotations(1, seed=3)[0]
+    depth = render_depth(obj, R[None], camera=cam)[0]
+    return Planner(model, hand, obj, depth, cam, rotation=R)
+
+
+def start_g(planner, seed=0):
+    P = grasp6d.sample_qualified(planner.hand, planner.obj, 20, seed=seed)
+    return [encode(planner.C @ p) for p in P[::4]]
+
+
+def central(f, g, eps):
+    out = np.zeros(6)
+    for i in range(6):
+        e = np.zeros(6)
+        e[i] = eps
+        out[i] = (f(g + e) - f(g - e)) / (2 * eps)
+    return out
+
+
+def test_logit_gradient_matches_finite_differences(planner):
+    for g in start_g(planner):
+        _, grad = planner.logit(g)
+        fd = central(lambda x: planner.logit(x, with_grad=False)[0], g, 1e-5)
+        np.testing.assert_allclose(grad, fd, rtol=1e-4, atol=1e-6)
+
+
+def test_distance_gradient_matches_finite_differences(planner):
+    checked = 0
+    for g in start_g(planner, seed=1):
+        d, grad = planner.distance(g)
+        fd = central(lambda x: planner.distance(x)[0], g, 2e-4)
+        if np.linalg.norm(fd - grad) <= 1e-3 * np.linalg.norm(grad) + 2e-5:
+            checked += 1
+        else:  # a switch of the closest feature inside the stencil: the distance is not smooth there
+            fd2 = central(lambda x: planner.distance(x)[0], g, 2e-5)
+            assert np.linalg.norm(fd2 - grad) <= 5e-3 * np.linalg.norm(grad) + 2e-4, (g, fd, fd2, grad)
+            checked += 1
+    assert checked >= 4
+
+
+def test_objective_combines_the_parts(planner):
+    g = start_g(planner)[0]
+    f, grad = planner.objective(g)
+    s, gs = planner.logit(g)
+    d, gd = planner.distance(g)
+    a, e = planner.config.alpha, planner.config.eps
+    assert abs(-f - (s - a / (e + d))) < 1e-9
+    np.testing.assert_allclose(-grad, gs + a / (e + d) ** 2 * gd, rtol=1e-9)
+    assert abs(a / e - 500) < 1e-9  # the paper's penalty at distance 0
+
+
+@pytest.mark.parametrize("method", ["BFGS", "L-BFGS-B", "gradient"])
+def test_optimisers_improve_the_objective(planner, method):
+    planner.config = PlanConfig(method=method, max_iter=30)
+    g = start_g(planner, seed=2)[0]
+    f0 = -planner.objective(g)[0]
+    r = planner.plan(g)
+    assert r.objective >= f0 - 1e-9
+    assert np.all((r.g[3:] >= 0) & (r.g[3:] < 2 * np.pi))
+    np.testing.assert_allclose(r.pose_object, planner.pose_object(r.g), atol=1e-12)
+    planner.config = PlanConfig()
