@@ -19,6 +19,17 @@ def _plt():
     return plt
 
 
+def save_figure(fig, path) -> Path:
+    """Lays out, writes (creating folders) and closes a figure; returns its path."""
+    plt = _plt()
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def draw_meshes(ax, meshes, light=(0.3, -0.5, 0.8)) -> None:
     """Adds [(trimesh.Trimesh, rgb, alpha), ...] to a 3-D axis as ONE collection (so matplotlib
     depth-sorts faces across meshes), Lambert-shaded from the direction `light`."""
@@ -80,12 +91,7 @@ def grasps_figure(hand, obj, poses, path, depth=None, background=None, titles=No
         draw_grasp(ax, hand, obj, P, q=q, title=titles[i] if titles else None)
     if depth is not None:
         draw_depth(fig.add_subplot(rows, cols, k), depth, "top-down depth image", background)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def draw_grasp_on_depth(ax, depth, camera, hand, grasp_world, background=None, title=None) -> None:
@@ -132,9 +138,4 @@ def sample_figure(data, i: int, image: int, grasp: int, path) -> Path:
     _frame(ax3, np.vstack([rotated.vertices, hm.vertices]))
     ax3.view_init(elev=60, azim=-90)
     ax3.set_title(f"{data.objects[i]['name']}: hand and object (world frame)", fontsize=9)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
