@@ -16,6 +16,7 @@ pub mod collision;
 pub mod sampling;
 pub mod distance;
 pub mod depth;
+pub mod sim;
 
 pub use error::{Error, Result};
 /// The rapier (and through it parry) that the core is built with.

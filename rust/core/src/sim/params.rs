@@ -1,0 +1,208 @@
+//! Parameters of the grasp simulation, with their documented defaults.
+
+use crate::error::{Error, Result};
+use crate::hand::HandModel;
+
+/// Every knob of the simulation protocol (paper III.A). Units: SI.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimParams {
+    // --- physics ---
+    /// Physics time step (s). Default 1/240 (HAND.md: 1/240 to 1/500 for a ~0.2 m hand).
+    pub dt: f32,
+    /// Velocity-solver iterations per step. Default 4 (rapier's default; fewer let the grip
+    /// creep under the shakes).
+    pub solver_iterations: usize,
+    /// Projected Gauss-Seidel iterations inside each solver iteration. Default 1.
+    pub pgs_iterations: usize,
+    /// Contact stiffness as a natural frequency (Hz) and damping ratio of rapier's soft contacts.
+    /// Defaults 30 Hz and 10 (rapier's).
+    pub contact_frequency: f32,
+    pub contact_damping_ratio: f32,
+    /// Coulomb friction coefficient between hand and object. Default: the hand file's (1.0, as
+    /// in Klamp't).
+    pub friction: f32,
+    /// Object density (kg/m^3) used for its mass and inertia when `object_mass` is None.
+    /// Default 500: a household object of solid plastic or wood, somewhat hollow.
+    pub object_density: f64,
+    /// Object mass (kg), overriding the density (the inertia is scaled to it).
+    pub object_mass: Option<f64>,
+    // --- hand ---
+    /// Grip force setting per finger (N): each joint motor's torque limit is this force times
+    /// the joint's lever to the fingertip pad (see `HandRig`). Default: the hand file's (30 N);
+    /// must lie in the hand's range (15 to 60 N).
+    pub grip_force: f64,
+    /// Angle lag (deg) beyond which a touching phalanx counts as blocked. Default: the hand
+    /// file's (0.04 deg, Klamp't's).
+    pub blocked_threshold_deg: f64,
+    /// Joint error (deg) at which a joint motor reaches its torque limit: the motors' stiffness is
+    /// torque limit / this. Default 2 deg.
+    pub saturation_error_deg: f64,
+    /// Consecutive control ticks with a saturated motor that stop a finger (force limit). Default 3.
+    pub saturation_ticks: u32,
+    /// Closing speed of the command (g per s). Default: the hand file's (255: closed in 1 s).
+    pub closing_speed: f64,
+    /// Scissor angle of fingers 1 and 2 (rad), fixed during the simulation. Default 0 (basic mode).
+    pub scissor: f64,
+    // --- protocol ---
+    /// Closing phase length (s): the command reaches its maximum after command_max /
+    /// closing_speed (1 s), then the fingers hold. Default 1.25 s.
+    pub closing_time: f32,
+    /// The closing phase ends early when every finger has stopped and the object has been at
+    /// rest this long (s). Default 0.1 s.
+    pub settle_time: f32,
+    /// Object speed (m/s) relative to the hand below which it is at rest ("not moving"). Default 0.01.
+    pub rest_speed: f32,
+    /// Object angular speed (rad/s) below which it is at rest. Default 0.2.
+    pub rest_angular_speed: f32,
+    /// Number of shakes. Default 10 (the paper).
+    pub shakes: u32,
+    /// Shake amplitude (m): each shake moves the hand by a displacement whose x, y, z (hand
+    /// frame) are uniform in [-a, a], and back. Default 0.05 m.
+    pub shake_amplitude: f32,
+    /// Duration (s) of one shake, out and back along a smooth (1 - cos) profile: the peak
+    /// acceleration of an axis is a * 2 pi^2 / T^2 (11 m/s^2 at the defaults). Default 0.3 s.
+    pub shake_duration: f32,
+    /// Loose criterion: the object's centre of mass, in the hand frame, moves farther than this
+    /// (m) from where it was at the end of closing. Default 0.03 m.
+    pub slip_distance: f32,
+    /// Loose criterion: the centre of mass leaves the hand region (the convex hull of the palm
+    /// and finger boxes at the end of closing, grown by this margin, m) having been inside it.
+    /// Default 0.005 m.
+    pub region_margin: f32,
+    /// A phalanx is "in contact" when a contact point with the object is within this distance
+    /// (m). Default: the hand file's collision padding (1 mm).
+    pub contact_distance: f32,
+    // --- sanity (invalid) ---
+    /// Any body faster than this (m/s) is a runaway: invalid. Default 20.
+    pub max_speed: f32,
+    /// Any body spinning faster than this (rad/s) is a runaway: invalid. Default 500.
+    pub max_angular_speed: f32,
+    /// A hand-object penetration deeper than this (m) is a blow-up: invalid. Default 0.01.
+    pub max_penetration: f32,
+    /// A joint whose anchors separate by more than this (m) broke: invalid. Default 0.01.
+    pub max_joint_drift: f32,
+    // --- recording ---
+    /// Record one replay frame every this many steps (replay only). Default 4.
+    pub record_every: u32,
+}
+
+impl SimParams {
+    /// The defaults for `hand` (grip force, friction, thresholds and speed from its file).
+    pub fn for_hand(hand: &HandModel) -> Self {
+        let p = &hand.params;
+        SimParams {
+            dt: 1.0 / 240.0,
+            solver_iterations: 4,
+            pgs_iterations: 1,
+            contact_frequency: 30.0,
+            contact_damping_ratio: 10.0,
+            friction: p.contact.friction as f32,
+            object_density: 500.0,
+            object_mass: None,
+            grip_force: p.grip_force_n.default,
+            blocked_threshold_deg: p.blocked_threshold_deg,
+            saturation_error_deg: 2.0,
+            saturation_ticks: 3,
+            closing_speed: p.closing_speed_g_per_s,
+            scissor: 0.0,
+            closing_time: 1.25,
+            settle_time: 0.1,
+            rest_speed: 0.01,
+            rest_angular_speed: 0.2,
+            shakes: 10,
+            shake_amplitude: 0.05,
+            shake_duration: 0.3,
+            slip_distance: 0.03,
+            region_margin: 0.005,
+            contact_distance: p.contact.padding_m as f32,
+            max_speed: 20.0,
+            max_angular_speed: 500.0,
+            max_penetration: 0.01,
+            max_joint_drift: 0.01,
+            record_every: 4,
+        }
+    }
+
+    /// Checks every parameter, naming the first bad one.
+    pub fn validate(&self, hand: &HandModel) -> Result<()> {
+        let bad = |name: &str, v: String, want: &str| Err(Error::Invalid(format!("simulation parameter {name} = {v}: must be {want}")));
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        let nonneg = |x: f64| x.is_finite() && x >= 0.0;
+        if !(pos(self.dt as f64) && self.dt <= 0.02) {
+            return bad("dt", self.dt.to_string(), "in (0, 0.02] s");
+        }
+        if !(1..=64).contains(&self.solver_iterations) {
+            return bad("solver_iterations", self.solver_iterations.to_string(), "in 1..=64");
+        }
+        if !(1..=64).contains(&self.pgs_iterations) {
+            return bad("pgs_iterations", self.pgs_iterations.to_string(), "in 1..=64");
+        }
+        if !(pos(self.contact_frequency as f64) && nonneg(self.contact_damping_ratio as f64)) {
+            return bad("contact_frequency", format!("{} (damping ratio {})", self.contact_frequency, self.contact_damping_ratio), "> 0 Hz, with a damping ratio >= 0");
+        }
+        if !nonneg(self.friction as f64) {
+            return bad("friction", self.friction.to_string(), ">= 0");
+        }
+        if !pos(self.object_density) {
+            return bad("object_density", self.object_density.to_string(), "> 0 kg/m^3");
+        }
+        if let Some(m) = self.object_mass {
+            if !pos(m) {
+                return bad("object_mass", m.to_string(), "> 0 kg");
+            }
+        }
+        let gf = &hand.params.grip_force_n;
+        if !(self.grip_force.is_finite() && gf.min <= self.grip_force && self.grip_force <= gf.max) {
+            return bad("grip_force", self.grip_force.to_string(), &format!("in [{}, {}] N (the hand's range)", gf.min, gf.max));
+        }
+        if !nonneg(self.blocked_threshold_deg) {
+            return bad("blocked_threshold_deg", self.blocked_threshold_deg.to_string(), ">= 0");
+        }
+        if !pos(self.saturation_error_deg) {
+            return bad("saturation_error_deg", self.saturation_error_deg.to_string(), "> 0");
+        }
+        if self.saturation_ticks == 0 {
+            return bad("saturation_ticks", "0".into(), ">= 1");
+        }
+        if !pos(self.closing_speed) {
+            return bad("closing_speed", self.closing_speed.to_string(), "> 0");
+        }
+        if !self.scissor.is_finite() {
+            return bad("scissor", self.scissor.to_string(), "finite");
+        }
+        if let Some(j) = hand.fingers.iter().filter_map(|f| f.scissor_joint).next() {
+            let j = &hand.urdf.joints[j];
+            if self.scissor < j.lower || self.scissor > j.upper {
+                return bad("scissor", self.scissor.to_string(), &format!("within the scissor limits [{}, {}] rad", j.lower, j.upper));
+            }
+        }
+        if !(pos(self.closing_time as f64) && self.closing_time <= 60.0) {
+            return bad("closing_time", self.closing_time.to_string(), "in (0, 60] s");
+        }
+        for (n, v) in [("settle_time", self.settle_time), ("rest_speed", self.rest_speed), ("rest_angular_speed", self.rest_angular_speed), ("shake_amplitude", self.shake_amplitude), ("region_margin", self.region_margin), ("contact_distance", self.contact_distance)] {
+            if !nonneg(v as f64) {
+                return bad(n, v.to_string(), ">= 0");
+            }
+        }
+        if self.shakes > 1000 {
+            return bad("shakes", self.shakes.to_string(), "at most 1000");
+        }
+        if !(pos(self.shake_duration as f64) && self.shake_duration <= 60.0) {
+            return bad("shake_duration", self.shake_duration.to_string(), "in (0, 60] s");
+        }
+        for (n, v) in [("slip_distance", self.slip_distance), ("max_speed", self.max_speed), ("max_angular_speed", self.max_angular_speed), ("max_penetration", self.max_penetration), ("max_joint_drift", self.max_joint_drift)] {
+            if !pos(v as f64) {
+                return bad(n, v.to_string(), "> 0");
+            }
+        }
+        if self.record_every == 0 {
+            return bad("record_every", "0".into(), ">= 1");
+        }
+        Ok(())
+    }
+
+    /// Number of physics steps in `t` seconds (at least 1).
+    pub fn steps(&self, t: f32) -> u32 {
+        ((t / self.dt).round() as u32).max(1)
+    }
+}

@@ -1,0 +1,360 @@
+//! The labelling protocol of one grasp (paper III.A), and the batch over grasps.
+//!
+//! 1. Set-up: the hand rig (cloned) at the origin, the object at the inverse of the grasp pose.
+//!    A grasp whose open hand already intersects the object is invalid (it is not qualified).
+//! 2. Closing: every finger's command advances at the closing speed under the underactuated
+//!    controller, for `closing_time`, or less once every finger has stopped and the object has
+//!    been at rest for `settle_time`. Then: an object still moving (faster than `rest_speed` or
+//!    `rest_angular_speed`), or touching no phalanx, was knocked away or not caught: *failed*.
+//!    A failed outcome is decided before the end as soon as it is certain: the object, touching
+//!    nothing, is on a straight path (no gravity) that never comes within reach of the hand.
+//! 3. Shaking: `shakes` times, the palm moves by a random displacement (x, y, z uniform in
+//!    [-a, a], hand frame, drawn from the grasp's own generator) and back, along a smooth
+//!    profile of `shake_duration`. If the object's centre of mass (in the hand frame) moves
+//!    farther than `slip_distance` from where it was after closing, or leaves the hand region
+//!    (the convex hull of the hand's boxes after closing, grown by `region_margin`) having been
+//!    inside it: *loose*, with the number of shakes completed before. Otherwise *robust*.
+//!
+//! Every step checks for blow-ups: rapier's quarantine of non-finite state, runaway speeds,
+//! deep penetrations, broken joints. Any of them makes the grasp *invalid*, with its reason.
+
+use super::decomposition::SimObject;
+use super::fingers::FingerStop;
+use super::params::SimParams;
+use super::world::{GraspWorld, HandRig};
+use crate::collision::hand_intersects;
+use crate::hand::{HandModel, NUM_FINGERS};
+use crate::rng::Rng;
+use rapier3d::math::{Pose, Vector};
+use rapier3d::parry::query::PointQuery;
+use rapier3d::parry::shape::ConvexPolyhedron;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Generator stream of the shakes.
+pub const SHAKE_STREAM: u64 = 0x5348_414B;
+
+/// The label of a grasp. The integer values are those of the Python API and the datasets
+/// (0 failed and 1 robust match the paper's classifier labels).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Label {
+    Failed = 0,
+    Robust = 1,
+    Loose = 2,
+    Invalid = 3,
+}
+
+impl Label {
+    pub const NAMES: [&'static str; 4] = ["failed", "robust", "loose", "invalid"];
+
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
+/// Wall-clock time spent in each phase (s); not deterministic, for benchmarks only.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    pub setup: f64,
+    pub closing: f64,
+    pub shaking: f64,
+}
+
+/// The outcome of one simulated grasp.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GraspOutcome {
+    pub label: Label,
+    /// Shakes completed with the object held (all of them when robust, 0 when failed).
+    pub shakes_survived: u32,
+    /// Why the grasp is invalid (None otherwise).
+    pub invalid_reason: Option<String>,
+    /// Object pose in the hand frame at the start.
+    pub object_start: Pose,
+    /// Object pose in the hand frame at the end of closing (or when the simulation stopped, if earlier).
+    pub object_after_closing: Pose,
+    /// Object pose in the hand frame when the simulation ended.
+    pub object_final: Pose,
+    /// Object speed (m/s) and angular speed (rad/s) relative to the hand at the end of closing.
+    pub speed_after_closing: [f32; 2],
+    /// Per URDF link: whether it touches the object at the end of closing.
+    pub touching: Vec<bool>,
+    /// Actual finger joint angles (rad) at the end of closing, [finger][proximal, medial, distal].
+    pub finger_angles: [[f32; 3]; NUM_FINGERS],
+    /// Commanded angles (rad) at the end of closing.
+    pub finger_targets: [[f32; 3]; NUM_FINGERS],
+    /// Final command g of each finger.
+    pub finger_command: [f32; NUM_FINGERS],
+    /// Command at which each phalanx was blocked (NaN: never).
+    pub blocked_at: [[f32; 3]; NUM_FINGERS],
+    /// Why each finger stopped, at the end of closing.
+    pub finger_stop: [FingerStop; NUM_FINGERS],
+    /// Simulated time (s) in total and at the end of closing.
+    pub sim_time: f32,
+    pub closing_time: f32,
+    /// Physics steps taken.
+    pub steps: u32,
+    pub times: PhaseTimes,
+}
+
+impl GraspOutcome {
+    /// Displacement of the object relative to the hand during closing (hand frame, m).
+    pub fn closing_displacement(&self) -> Vector {
+        self.object_after_closing.translation - self.object_start.translation
+    }
+
+    /// Rotation angle of the object relative to the hand during closing (rad).
+    pub fn closing_rotation(&self) -> f32 {
+        self.object_start.rotation.angle_between(self.object_after_closing.rotation)
+    }
+}
+
+/// A replay: the pose of every URDF link and of the object, at regular times, in the object's
+/// initial frame (the frame the grasp pose is expressed in).
+#[derive(Clone, Debug, Default)]
+pub struct Replay {
+    pub times: Vec<f32>,
+    /// Phase of each frame: 0 closing, 1 + i shake i.
+    pub phase: Vec<u32>,
+    /// [frame][link] poses.
+    pub links: Vec<Vec<Pose>>,
+    pub object: Vec<Pose>,
+}
+
+/// Everything a batch shares: the rig, the object's dynamics shapes, the parameters.
+pub struct Simulator<'a> {
+    pub hand: &'a HandModel,
+    pub rig: HandRig,
+    pub object: &'a SimObject,
+    pub params: SimParams,
+}
+
+enum Stop {
+    Invalid(String),
+    Failed,
+    Loose,
+}
+
+impl<'a> Simulator<'a> {
+    pub fn new(hand: &'a HandModel, object: &'a SimObject, params: SimParams) -> crate::Result<Self> {
+        params.validate(hand)?;
+        let rig = HandRig::new(hand, &params)?;
+        Ok(Simulator { hand, rig, object, params })
+    }
+
+    /// Simulates the grasp `grasp` (hand pose in the object frame), number `index` of its batch
+    /// (which, with `seed`, picks its shakes). With `replay`, records the time series.
+    pub fn run(&self, grasp: &Pose, seed: u64, index: u64, mut replay: Option<&mut Replay>) -> GraspOutcome {
+        let t0 = Instant::now();
+        let p = &self.params;
+        let mut rng = Rng::for_item(seed, SHAKE_STREAM, index);
+        let a = p.shake_amplitude as f64;
+        let shakes: Vec<Vector> =
+            (0..p.shakes).map(|_| Vector::new(rng.range(-a, a) as f32, rng.range(-a, a) as f32, rng.range(-a, a) as f32)).collect();
+        let object_start = grasp.inverse();
+        let nl = self.rig.num_links;
+        let mut out = GraspOutcome {
+            label: Label::Failed,
+            shakes_survived: 0,
+            invalid_reason: None,
+            object_start,
+            object_after_closing: object_start,
+            object_final: object_start,
+            speed_after_closing: [0.0; 2],
+            touching: vec![false; nl],
+            finger_angles: [[0.0; 3]; NUM_FINGERS],
+            finger_targets: [[0.0; 3]; NUM_FINGERS],
+            finger_command: [0.0; NUM_FINGERS],
+            blocked_at: [[f32::NAN; 3]; NUM_FINGERS],
+            finger_stop: [FingerStop::Running; NUM_FINGERS],
+            sim_time: 0.0,
+            closing_time: 0.0,
+            steps: 0,
+            times: PhaseTimes::default(),
+        };
+        if hand_intersects(&self.object.shape, grasp, &self.hand.boxes(&self.hand.joint_angles([0.0; NUM_FINGERS], p.scissor))) {
+            out.label = Label::Invalid;
+            out.invalid_reason = Some("the open hand intersects the object at the start (not a qualified grasp)".into());
+            out.times.setup = t0.elapsed().as_secs_f64();
+            return out;
+        }
+        let mut w = GraspWorld::new(&self.rig, self.object, object_start, p);
+        out.times.setup = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let mut steps = 0u32;
+        let record = |w: &GraspWorld, r: &mut Option<&mut Replay>, t: f32, phase: u32| {
+            if let Some(r) = r.as_deref_mut() {
+                r.times.push(t);
+                r.phase.push(phase);
+                r.links.push(w.link_poses().into_iter().map(|x| *grasp * x).collect());
+                r.object.push(*grasp * w.pose(w.object));
+            }
+        };
+        record(&w, &mut replay, 0.0, 0);
+
+        // --- closing ---
+        let close_steps = p.steps(p.closing_time);
+        let settle_steps = p.steps(p.settle_time.max(p.dt));
+        let reach = self.rig.radius + self.object.shape.radius;
+        let mut rest_steps = 0u32;
+        let mut stop: Option<Stop> = None;
+        let mut dists = w.contact_distances();
+        while steps < close_steps {
+            let contacts = w.phalanx_contacts(&dists, p.contact_distance);
+            w.control(p, &contacts);
+            w.step();
+            steps += 1;
+            dists = w.contact_distances();
+            if let Some(r) = self.check(&w, &dists, steps) {
+                stop = Some(Stop::Invalid(r));
+                break;
+            }
+            if replay.is_some() && steps % p.record_every == 0 {
+                record(&w, &mut replay, steps as f32 * p.dt, 0);
+            }
+            let ob = &w.bodies[w.object];
+            let (v, om) = (ob.linvel(), ob.angvel());
+            let touching = dists.iter().any(|d| d.is_some_and(|d| d <= p.contact_distance));
+            if !touching {
+                // certain failure: a free straight path that never comes within reach
+                let x = ob.center_of_mass();
+                let along = x.dot(v);
+                let closest = if along >= 0.0 { x.length() } else { (x - v * (along / v.length_squared().max(1e-30))).length() };
+                if along >= 0.0 && closest > reach && v.length() > p.rest_speed {
+                    stop = Some(Stop::Failed);
+                    break;
+                }
+            }
+            let at_rest = v.length() < p.rest_speed && om.length() < p.rest_angular_speed;
+            rest_steps = if at_rest { rest_steps + 1 } else { 0 };
+            if rest_steps >= settle_steps && w.controllers.iter().all(|c| !c.running()) {
+                break;
+            }
+        }
+        out.closing_time = steps as f32 * p.dt;
+        // end-of-closing statistics
+        let palm = w.pose(self.rig.palm);
+        out.object_after_closing = palm.inverse() * w.pose(w.object);
+        out.speed_after_closing = [w.bodies[w.object].linvel().length(), w.bodies[w.object].angvel().length()];
+        let angles = w.finger_angles();
+        out.finger_angles = angles;
+        out.finger_targets = w.targets;
+        for f in 0..NUM_FINGERS {
+            let c = &w.controllers[f];
+            out.finger_command[f] = c.g as f32;
+            out.blocked_at[f] = c.blocked_at.map(|b| b.map_or(f32::NAN, |g| g as f32));
+            out.finger_stop[f] = c.stop;
+        }
+        for (i, b) in self.rig.boxes.iter().enumerate() {
+            if dists[i].is_some_and(|d| d <= p.contact_distance) {
+                out.touching[b.link] = true;
+            }
+        }
+        if stop.is_none() {
+            let ob = &w.bodies[w.object];
+            let moving = ob.linvel().length() >= p.rest_speed || ob.angvel().length() >= p.rest_angular_speed;
+            let held = self.hand.fingers.iter().any(|f| f.links.iter().any(|&l| out.touching[l]));
+            if moving || !held {
+                stop = Some(Stop::Failed);
+            }
+        }
+        out.times.closing = t1.elapsed().as_secs_f64();
+
+        // --- shaking ---
+        let t2 = Instant::now();
+        let mut survived = 0u32;
+        if stop.is_none() {
+            let com0 = palm.inverse() * w.bodies[w.object].center_of_mass();
+            let region = ConvexPolyhedron::from_convex_hull(&w.hand_box_corners());
+            let inside0 = region.as_ref().is_some_and(|r| r.distance_to_local_point(com0, true) <= p.region_margin);
+            let shake_steps = p.steps(p.shake_duration);
+            'shakes: for (i, d) in shakes.iter().enumerate() {
+                for s in 1..=shake_steps {
+                    let u = s as f32 / shake_steps as f32;
+                    let prof = 0.5 * (1.0 - (std::f32::consts::TAU * u).cos());
+                    w.move_palm(Pose::from_translation(*d * prof));
+                    let contacts = w.phalanx_contacts(&dists, p.contact_distance);
+                    w.control(p, &contacts);
+                    w.step();
+                    steps += 1;
+                    dists = w.contact_distances();
+                    if let Some(r) = self.check(&w, &dists, steps) {
+                        stop = Some(Stop::Invalid(r));
+                        break 'shakes;
+                    }
+                    if replay.is_some() && steps % p.record_every == 0 {
+                        record(&w, &mut replay, steps as f32 * p.dt, 1 + i as u32);
+                    }
+                    let com = w.pose(self.rig.palm).inverse() * w.bodies[w.object].center_of_mass();
+                    let slipped = (com - com0).length() > p.slip_distance;
+                    let left = inside0 && region.as_ref().is_some_and(|r| r.distance_to_local_point(com, true) > p.region_margin);
+                    if slipped || left {
+                        stop = Some(Stop::Loose);
+                        break 'shakes;
+                    }
+                }
+                survived += 1;
+            }
+        }
+        out.times.shaking = t2.elapsed().as_secs_f64();
+        out.shakes_survived = survived;
+        out.label = match stop {
+            None => Label::Robust,
+            Some(Stop::Loose) => Label::Loose,
+            Some(Stop::Failed) => Label::Failed,
+            Some(Stop::Invalid(r)) => {
+                out.invalid_reason = Some(r);
+                Label::Invalid
+            }
+        };
+        if out.label != Label::Loose && out.label != Label::Robust {
+            out.shakes_survived = 0;
+        }
+        out.object_final = w.pose(self.rig.palm).inverse() * w.pose(w.object);
+        out.steps = steps;
+        out.sim_time = steps as f32 * p.dt;
+        if let Some(r) = replay.as_deref_mut() {
+            if r.times.last() != Some(&out.sim_time) {
+                record(&w, &mut Some(r), out.sim_time, if out.closing_time >= out.sim_time { 0 } else { p.shakes.min(survived + 1) });
+            }
+        }
+        out
+    }
+
+    /// The blow-up checks after a step; Some(reason) when the state is not to be trusted.
+    fn check(&self, w: &GraspWorld, dists: &[Option<f32>], steps: u32) -> Option<String> {
+        let p = &self.params;
+        let t = steps as f32 * p.dt;
+        if w.quarantined() {
+            return Some(format!("non-finite state (NaN or infinity) at t = {t:.3} s"));
+        }
+        let (v, om) = w.max_speeds();
+        if !(v <= p.max_speed) {
+            return Some(format!("runaway speed {v:.1} m/s (limit {}) at t = {t:.3} s", p.max_speed));
+        }
+        if !(om <= p.max_angular_speed) {
+            return Some(format!("runaway spin {om:.1} rad/s (limit {}) at t = {t:.3} s", p.max_angular_speed));
+        }
+        if let Some(d) = dists.iter().flatten().copied().reduce(f32::min) {
+            if d < -p.max_penetration {
+                return Some(format!("hand-object penetration {:.1} mm (limit {:.1}) at t = {t:.3} s", -d * 1e3, p.max_penetration * 1e3));
+            }
+        }
+        if steps % 8 == 0 {
+            for f in &self.rig.fingers {
+                for j in &f.joints {
+                    let d = w.joint_drift(j);
+                    if !(d <= p.max_joint_drift) {
+                        return Some(format!("finger joint drifted {:.1} mm apart (limit {:.1}) at t = {t:.3} s", d * 1e3, p.max_joint_drift * 1e3));
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// Simulates every grasp on the current rayon pool; results in input order, identical for
+    /// any thread count (each grasp has its own world and generator).
+    pub fn run_batch(&self, grasps: &[Pose], seed: u64) -> Vec<GraspOutcome> {
+        grasps.par_iter().enumerate().with_min_len(1).map(|(i, g)| self.run(g, seed, i as u64, None)).collect()
+    }
+}

@@ -1,0 +1,491 @@
+//! The rapier world of one grasp: the hand rig (built once per batch and cloned) and the object.
+//!
+//! Hand dynamics. The palm is a kinematic body that follows the commanded trajectory (still while
+//! closing, the shakes after). Each phalanx is a dynamic body with the URDF mass and inertia,
+//! held to its parent by an impulse revolute joint with the URDF limits and a position motor.
+//! Why kinematic and not "fixed palm + fictitious forces on the object": the shake then moves
+//! the real hand, so the fingers feel the same accelerations as the object (a fixed palm would
+//! need fictitious forces on every phalanx too), and rapier's impulse joints follow a kinematic
+//! body well (HAND.md; multibody roots ignore kinematic targets). Links that the URDF attaches
+//! rigidly to the palm at the simulated scissor angle (the fingers' link_0) are merged into the
+//! palm body. Hand colliders do not collide with each other (the thumb interleaves fingers 1
+//! and 2 when closing empty), only with the object.
+//!
+//! Motors. Joint k of a finger has a torque limit `tau_k = grip_force * lever_k`, lever_k the
+//! distance from joint k to the fingertip pad centre of the open hand (the RobotiQ grip force is
+//! quoted at the fingertip), a stiffness `tau_k / saturation_error` (the motor reaches its limit
+//! when held back by `saturation_error`) and a critical damping for the inertia the joint moves.
+//! While a finger closes, its targets are the controller's angles (with their rates as velocity
+//! feed-forward). Once a finger has stopped, the joints of its blocked phalanges keep the grip, as
+//! the RobotiQ drive keeps its force setting: their target becomes the angle at the stop plus
+//! the saturation error, so they press at their torque limit there and act as a stiff spring
+//! about it (a pure torque would let the object creep away); its other joints hold their angles.
+
+use super::decomposition::SimObject;
+use super::fingers::{Coupling, FingerController, FingerStop};
+use super::params::SimParams;
+use crate::error::{Error, Result};
+use crate::hand::{HandModel, NUM_FINGERS};
+use crate::urdf::JointKind;
+use rapier3d::dynamics::{
+    CCDSolver, FrictionModel, SpringCoefficients, GenericJointBuilder, ImpulseJointHandle, ImpulseJointSet, IntegrationParameters, IslandManager,
+    JointAxesMask, JointAxis, MotorModel, MultibodyJointSet, RigidBodyBuilder, RigidBodyHandle, RigidBodySet, SoftBodySet,
+};
+use rapier3d::geometry::{BroadPhaseBvh, ColliderBuilder, ColliderHandle, ColliderSet, Group, InteractionGroups, InteractionTestMode, NarrowPhase};
+use rapier3d::math::{Pose, Rotation, Vector};
+use rapier3d::parry::mass_properties::MassProperties;
+use rapier3d::parry::shape::Cuboid;
+use rapier3d::pipeline::PhysicsPipeline;
+
+const HAND_GROUP: Group = Group::GROUP_1;
+const OBJECT_GROUP: Group = Group::GROUP_2;
+
+/// One finger joint of the rig.
+#[derive(Clone, Debug)]
+pub struct RigJoint {
+    pub handle: ImpulseJointHandle,
+    pub body1: RigidBodyHandle,
+    pub body2: RigidBodyHandle,
+    /// Joint frames in the two bodies (their x axis is the hinge axis).
+    pub frame1: Pose,
+    pub frame2: Pose,
+    pub lower: f32,
+    pub upper: f32,
+    /// Torque limit (N m), stiffness (N m / rad), damping (N m s / rad).
+    pub torque: f32,
+    pub stiffness: f32,
+    pub damping: f32,
+}
+
+/// A finger of the rig.
+#[derive(Clone, Debug)]
+pub struct RigFinger {
+    pub joints: [RigJoint; 3],
+    /// Colliders of the proximal, medial and distal phalanges.
+    pub colliders: [ColliderHandle; 3],
+    pub coupling: Coupling,
+}
+
+/// A collision box of the hand, on its body.
+#[derive(Clone, Copy, Debug)]
+pub struct RigBox {
+    pub body: RigidBodyHandle,
+    pub collider: ColliderHandle,
+    /// URDF link index.
+    pub link: usize,
+    /// Box pose in the body frame.
+    pub pose: Pose,
+    pub half_extents: Vector,
+}
+
+/// The hand part of every grasp world, built once and cloned per grasp.
+#[derive(Clone)]
+pub struct HandRig {
+    pub bodies: RigidBodySet,
+    pub colliders: ColliderSet,
+    pub joints: ImpulseJointSet,
+    pub palm: RigidBodyHandle,
+    /// For each URDF link: its body and the link frame in that body's frame.
+    pub link_body: Vec<(RigidBodyHandle, Pose)>,
+    pub fingers: [RigFinger; NUM_FINGERS],
+    pub boxes: Vec<RigBox>,
+    pub integration: IntegrationParameters,
+    /// Radius of a sphere about the palm origin holding the hand, open or closed (m).
+    pub radius: f32,
+    pub num_links: usize,
+    pub friction: f32,
+}
+
+fn hinge_alignment(axis: Vector) -> Rotation {
+    Rotation::from_rotation_arc(Vector::X, axis.normalize())
+}
+
+impl HandRig {
+    /// Builds the rig for `hand` with the motor and contact settings of `p`.
+    pub fn new(hand: &HandModel, p: &SimParams) -> Result<Self> {
+        p.validate(hand)?;
+        let urdf = &hand.urdf;
+        let nl = urdf.links.len();
+        // open hand at the simulated scissor angle
+        let q0 = hand.joint_angles([0.0; NUM_FINGERS], p.scissor);
+        let poses = hand.link_poses(&q0);
+        let mut phalanx_of = vec![None; nl];
+        for (fi, f) in hand.fingers.iter().enumerate() {
+            for k in 0..3 {
+                phalanx_of[f.links[k]] = Some((fi, k));
+            }
+        }
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mut joints = ImpulseJointSet::new();
+        let groups = InteractionGroups::new(HAND_GROUP, OBJECT_GROUP, InteractionTestMode::And);
+        let palm = bodies.insert(RigidBodyBuilder::kinematic_position_based().pose(Pose::IDENTITY).can_sleep(false));
+        let mut link_body = vec![(palm, Pose::IDENTITY); nl];
+        for (li, link) in urdf.links.iter().enumerate() {
+            if phalanx_of[li].is_some() {
+                let ip = link.inertial_origin;
+                let mp = MassProperties::with_principal_inertia_frame(
+                    ip.translation,
+                    link.mass as f32,
+                    Vector::new(link.inertia_diag[0] as f32, link.inertia_diag[1] as f32, link.inertia_diag[2] as f32),
+                    ip.rotation,
+                );
+                if !(link.mass > 0.0) {
+                    return Err(Error::Hand(format!("phalanx {} needs a positive mass to be simulated", link.name)));
+                }
+                let b = bodies.insert(
+                    RigidBodyBuilder::dynamic().pose(poses[li]).additional_mass_properties(mp).can_sleep(false),
+                );
+                link_body[li] = (b, Pose::IDENTITY);
+            } else {
+                // rigidly attached to the palm (palm, link_0 of each finger): check the chain
+                let mut l = li;
+                while l != hand.palm {
+                    let ji = urdf.joints.iter().position(|j| j.child == urdf.links[l].name).expect("validated tree");
+                    if hand.fingers.iter().any(|f| f.joints.contains(&ji)) {
+                        return Err(Error::Hand(format!("link {} hangs below a finger joint but is not a phalanx", link.name)));
+                    }
+                    l = urdf.link_index(&urdf.joints[ji].parent)?;
+                }
+                link_body[li] = (palm, poses[hand.palm].inverse() * poses[li]);
+            }
+        }
+        let mut boxes = Vec::new();
+        for (li, link) in urdf.links.iter().enumerate() {
+            let (body, offset) = link_body[li];
+            for b in &link.boxes {
+                let pose = offset * b.origin;
+                let c = ColliderBuilder::cuboid(b.half_extents.x, b.half_extents.y, b.half_extents.z)
+                    .position(pose)
+                    .density(0.0)
+                    .friction(p.friction)
+                    .restitution(0.0)
+                    .collision_groups(groups)
+                    .solver_groups(groups);
+                let h = colliders.insert_with_parent(c, body, &mut bodies);
+                boxes.push(RigBox { body, collider: h, link: li, pose, half_extents: b.half_extents });
+            }
+        }
+        // fingers
+        let mut fingers = Vec::new();
+        for (fi, f) in hand.fingers.iter().enumerate() {
+            let dl = f.links[2];
+            let pad = urdf.links[dl].boxes.first().ok_or_else(|| Error::Hand(format!("distal link {} has no collision box", urdf.links[dl].name)))?;
+            let pad_centre = poses[dl] * (pad.origin * Vector::new(0.0, pad.half_extents.y, 0.0));
+            let mut rj = Vec::new();
+            for k in 0..3 {
+                let j = &urdf.joints[f.joints[k]];
+                debug_assert_eq!(j.kind, JointKind::Revolute);
+                let parent = urdf.link_index(&j.parent)?;
+                let child = f.links[k];
+                let (b1, _) = link_body[parent];
+                let (b2, _) = link_body[child];
+                let align = hinge_alignment(j.axis);
+                // the child frame at joint angle 0, in body1's frame (the palm body is at the hand origin)
+                let body1_pose = if b1 == palm { Pose::IDENTITY } else { poses[parent] };
+                let joint_zero = poses[parent] * j.origin;
+                let frame1 = body1_pose.inverse() * joint_zero * Pose::from_rotation(align);
+                let frame2 = Pose::from_rotation(align);
+                // lever and moved inertia, at the open pose
+                let jpos = poses[child].translation;
+                let axis_w = poses[child].rotation * j.axis;
+                let lever = (pad_centre - jpos).length().max(0.01);
+                let mut inertia = 0.0f32;
+                for &l in &f.links[k..] {
+                    let link = &urdf.links[l];
+                    let com = poses[l] * link.inertial_origin.translation;
+                    let r = com - jpos;
+                    let d2 = r.length_squared() - r.dot(axis_w).powi(2);
+                    let rot = poses[l].rotation * link.inertial_origin.rotation;
+                    let ia: f32 = (0..3)
+                        .map(|i| link.inertia_diag[i] as f32 * (rot * [Vector::X, Vector::Y, Vector::Z][i]).dot(axis_w).powi(2))
+                        .sum();
+                    inertia += link.mass as f32 * d2.max(0.0) + ia;
+                }
+                let torque = (p.grip_force as f32) * lever;
+                let stiffness = torque / (p.saturation_error_deg as f32).to_radians();
+                let damping = 2.0 * (stiffness * inertia).sqrt();
+                let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                    .local_frame1(frame1)
+                    .local_frame2(frame2)
+                    .limits(JointAxis::AngX, [j.lower as f32, j.upper as f32])
+                    .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                    .set_motor(JointAxis::AngX, 0.0, 0.0, stiffness, damping)
+                    .motor_max_force(JointAxis::AngX, torque)
+                    .contacts_enabled(false)
+                    .build();
+                let handle = joints.insert(b1, b2, data, true);
+                rj.push(RigJoint { handle, body1: b1, body2: b2, frame1, frame2, lower: j.lower as f32, upper: j.upper as f32, torque, stiffness, damping });
+            }
+            let col = |k: usize| {
+                boxes.iter().find(|b| b.link == f.links[k]).map(|b| b.collider).ok_or_else(|| Error::Hand(format!("phalanx {} has no collision box", urdf.links[f.links[k]].name)))
+            };
+            let colliders = [col(0)?, col(1)?, col(2)?];
+            fingers.push(RigFinger { joints: rj.try_into().expect("3 joints"), colliders, coupling: Coupling::of(hand, fi) });
+        }
+        let mut ip = IntegrationParameters::default();
+        ip.dt = p.dt;
+        ip.num_solver_iterations = p.solver_iterations;
+        ip.num_internal_pgs_iterations = p.pgs_iterations;
+        ip.contact_softness = SpringCoefficients::new(p.contact_frequency, p.contact_damping_ratio);
+        ip.static_contact_softness = ip.contact_softness;
+        ip.length_unit = 0.1;
+        ip.warmstart_joints = true;
+        ip.contact_recycling = false;
+        ip.friction_model = FrictionModel::Coulomb;
+        Ok(HandRig {
+            bodies,
+            colliders,
+            joints,
+            palm,
+            link_body,
+            fingers: fingers.try_into().expect("3 fingers"),
+            boxes,
+            integration: ip,
+            radius: hand.radius(),
+            num_links: nl,
+            friction: p.friction,
+        })
+    }
+}
+
+/// Finger state read from a world.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FingerReading {
+    /// Actual joint angles (rad).
+    pub angles: [f32; 3],
+    /// Whether each phalanx touches the object (within the contact distance).
+    pub contact: [bool; 3],
+}
+
+/// One grasp's world.
+pub struct GraspWorld<'r> {
+    pub rig: &'r HandRig,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    pub narrow_phase: NarrowPhase,
+    pub bodies: RigidBodySet,
+    pub colliders: ColliderSet,
+    pub joints: ImpulseJointSet,
+    multibody: MultibodyJointSet,
+    soft: SoftBodySet,
+    ccd: CCDSolver,
+    pub object: RigidBodyHandle,
+    pub object_collider: ColliderHandle,
+    pub controllers: [FingerController; NUM_FINGERS],
+    /// Current motor targets (rad) of each finger joint.
+    pub targets: [[f32; 3]; NUM_FINGERS],
+    /// Whether each finger's blocked joints are in force-hold mode.
+    holding: [bool; NUM_FINGERS],
+}
+
+impl<'r> GraspWorld<'r> {
+    /// Clones the rig and adds the object at `object_pose` (in the initial hand frame).
+    pub fn new(rig: &'r HandRig, obj: &SimObject, object_pose: Pose, p: &SimParams) -> Self {
+        let mut bodies = rig.bodies.clone();
+        let mut colliders = rig.colliders.clone();
+        let joints = rig.joints.clone();
+        let mp = obj.mass_properties(p.object_density, p.object_mass);
+        let object = bodies.insert(RigidBodyBuilder::dynamic().pose(object_pose).additional_mass_properties(mp).can_sleep(false));
+        let groups = InteractionGroups::new(OBJECT_GROUP, HAND_GROUP, InteractionTestMode::And);
+        let c = ColliderBuilder::new(obj.collider.clone())
+            .density(0.0)
+            .friction(p.friction)
+            .restitution(0.0)
+            .collision_groups(groups)
+            .solver_groups(groups);
+        let object_collider = colliders.insert_with_parent(c, object, &mut bodies);
+        let controllers = [0, 1, 2].map(|f| FingerController::new(rig.fingers[f].coupling.clone()));
+        GraspWorld {
+            rig,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders,
+            joints,
+            multibody: MultibodyJointSet::new(),
+            soft: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            object,
+            object_collider,
+            controllers,
+            targets: [[0.0; 3]; NUM_FINGERS],
+            holding: [false; NUM_FINGERS],
+        }
+    }
+
+    /// Advances the physics by one step.
+    pub fn step(&mut self) {
+        self.pipeline.step(
+            Vector::ZERO,
+            &self.rig.integration,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.joints,
+            &mut self.multibody,
+            &mut self.soft,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+    }
+
+    /// Whether rapier quarantined anything (non-finite state) in the last step.
+    pub fn quarantined(&self) -> bool {
+        !self.pipeline.quarantine().is_empty()
+    }
+
+    /// Angle (rad) of a rig joint from its bodies' poses.
+    pub fn joint_angle(&self, j: &RigJoint) -> f32 {
+        let r1 = *self.bodies[j.body1].rotation() * j.frame1.rotation;
+        let r2 = *self.bodies[j.body2].rotation() * j.frame2.rotation;
+        let mut d = r1.inverse() * r2;
+        if d.w < 0.0 {
+            d = -d;
+        }
+        2.0 * d.x.atan2(d.w)
+    }
+
+    /// Distance (m) between the anchors of a rig joint (0 for a perfect joint).
+    pub fn joint_drift(&self, j: &RigJoint) -> f32 {
+        let a1 = *self.bodies[j.body1].position() * j.frame1.translation;
+        let a2 = *self.bodies[j.body2].position() * j.frame2.translation;
+        (a1 - a2).length()
+    }
+
+    /// Per collider of the hand: the smallest contact distance to the object (None: no contact
+    /// pair or no contact point). Indexed like `rig.boxes`.
+    pub fn contact_distances(&self) -> Vec<Option<f32>> {
+        let mut out = vec![None; self.rig.boxes.len()];
+        for pair in self.narrow_phase.contact_pairs_with(self.object_collider) {
+            let other = if pair.collider1 == self.object_collider { pair.collider2 } else { pair.collider1 };
+            let Some(i) = self.rig.boxes.iter().position(|b| b.collider == other) else { continue };
+            for m in pair.manifolds() {
+                for c in &m.points {
+                    out[i] = Some(out[i].map_or(c.dist, |d: f32| d.min(c.dist)));
+                }
+            }
+        }
+        out
+    }
+
+    /// Whether each phalanx of each finger touches the object, from the contact distances.
+    pub fn phalanx_contacts(&self, dists: &[Option<f32>], within: f32) -> [[bool; 3]; NUM_FINGERS] {
+        let mut out = [[false; 3]; NUM_FINGERS];
+        for (f, rf) in self.rig.fingers.iter().enumerate() {
+            for k in 0..3 {
+                let i = self.rig.boxes.iter().position(|b| b.collider == rf.colliders[k]).expect("rig collider");
+                out[f][k] = dists[i].is_some_and(|d| d <= within);
+            }
+        }
+        out
+    }
+
+    /// Reads each finger's actual angles.
+    pub fn finger_angles(&self) -> [[f32; 3]; NUM_FINGERS] {
+        let mut out = [[0.0; 3]; NUM_FINGERS];
+        for (f, rf) in self.rig.fingers.iter().enumerate() {
+            for k in 0..3 {
+                out[f][k] = self.joint_angle(&rf.joints[k]);
+            }
+        }
+        out
+    }
+
+    /// One control tick of every finger, then the motor targets for the next step.
+    pub fn control(&mut self, p: &SimParams, contacts: &[[bool; 3]; NUM_FINGERS]) {
+        let angles = self.finger_angles();
+        let dt = p.dt as f64;
+        let sat = (p.saturation_error_deg as f32).to_radians();
+        for f in 0..NUM_FINGERS {
+            let rf = &self.rig.fingers[f];
+            let ctl = &mut self.controllers[f];
+            let actual = angles[f].map(|a| (a as f64).to_degrees());
+            let mut saturated = [false; 3];
+            for k in 0..3 {
+                saturated[k] = self.targets[f][k] - angles[f][k] >= sat;
+            }
+            let (cmd, rate) = ctl.tick(dt, p.closing_speed, p.blocked_threshold_deg, p.saturation_ticks, actual, contacts[f], saturated);
+            let blocked = ctl.blocked_at.map(|b| b.is_some());
+            let hold = ctl.stop != FingerStop::Running;
+            if hold && self.holding[f] {
+                continue; // a stopped finger's motors do not change
+            }
+            for k in 0..3 {
+                let j = &rf.joints[k];
+                let target = (cmd[k] as f32).to_radians().clamp(j.lower, j.upper);
+                self.targets[f][k] = target;
+                let Some(joint) = self.joints.get_mut(j.handle, false) else { continue };
+                if hold && blocked[k] {
+                    // keep the grip: a spring preloaded to the torque limit at the current angle
+                    let preload = (angles[f][k] + sat).clamp(j.lower, j.upper);
+                    self.targets[f][k] = preload;
+                    joint.data.set_motor(JointAxis::AngX, preload, 0.0, j.stiffness, j.damping);
+                } else if hold {
+                    joint.data.set_motor(JointAxis::AngX, target, 0.0, j.stiffness, j.damping);
+                } else {
+                    // the velocity feed-forward carries the joint from where it should be now
+                    // (the previous command) to the new command during the step.
+                    let vel = (rate[k] as f32).to_radians();
+                    let now = (target - vel * p.dt).clamp(j.lower, j.upper);
+                    joint.data.set_motor(JointAxis::AngX, now, vel, j.stiffness, j.damping);
+                }
+            }
+            self.holding[f] = hold;
+        }
+    }
+
+    /// Pose of a body.
+    pub fn pose(&self, b: RigidBodyHandle) -> Pose {
+        *self.bodies[b].position()
+    }
+
+    /// Sets the palm's next pose (kinematic).
+    pub fn move_palm(&mut self, pose: Pose) {
+        self.bodies[self.rig.palm].set_next_kinematic_position(pose);
+    }
+
+    /// Pose of every URDF link (world frame).
+    pub fn link_poses(&self) -> Vec<Pose> {
+        self.rig.link_body.iter().map(|(b, off)| self.pose(*b) * *off).collect()
+    }
+
+    /// Corners of every hand box, in the palm frame.
+    pub fn hand_box_corners(&self) -> Vec<Vector> {
+        let palm_inv = self.pose(self.rig.palm).inverse();
+        let mut pts = Vec::with_capacity(self.rig.boxes.len() * 8);
+        for b in &self.rig.boxes {
+            let pose = palm_inv * self.pose(b.body) * b.pose;
+            let h = b.half_extents;
+            for i in 0..8 {
+                let c = Vector::new(if i & 1 == 0 { -h.x } else { h.x }, if i & 2 == 0 { -h.y } else { h.y }, if i & 4 == 0 { -h.z } else { h.z });
+                pts.push(pose * c);
+            }
+        }
+        pts
+    }
+
+    /// The largest linear and angular speed over the dynamic bodies.
+    pub fn max_speeds(&self) -> (f32, f32) {
+        let mut v = 0.0f32;
+        let mut w = 0.0f32;
+        for (_, b) in self.bodies.iter() {
+            if b.is_dynamic() {
+                v = v.max(b.linvel().length());
+                w = w.max(b.angvel().length());
+            }
+        }
+        (v, w)
+    }
+
+    /// The hand's boxes (for tests and replays).
+    pub fn cuboid(b: &RigBox) -> Cuboid {
+        Cuboid::new(b.half_extents)
+    }
+}
