@@ -4,7 +4,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV="${GRASP6D_VENV:-$HOME/.venvs/grasp6d}"
 bash scripts/setup-venv.sh
-cargo test --workspace --locked
+# --release: reuse the optimised build that the install step just made (same profile and features)
+cargo test --workspace --locked --release
 set +e
 "$VENV/bin/python" -m pytest -q -p no:cacheprovider tests "$@"
 rc=$?
