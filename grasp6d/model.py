@@ -115,6 +115,7 @@ class ModelConfig:
         if self.depth_scale is None:
             self.depth_scale = cam.far - cam.distance
         self.conv_channels, self.conv_kernels, self.fc_hidden = list(self.conv_channels), list(self.conv_kernels), list(self.fc_hidden)
+        self.validate()
 
     @classmethod
     def from_camera(cls, camera, encoding: str = "rpy", **changes) -> "ModelConfig":

@@ -418,6 +418,7 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
         except ValueError:  # not the main thread: no handlers
             old_handlers = {}
     last_ckpt = time.monotonic()
+    start_epoch = epoch
     model.train()
     try:
         while epoch < cfg.epochs:
@@ -484,16 +485,16 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
             last_ckpt = time.monotonic()
     except Interrupted as e:
         log(f"stopped ({e}) at epoch {epoch + 1}, step {pos}; checkpoint in {ckpt_path}: rerun the same command to resume")
-        return {"run": str(run), "finished": False, "epoch": epoch, "step": step, "history": history}
+        return {"run": str(run), "finished": False, "epoch": epoch, "step": step, "history": history, "new_epochs": epoch - start_epoch}
     finally:
         if bar is not None:
             bar.close()
         tb.close()
         for s, h in old_handlers.items():
             signal.signal(s, h)
-    if not history:
-        log(f"{run} already trained for {cfg.epochs} epochs")
-    return {"run": str(run), "finished": True, "epoch": epoch, "step": step, "history": history,
+    if epoch == start_epoch:
+        log(f"{run} is already trained for {epoch} epochs (--epochs {cfg.epochs}): nothing to do")
+    return {"run": str(run), "finished": True, "epoch": epoch, "step": step, "history": history, "new_epochs": epoch - start_epoch,
             "model": str(run / "model.safetensors")}
 
 

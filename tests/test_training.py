@@ -1,0 +1,171 @@
+"""Training: the epoch sampler, a short run that lowers the loss and beats chance on held-out samples,
+exact resume after a real SIGKILL, and clear errors. Uses a small synthetic dataset in the
+generate() layout (48x48 images, narrower layers) so that everything runs in seconds on 2 cores."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from grasp6d.dataset import GraspData, GraspDataset, Splits, make_splits
+from grasp6d.images import Camera
+from grasp6d.model import load_model
+from grasp6d.training import CHECKPOINT, EpochSampler, TrainConfig, learning_rate, load_checkpoint, train, write_synthetic_dataset
+
+SMALL_NET = dict(conv_channels=[16, 16, 16, 16], fc_hidden=[256, 64])
+ARGS = ["--conv-channels", "16,16,16,16", "--fc-hidden", "256,64", "--batch", "32", "--lr", "3e-3", "--eval-samples", "64",
+        "--threads", "1", "--no-progress", "--checkpoint-minutes", "0"]
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory):
+    return write_synthetic_dataset(tmp_path_factory.mktemp("syn"), objects=10, grasps_per_object=150, images_per_object=12,
+                                   camera=Camera(width=48, height=48), seed=0)
+
+
+def test_synthetic_dataset_reads_like_a_generated_one(data_dir):
+    data = GraspData(data_dir)
+    assert len(data) == 10 and data.camera.width == 48
+    s = make_splits(data)
+    assert len(s.seen) == 9 and len(s.unseen) == 1
+    ds = GraspDataset(data, s, "train")
+    depth, pose, label = ds[0]
+    assert depth.shape == (1, 48, 48) and pose.shape == (6,) and label.dtype == torch.int64
+
+
+def test_epoch_sampler_is_a_pass_over_the_grasps_and_restarts_anywhere(data_dir):
+    data = GraspData(data_dir)
+    ds = GraspDataset(data, make_splits(data), "train")
+    s = EpochSampler(ds, seed=3, epoch=0)
+    order = s.order()
+    assert len(order) == sum(len(g) for g in ds.grasps)
+    pairs = [ds.locate(int(k)) for k in order]
+    assert len({(o, g) for o, _, g in pairs}) == len(order)  # every grasp exactly once
+    assert np.array_equal(order, EpochSampler(ds, seed=3, epoch=0).order())
+    assert not np.array_equal(order, EpochSampler(ds, seed=3, epoch=1).order())
+    assert list(EpochSampler(ds, seed=3, epoch=0, start=40)) == order[40:].tolist()
+    longer = EpochSampler(ds, seed=3, epoch=0, length=int(2.5 * len(order))).order()
+    assert len(longer) == int(2.5 * len(order)) and np.array_equal(longer[: len(order)], order)
+
+
+def test_learning_rate_schedule():
+    cfg = TrainConfig(data="", out="", lr=1e-3)
+    lrs = [learning_rate(cfg, s, 1000) for s in range(1000)]
+    assert lrs[0] < lrs[19] == pytest.approx(1e-3) and lrs[-1] == pytest.approx(2e-5)
+    assert all(a >= b for a, b in zip(lrs[20:], lrs[21:]))
+
+
+def test_training_lowers_the_loss_and_beats_chance(data_dir, tmp_path):
+    cfg = TrainConfig(data=str(data_dir), out=str(tmp_path / "run"), epochs=12, batch=32, lr=3e-3, eval_samples=400,
+                      threads=1, workers=0, checkpoint_minutes=0, **SMALL_NET)
+    res = train(cfg, progress=False, log=lambda m: None)
+    h = res["history"]
+    assert res["finished"] and len(h) == 12 and h[-1]["step"] == 12 * 17  # ~200 steps of 32
+    assert h[-1]["train_loss"] < h[0]["train_loss"] - 0.1, [r["train_loss"] for r in h]
+    # held out: images, grasps and an object the training never saw
+    held = [h[-1][k] for k in ("image_test_grasp_test_accuracy", "image_train_grasp_test_accuracy", "unseen_accuracy")]
+    assert np.mean(held) > 0.65, held
+    run = Path(cfg.out)
+    for name in ("model.safetensors", "model.json", "splits.json", "train_config.json", "metrics.csv", "metrics.jsonl", CHECKPOINT):
+        assert (run / name).is_file(), name
+    assert len((run / "metrics.jsonl").read_text().splitlines()) == 12
+    assert (run / "metrics.csv").read_text().splitlines()[0].startswith("epoch,step,lr,train_loss")
+    splits = Splits.from_json((run / "splits.json").read_text())
+    assert splits.unseen == make_splits(GraspData(data_dir)).unseen
+    m = load_model(run)
+    assert m.config.provenance["data_hash"] == GraspData(data_dir).manifest["config_hash"]
+    assert m.info["epoch"] == 12
+    state = load_checkpoint(run / CHECKPOINT)  # weights-only loading
+    assert state["epoch"] == 12 and state["pos"] == 0
+    again = train(cfg, progress=False, log=lambda m: None)  # finished: nothing to do
+    assert again["finished"] and again["new_epochs"] == 0 and again["history"] == h
+
+
+def weights(run: Path) -> dict:
+    from safetensors.torch import load_file
+
+    return load_file(str(run / "model.safetensors"))
+
+
+def cli(data_dir, run, *extra):
+    return [sys.executable, "-m", "grasp6d.training", "--data", str(data_dir), "--out", str(run), *ARGS, *extra]
+
+
+def test_killed_and_resumed_run_ends_with_the_same_weights(data_dir, tmp_path):
+    common = ["--epochs", "3", "--checkpoint-every", "4", "--dropout", "0.1", "--seed", "5"]
+    ref, run = tmp_path / "ref", tmp_path / "run"
+    subprocess.run(cli(data_dir, ref, *common, "--workers", "0"), check=True, capture_output=True, timeout=300)
+    # the same run, killed with SIGKILL after a checkpoint within the 2nd epoch, then resumed (with a
+    # loader worker this time: the batches must not depend on it)
+    p = subprocess.Popen(cli(data_dir, run, *common, "--workers", "0"), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0, killed_at = time.monotonic(), None
+    while time.monotonic() - t0 < 300 and p.poll() is None:
+        if (run / CHECKPOINT).exists():
+            try:
+                st = torch.load(run / CHECKPOINT, weights_only=True)
+            except Exception:  # being replaced
+                st = None
+            if st is not None and st["epoch"] == 1 and st["pos"] >= 4:
+                time.sleep(0.3)
+                p.send_signal(signal.SIGKILL)
+                killed_at = (st["epoch"], st["pos"])
+                break
+        time.sleep(0.05)
+    p.wait(timeout=60)
+    assert killed_at is not None, "the run ended before it could be killed"
+    assert p.returncode == -signal.SIGKILL
+    r = subprocess.run(cli(data_dir, run, *common, "--workers", "1"), capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "resuming" in r.stderr
+    a, b = weights(ref), weights(run)
+    assert sorted(a) == sorted(b)
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+    la = [json.loads(x) for x in (ref / "metrics.jsonl").read_text().splitlines()]
+    lb = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
+    assert [x["train_loss"] for x in la] == [x["train_loss"] for x in lb]
+    assert [x["unseen_accuracy"] for x in la] == [x["unseen_accuracy"] for x in lb]
+
+
+def test_stop_at_max_steps_then_resume_in_process(data_dir, tmp_path):
+    base = dict(data=str(data_dir), epochs=2, batch=32, lr=3e-3, eval_samples=32, threads=1, workers=0, checkpoint_minutes=0, **SMALL_NET)
+    full = train(TrainConfig(out=str(tmp_path / "a"), **base), progress=False, log=lambda m: None)
+    part = train(TrainConfig(out=str(tmp_path / "b"), max_steps=7, **base), progress=False, log=lambda m: None)
+    assert not part["finished"] and part["step"] == 7
+    rest = train(TrainConfig(out=str(tmp_path / "b"), **base), progress=False, log=lambda m: None)
+    assert rest["finished"] and rest["step"] == full["step"]
+    a, b = weights(tmp_path / "a"), weights(tmp_path / "b")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_clear_errors(data_dir, tmp_path):
+    quiet = lambda m: None
+    with pytest.raises(FileNotFoundError, match="not a grasp6d dataset"):
+        train(TrainConfig(data=str(tmp_path / "nothing"), out=str(tmp_path / "r0")), progress=False, log=quiet)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    m = json.loads((Path(data_dir) / "manifest.json").read_text())
+    (empty / "manifest.json").write_text(json.dumps({**m, "objects": [], "labels": {}}))
+    with pytest.raises(ValueError, match="has no objects"):
+        train(TrainConfig(data=str(empty), out=str(tmp_path / "r1")), progress=False, log=quiet)
+    with pytest.raises(ValueError, match="no training samples"):
+        train(TrainConfig(data=str(data_dir), out=str(tmp_path / "r2"), min_robust=10_000), progress=False, log=quiet)
+    base = dict(data=str(data_dir), out=str(tmp_path / "r3"), epochs=1, eval_samples=8, threads=1, workers=0, max_steps=1, **SMALL_NET)
+    train(TrainConfig(**base), progress=False, log=quiet)
+    with pytest.raises(ValueError, match="other settings"):
+        train(TrainConfig(**{**base, "lr": 0.1}), progress=False, log=quiet)
+    with pytest.raises(ValueError, match="batch must be a positive integer"):
+        train(TrainConfig(**{**base, "batch": 0}), progress=False, log=quiet)
+    if not torch.cuda.is_available():
+        with pytest.raises(RuntimeError, match="no CUDA GPU"):
+            train(TrainConfig(**{**base, "device": "cuda"}), progress=False, log=quiet)
+    r = subprocess.run([sys.executable, "-m", "grasp6d.training", "--data", str(tmp_path / "nothing"), "--out", str(tmp_path / "r4")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "not a grasp6d dataset" in r.stderr
