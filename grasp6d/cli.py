@@ -11,11 +11,17 @@ COMMANDS = {
     "demo": ("grasp6d.demo", "the main job: qualified grasps and pictures on the fixture objects"),
     "generate": ("grasp6d.generate", "make (or resume) a dataset: grasps, simulated labels, depth images"),
     "dataset": ("grasp6d.dataset", "dataset info DIR | dataset show DIR --sample I --out FILE.png"),
+    "train": ("grasp6d.training", "train the mix-in CNN on a dataset (resumable)"),
+    "evaluate": ("grasp6d.evaluation", "evaluate classifier (Table I) | evaluate planner (the paper's planning study)"),
+    "plan": ("grasp6d.planning", "plan a grasp for an object by optimising the learned score"),
+    "toy": ("grasp6d.toy", "the paper's toy problem (Fig. 7)"),
 }
 BENCHES = {
     "geometry": ("grasp6d.bench_geometry", "depth images, intersection, distance and sampling rates (vs Open3D)"),
     "sim": ("grasp6d.bench_sim", "labelled grasps per core-second and the label distribution"),
     "datagen": ("grasp6d.bench_datagen", "end-to-end generation rates and the dataset's random-read rate"),
+    "train": ("grasp6d.bench_train", "training samples/s beside a plain PyTorch loop"),
+    "plan": ("grasp6d.bench_plan", "one BFGS run and 64 starts, cached features vs the whole network per step"),
 }
 
 

@@ -24,3 +24,13 @@ def fixture_object(name: str):
     if name not in paths:
         raise ValueError(f"no fixture object {name!r}; available: {sorted(paths)}")
     return Object.load(paths[name])
+
+MODEL_DIR = FIXTURES / "model"
+
+
+def default_model_path() -> Path:
+    """The shipped pretrained model (see fixtures/model/MODEL_CARD.md)."""
+    p = MODEL_DIR / "model.safetensors"
+    if not p.is_file():
+        raise FileNotFoundError(f"no pretrained model at {p}; pass --model RUN (train one with `grasp6d train`)")
+    return p

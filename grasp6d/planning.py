@@ -212,3 +212,128 @@ class Planner:
         """The result with the highest predicted score among those clear of the object."""
         clear = [r for r in results if r.distance >= 0] or results
         return max(clear, key=lambda r: r.score)
+
+
+# --- simulation of planned grasps ---------------------------------------------------------------
+def robust_after_shakes(hand, obj, poses_object, seed: int = 0, shakes: int = 10, threads=None) -> dict:
+    """Simulates grasps (hand poses in the object frame): labels, and whether each holds after
+    1 shake and after all `shakes` (the paper's "robust under one shake" and "under ten")."""
+    from .simulation import simulate
+
+    res = simulate(hand, obj, np.asarray(poses_object, dtype=np.float64).reshape(-1, 4, 4), shakes=shakes, seed=seed, threads=threads)
+    names = list(res.label_names)
+    labels = np.asarray(res.labels)
+    survived = np.asarray(res.shakes_survived)
+    robust, loose = names.index("robust"), names.index("loose")
+    held = (labels == robust) | (labels == loose)
+    return {
+        "label": [names[i] for i in labels],
+        "robust_1": (held & (survived >= 1)) | (labels == robust),
+        "robust_all": labels == robust,
+        "shakes_survived": survived,
+    }
+
+
+# --- command line ----------------------------------------------------------------------------------
+def _start_from_json(path, planner: Planner) -> np.ndarray:
+    import json
+
+    d = json.loads(open(path).read())
+    if "g" in d:
+        return np.asarray(d["g"], dtype=np.float64)
+    if "pose_camera" in d:
+        return encode(np.asarray(d["pose_camera"], dtype=np.float64))
+    if "pose_object" in d:
+        return encode(planner.C @ np.asarray(d["pose_object"], dtype=np.float64))
+    raise ValueError(f"{path}: give 'pose_object' (4x4, hand in the object frame), 'pose_camera' (4x4) or 'g' (6 values)")
+
+
+def plan_figure(planner: Planner, result: PlanResult, path) -> "Path":
+    """Hand before and after on the object, and the score along the optimisation."""
+    from .viz import _plt, draw_grasp, save_figure
+
+    plt = _plt()
+    fig = plt.figure(figsize=(12, 4), dpi=100)
+    for k, (P, title) in enumerate([(planner.pose_object(result.start), f"start: x1 = {result.start_score:.2f}"), (result.pose_object, f"planned: x1 = {result.score:.2f}, d = {1000 * result.distance:.1f} mm")]):
+        draw_grasp(fig.add_subplot(1, 3, k + 1, projection="3d"), planner.hand, planner.obj, P, title=title)
+    ax = fig.add_subplot(1, 3, 3)
+    s = [t[1] for t in result.trajectory]
+    ax.plot(s, marker=".", label="robust logit x1")
+    if planner.config.barrier:
+        a, e = planner.config.alpha, planner.config.eps
+        ax.plot([t[1] - a / max(e + t[2], 1e-12) for t in result.trajectory], marker=".", label="objective f")
+        ax.set_ylim(min(min(s), -10), max(s) + 1)
+    ax.set_xlabel("iteration")
+    ax.legend()
+    ax.set_title(f"{planner.config.method}: {result.iterations} iterations, {1000 * result.seconds:.0f} ms", fontsize=9)
+    return save_figure(fig, path)
+
+
+def main(argv=None) -> int:
+    """`grasp6d plan`: plans a grasp for one object from its (rendered or given) depth image."""
+    import argparse
+    import json
+    import sys
+    from pathlib import Path
+
+    from .data import default_model_path
+    from .hand import Hand
+    from .images import Camera, random_rotations, render_depth
+    from .model import load_model
+    from .objects import Object
+    from .sampling import sample_qualified
+
+    ap = argparse.ArgumentParser(prog="grasp6d plan", description=main.__doc__)
+    ap.add_argument("--object", required=True, type=Path, help="mesh file (the distance barrier needs the object's model)")
+    ap.add_argument("--scale", type=float, default=1.0)
+    ap.add_argument("--model", type=Path, help="model file or training run (default: the shipped pretrained model)")
+    ap.add_argument("--start", type=Path, help="JSON with 'pose_object', 'pose_camera' or 'g'")
+    ap.add_argument("--starts", type=int, default=8, help="without --start: plan from N qualified grasps, keep the best predicted")
+    ap.add_argument("--depth", type=Path, help="a (H, W) depth image .npy (with --camera); default: render it")
+    ap.add_argument("--camera", type=Path, help="camera JSON (Camera.to_dict()) for --depth")
+    ap.add_argument("--orientation-seed", type=int, help="render the object in a random orientation from this seed (default: as in the file)")
+    ap.add_argument("--method", choices=METHODS, default="BFGS")
+    ap.add_argument("--no-barrier", action="store_true")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, required=True, help="result JSON")
+    ap.add_argument("--picture", type=Path, help="PNG of the hand before and after, and the score")
+    ap.add_argument("--simulate", action="store_true", help="simulate the planned grasp (label after 1 and after 10 shakes)")
+    a = ap.parse_args(argv)
+    try:
+        obj = Object.load(a.object, scale=a.scale)
+        model = load_model(a.model or default_model_path())
+        hand = Hand.default()
+        R = np.eye(3) if a.orientation_seed is None else random_rotations(1, seed=a.orientation_seed)[0]
+        if a.depth is not None:
+            if a.camera is None:
+                raise ValueError("--depth needs --camera")
+            camera = Camera.from_dict(json.loads(a.camera.read_text()))
+            depth = np.load(a.depth)
+        else:
+            camera = Camera.from_dict(model.config.camera) if getattr(model.config, "camera", None) else Camera()
+            depth = render_depth(obj, R[None], camera=camera)[0]
+        planner = Planner(model, hand, obj, depth, camera, rotation=R, config=PlanConfig(method=a.method, barrier=not a.no_barrier))
+        if a.start is not None:
+            results = [planner.plan(_start_from_json(a.start, planner))]
+        else:
+            starts = sample_qualified(hand, obj, a.starts, seed=a.seed)
+            results = planner.plan_many(encode(planner.C @ starts))
+    except (ValueError, FileNotFoundError) as e:
+        print(f"grasp6d plan: {e}", file=sys.stderr)
+        return 2
+    best = planner.best(results)
+    out = best.to_dict()
+    out["starts"] = len(results)
+    out["total_seconds"] = sum(r.seconds for r in results)
+    if a.simulate:
+        sim = robust_after_shakes(hand, obj, best.pose_object[None], seed=a.seed)
+        out["simulated"] = {"label": sim["label"][0], "robust_after_1_shake": bool(sim["robust_1"][0]), "robust_after_10_shakes": bool(sim["robust_all"][0])}
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.write_text(json.dumps(out, indent=1))
+    print(f"planned from {len(results)} start(s): x1 {best.start_score:.2f} -> {best.score:.2f}, distance {1000 * best.distance:.1f} mm, {best.iterations} iterations, {1000 * best.seconds:.0f} ms")
+    if a.simulate:
+        print(f"simulated: {out['simulated']['label']}")
+    if a.picture:
+        print(f"picture: {plan_figure(planner, best, a.picture)}")
+    print(f"result: {a.out}")
+    return 0
