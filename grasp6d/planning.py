@@ -113,6 +113,12 @@ class Planner:
         self.model.eval()
         with torch.no_grad():
             self.features = model.features(self.depth).detach()  # once per image
+            # The first FC layer acts on [features, pose]: its image part is constant per image,
+            # so each step only multiplies the pose columns (same logit, ~20x less work).
+            fc0 = model.fc[0]
+            F = model.feature_dim
+            self._h0 = self.features @ fc0.weight[:, :F].T + fc0.bias
+            self._w_pose = fc0.weight[:, F:].detach()
         self.evaluations = 0
 
     # --- pieces of the objective ----------------------------------------------------------------
@@ -120,10 +126,16 @@ class Planner:
         """x1(g) and its gradient (6,) w.r.t. g (the network sees wrapped angles)."""
         import torch
 
-        f = self.features if features is None else features
-        x = torch.tensor(wrap(g)[None], dtype=f.dtype, requires_grad=with_grad)
+        from .model import ROBUST_CLASS
+
+        dtype = self.features.dtype
+        x = torch.tensor(wrap(g)[None], dtype=dtype, requires_grad=with_grad)
         with torch.set_grad_enabled(with_grad):
-            s = self.model.score(f, x)[0]
+            if features is None:
+                h = self._h0 + self.model.normalise_pose(x) @ self._w_pose.T
+                s = self.model.fc[1:](h)[0, ROBUST_CLASS]
+            else:  # the whole head on given features (the paper's way; see bench plan)
+                s = self.model.score(features, x)[0]
         if not with_grad:
             return float(s), None
         (grad,) = torch.autograd.grad(s, x)

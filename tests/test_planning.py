@@ -80,3 +80,11 @@ def test_optimisers_improve_the_objective(planner, method):
     assert np.all((r.g[3:] >= 0) & (r.g[3:] < 2 * np.pi))
     np.testing.assert_allclose(r.pose_object, planner.pose_object(r.g), atol=1e-12)
     planner.config = PlanConfig()
+
+
+def test_cached_first_layer_gives_the_network_logit(planner):
+    for g in start_g(planner, seed=4):
+        s_fast, grad_fast = planner.logit(g)
+        s_full, grad_full = planner.logit(g, features=planner.features)
+        assert abs(s_fast - s_full) < 1e-9
+        np.testing.assert_allclose(grad_fast, grad_full, rtol=1e-9, atol=1e-12)

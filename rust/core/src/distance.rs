@@ -13,8 +13,9 @@
 use crate::hand::PlacedBox;
 use crate::object::ObjectShape;
 use rapier3d::math::{Pose, Vector};
+use rapier3d::parry::bounding_volume::Aabb;
+use rapier3d::parry::partitioning::{BvhNode, TraversalAction};
 use rapier3d::parry::query;
-use rapier3d::parry::bounding_volume::BoundingVolume;
 
 /// Distance of the hand to the object at one pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -190,65 +191,94 @@ fn box_triangle_closest(b: &Box64, t: [V3; 3]) -> (f64, V3, V3) {
     (best.0.sqrt(), best.1, best.2)
 }
 
-/// Exact distance from a box (not intersecting the surface) to the mesh surface: parry's
-/// composite query gives an upper bound (its GJK stops at a relative tolerance of ~3e-3 in f32),
-/// then every triangle within that bound is measured exactly.
-fn box_surface_closest(obj: &ObjectShape, world: &Pose, b: &PlacedBox, upper: f32) -> Option<(f64, V3, V3)> {
-    let bx = Box64::new(world, b);
-    let reach = upper * 1.01 + 1e-5;
-    let aabb = b.cuboid.local_aabb().transform_by(world).loosened(reach);
+/// A lower bound of the distance between an oriented box and an axis-aligned box: the largest
+/// gap between their projections on the 6 face normals of the two (separating-axis distances).
+fn obb_aabb_gap(b: &Box64, a: &Aabb) -> f64 {
+    let (amin, amax) = (v64(a.mins), v64(a.maxs));
+    let ac = scale(add(amin, amax), 0.5);
+    let ah = scale(sub(amax, amin), 0.5);
+    let mut gap = 0.0f64;
+    for k in 0..3 {
+        // world axis k: the box's projection radius is sum_j |axis_j[k]| h_j
+        let r = (0..3).map(|j| b.axes[j][k].abs() * b.h[j]).sum::<f64>();
+        gap = gap.max((b.c[k] - ac[k]).abs() - r - ah[k]);
+        // box axis k: the AABB's projection radius is sum_i |axis_k[i]| ah_i
+        let ax = b.axes[k];
+        let r = ax[0].abs() * ah[0] + ax[1].abs() * ah[1] + ax[2].abs() * ah[2];
+        gap = gap.max(dot(sub(b.c, ac), ax).abs() - b.h[k] - r);
+    }
+    gap.max(0.0)
+}
+
+/// The closest (box, triangle) pair of a hand that does not intersect the surface: a
+/// branch-and-bound over the mesh's BVH for every box, pruning nodes whose AABB is farther than
+/// the best exact distance so far (shared by all boxes). Exact in f64 (parry's f32 GJK stops at a
+/// relative gap of ~3.5e-3, too coarse for finite-difference-accurate gradients).
+fn closest_disjoint(obj: &ObjectShape, world: &[Pose], boxes: &[PlacedBox]) -> (usize, f64, V3, V3) {
     let mesh = &*obj.mesh;
-    let mut best: Option<(f64, V3, V3)> = None;
-    for i in mesh.bvh().intersect_aabb(&aabb) {
-        let tri = mesh.triangle(i);
-        let r = box_triangle_closest(&bx, [v64(tri.a), v64(tri.b), v64(tri.c)]);
-        if best.is_none_or(|b| r.0 < b.0) {
-            best = Some(r);
+    let bvh = mesh.bvh();
+    let mut order: Vec<usize> = (0..boxes.len()).collect();
+    order.sort_by(|&i, &j| world[i].translation.length().total_cmp(&world[j].translation.length()));
+    let mut best = (usize::MAX, f64::INFINITY, [0.0; 3], [0.0; 3]);
+    for &i in &order {
+        let bx = Box64::new(&world[i], &boxes[i]);
+        if obb_aabb_gap(&bx, &mesh.local_aabb()) >= best.1 {
+            continue;
         }
+        bvh.traverse(|node: &BvhNode| {
+            if obb_aabb_gap(&bx, &node.aabb()) >= best.1 {
+                return TraversalAction::Prune;
+            }
+            if let Some(t) = node.leaf_data() {
+                let tri = mesh.triangle(t);
+                let (d, ph, po) = box_triangle_closest(&bx, [v64(tri.a), v64(tri.b), v64(tri.c)]);
+                if d < best.1 {
+                    best = (i, d, ph, po);
+                }
+            }
+            TraversalAction::Continue
+        });
     }
     best
 }
 
-fn signed_box_distance(obj: &ObjectShape, world: &Pose, b: &PlacedBox) -> Option<(f32, Vector, Vector, Vector)> {
-    let id = Pose::IDENTITY;
-    let mesh = &*obj.mesh;
-    let sd = query::distance(world, &b.cuboid, &id, mesh).ok()?;
-    if sd.distance > 0.0 {
-        let (d, ph, po) = box_surface_closest(obj, world, b, sd.distance)?;
-        let n = scale(sub(ph, po), 1.0 / d.max(1e-300));
-        let (d, n, ph, po) = (d as f32, v32(n), v32(ph), v32(po));
-        if obj.contains(world.translation) {
-            // wholly inside: the way out is toward the nearest surface point
-            Some((-d, -n, ph, po))
-        } else {
-            Some((d, n, ph, po))
-        }
-    } else {
-        let c = query::contact(world, &b.cuboid, &id, mesh, 0.0).ok()??;
-        // normal1 points out of the box toward the object: the hand must move along -normal1.
-        Some((c.dist.min(0.0), -c.normal1, c.point1, c.point2))
-    }
-}
-
 /// Signed distance and gradient of the hand (given `boxes` in the hand frame) at `hand_pose`.
 pub fn hand_distance(obj: &ObjectShape, hand_pose: &Pose, boxes: &[PlacedBox]) -> HandDistance {
-    let mut best: Option<(usize, (f32, Vector, Vector, Vector))> = None;
-    for (i, b) in boxes.iter().enumerate() {
-        let world = *hand_pose * b.pose;
-        // lower bound of this box's distance: skip it if it cannot beat the best so far
-        let lower = world.translation.length() - obj.radius - b.cuboid.half_extents.length();
-        if let Some((_, (d, ..))) = best {
-            if lower > d {
-                continue;
+    let world: Vec<Pose> = boxes.iter().map(|b| *hand_pose * b.pose).collect();
+    let id = Pose::IDENTITY;
+    let mesh = &*obj.mesh;
+    let crossing: Vec<usize> = (0..boxes.len())
+        .filter(|&i| query::intersection_test(&world[i], &boxes[i].cuboid, &id, mesh).map(|r| r.intersecting).unwrap_or(false))
+        .collect();
+    // boxes wholly inside a closed object (they cross no triangle)
+    let inside: Vec<usize> = (0..boxes.len()).filter(|i| !crossing.contains(i) && obj.contains(world[*i].translation)).collect();
+    let (i, d, n, ph, po) = if crossing.is_empty() && inside.is_empty() {
+        let (i, d, ph, po) = closest_disjoint(obj, &world, boxes);
+        let n = scale(sub(ph, po), 1.0 / d.max(1e-300));
+        (i, d as f32, v32(n), v32(ph), v32(po))
+    } else {
+        // intersecting: the deepest box decides. A crossing box: parry's contact (EPA)
+        // penetration; a box inside: minus its distance to the surface, the way out toward it.
+        let mut best: Option<(usize, f32, Vector, Vector, Vector)> = None;
+        let mut consider = |c: (usize, f32, Vector, Vector, Vector)| {
+            if best.is_none_or(|b| c.1 < b.1) {
+                best = Some(c);
+            }
+        };
+        for &i in &crossing {
+            if let Ok(Some(c)) = query::contact(&world[i], &boxes[i].cuboid, &id, mesh, 0.0) {
+                // normal1 points out of the box toward the object: the hand must move along -normal1.
+                consider((i, c.dist.min(0.0), -c.normal1, c.point1, c.point2));
             }
         }
-        if let Some(r) = signed_box_distance(obj, &world, b) {
-            if best.is_none_or(|(_, (d, ..))| r.0 < d) {
-                best = Some((i, r));
-            }
+        for &i in &inside {
+            let (_, d, ph, po) = closest_disjoint(obj, &world[i..=i], &boxes[i..=i]);
+            let out = scale(sub(po, ph), 1.0 / d.max(1e-300));
+            consider((i, -d as f32, v32(out), v32(ph), v32(po)));
         }
-    }
-    let (i, (d, n, ph, po)) = best.expect("closest points with an unbounded margin always answer");
+        let c = crossing.first().or(inside.first()).copied().unwrap_or(0);
+        best.unwrap_or((c, 0.0, Vector::Z, world[c].translation, world[c].translation))
+    };
     let w = ph.cross(n);
     HandDistance { distance: d, gradient: [n.x, n.y, n.z, w.x, w.y, w.z], closest_box: i, hand_point: ph, object_point: po }
 }

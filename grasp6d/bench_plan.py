@@ -1,0 +1,85 @@
+"""`grasp6d bench plan`: the time of one BFGS run to convergence on one core (target <= 50 ms with
+the image features cached) and of 64 starts (target <= 1 s), side by side with the same
+optimisation re-running the whole network at every step, as the paper's did."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+class FullNetworkPlanner:
+    """The same objective with the convolutional stage re-run at every evaluation."""
+
+    def __init__(self, planner):
+        self.p = planner
+
+    def __getattr__(self, name):
+        return getattr(self.p, name)
+
+    def logit(self, g, with_grad=True, features=None):
+        import torch
+
+        with torch.no_grad() if not with_grad else torch.enable_grad():
+            f = self.p.model.features(self.p.depth)
+        return self.p.logit(g, with_grad, features=f)
+
+
+def main(argv=None) -> int:
+    import torch
+
+    from .data import default_model_path, fixture_object
+    from .hand import Hand
+    from .images import Camera, render_depth
+    from .model import MixinCNN, ModelConfig, load_model
+    from .planning import PlanConfig, Planner
+    from .poses import encode
+    from .sampling import sample_qualified
+
+    ap = argparse.ArgumentParser(prog="grasp6d bench plan", description=__doc__)
+    ap.add_argument("--model", type=Path)
+    ap.add_argument("--object", default="bottle", help="fixture object (default %(default)s)")
+    ap.add_argument("--starts", type=int, default=64)
+    ap.add_argument("--json", type=Path)
+    a = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    try:
+        model, note = load_model(a.model or default_model_path()), "trained model"
+    except FileNotFoundError:
+        torch.manual_seed(0)
+        model, note = MixinCNN(ModelConfig.from_camera(Camera())), "untrained model (no pretrained model found)"
+    camera = Camera.from_dict(model.config.camera)
+    hand, obj = Hand.default(), fixture_object(a.object)
+    depth = render_depth(obj, np.eye(3)[None], camera=camera)[0]
+    planner = Planner(model, hand, obj, depth, camera, config=PlanConfig())
+    starts = encode(planner.C @ sample_qualified(hand, obj, a.starts, seed=0))
+    planner.plan(starts[0])  # warm-up
+    res = {"model": note, "threads": 1}
+    for name, pl in [("cached_features", planner), ("full_network", FullNetworkPlanner(planner))]:
+        t0 = time.perf_counter()
+        runs = [Planner.plan(pl, g) for g in starts]
+        total = time.perf_counter() - t0
+        res[name] = {
+            "one_run_ms": 1000 * float(np.median([r.seconds for r in runs])),
+            "starts": len(runs),
+            "all_starts_s": total,
+            "iterations_median": float(np.median([r.iterations for r in runs])),
+            "evaluations_median": float(np.median([r.evaluations for r in runs])),
+        }
+    c, f = res["cached_features"], res["full_network"]
+    print(f"planning benchmark, one core, {note}, fixture object {a.object!r}")
+    print(f"{'':22}{'one BFGS run (median)':>24}{f'{a.starts} starts':>14}{'iterations':>12}")
+    print(f"{'cached image features':<22}{c['one_run_ms']:>21.1f} ms{c['all_starts_s']:>12.2f} s{c['iterations_median']:>12.0f}")
+    print(f"{'whole network per step':<22}{f['one_run_ms']:>21.1f} ms{f['all_starts_s']:>12.2f} s{f['iterations_median']:>12.0f}")
+    print(f"targets: one run <= 50 ms, 64 starts <= 1 s; speed-up of caching: {f['one_run_ms'] / max(c['one_run_ms'], 1e-9):.1f}x")
+    if a.json:
+        a.json.write_text(json.dumps(res, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
