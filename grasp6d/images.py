@@ -131,7 +131,7 @@ def _as_transforms(rotations) -> np.ndarray:
         a = a[None]
     if a.ndim != 3 or a.shape[1:] not in ((3, 3), (4, 4)):
         raise ValueError(f"rotations must have shape (k, 3, 3) or (k, 4, 4), got {a.shape}")
-    finite = np.isfinite(a).reshape(len(a), -1).all(axis=1)
+    finite = np.isfinite(a).all(axis=(1, 2))
     if not finite.all():
         raise ValueError(f"rotations[{int(np.flatnonzero(~finite)[0])}] has non-finite entries")
     return a

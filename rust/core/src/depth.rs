@@ -40,7 +40,9 @@ use crate::math::ROTATION_TOLERANCE;
 use crate::object::ObjectShape;
 use rapier3d::glamx::{DMat3, DQuat, DVec3};
 use rapier3d::math::Vector;
+use rapier3d::parry::partitioning::{BvhNodeIndex, TraversalAction};
 use rapier3d::parry::query::{Ray, RayCast};
+use rapier3d::parry::shape::TriMesh;
 use rayon::prelude::*;
 
 /// How the camera maps the scene onto the image.
@@ -189,7 +191,7 @@ impl Camera {
     /// [near, far] and, seen from the camera, inside the image. An object whose bounding-sphere
     /// radius passes is seen whole in every orientation.
     pub fn fits(&self, radius: f64) -> bool {
-        if !(radius >= 0.0) || self.distance - radius < self.near || self.distance + radius > self.far {
+        if radius.is_nan() || radius < 0.0 || self.distance - radius < self.near || self.distance + radius > self.far {
             return false;
         }
         let (w, h) = (self.width as f64, self.height as f64);
@@ -253,6 +255,31 @@ impl ImageRays {
     }
 }
 
+/// How rays find the mesh. Both are raycasts of the same parry BVH and triangles and give the same
+/// depths (up to f32 rounding); they differ in speed only.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Traversal {
+    /// Coherent tiles (the default). Once per call, the BVH is cut at the highest nodes whose
+    /// boxes are about a tile across; per image, each cut node's box is projected and listed under
+    /// the tiles of pixels it covers, nearest first. Each tile of `TILE_W x TILE_H` neighbouring
+    /// rays then descends only those subtrees (`Bvh::traverse_indexed`), together: a node is
+    /// loaded once per tile and its box tested against all the tile's rays at once (vectorised),
+    /// and a ray tests only the triangles whose leaf box it enters before its nearest hit so far.
+    /// Subtrees that start beyond every ray's nearest hit are skipped, and so are tiles no box
+    /// covers (background by construction).
+    #[default]
+    Tiles,
+    /// One `TriMesh::cast_local_ray` per pixel (parry's own single-ray query), for comparison.
+    Rays,
+}
+
+/// Tile of rays that traverse the BVH together.
+const TILE_W: usize = 2;
+const TILE_H: usize = 2;
+const LANES: usize = TILE_W * TILE_H;
+/// Cut nodes are at most this many tiles across (at the centre of mass's depth).
+const CUT_TILES: f64 = 2.0;
+
 /// Working values of one render, shared by all rows.
 struct Setup<'a> {
     cam: Camera,
@@ -263,51 +290,285 @@ struct Setup<'a> {
     cy: f64,
     scale: f64,
     perspective: bool,
+    /// Where tile traversal starts: the BVH cut's nodes, with the centre and radius of a ball
+    /// bounding each node's box (object frame).
+    cut: Vec<(BvhNodeIndex, DVec3, f64)>,
+}
+
+/// The ray of one pixel in the object frame, clipped to the bounding sphere and [near, far]:
+/// points `o + t d` with `t0 <= t <= t1`, `t` the camera-frame depth. None: it cannot hit.
+struct PixelRay {
+    o: DVec3,
+    d: DVec3,
+    t0: f64,
+    t1: f64,
+}
+
+/// Per image: the cut nodes listed under each tile they may cover, nearest first
+/// (`items[start[t]..start[t + 1]]` for tile t, as (nearest depth of the box, cut index)).
+struct Bins {
+    tiles_x: usize,
+    start: Vec<u32>,
+    items: Vec<(f32, u32)>,
 }
 
 impl Setup<'_> {
-    /// Renders row `v` of an image into `out` (W values).
-    fn row(&self, img: &ImageRays, v: usize, out: &mut [f32]) {
-        let bg = self.cam.background();
-        let (near, far) = (self.cam.near, self.cam.far);
-        let r2 = self.radius * self.radius;
-        let yc = (v as f64 - self.cy) / self.scale;
+    fn pixel_ray(&self, img: &ImageRays, u: usize, v: usize) -> Option<PixelRay> {
+        let (xc, yc) = ((u as f64 - self.cx) / self.scale, (v as f64 - self.cy) / self.scale);
         let (ax, ay, az) = (img.axes.x_axis, img.axes.y_axis, img.axes.z_axis);
+        // d has camera-frame z = 1, so the ray parameter is the z-depth.
+        let (o, d) = if self.perspective { (img.centre, ax * xc + ay * yc + az) } else { (img.centre + ax * xc + ay * yc, az) };
+        // Only the part of the ray inside the bounding sphere (and [near, far]) can hit.
+        let (a, b, c) = (d.length_squared(), o.dot(d), o.length_squared() - self.radius * self.radius);
+        let disc = b * b - a * c;
+        if disc < 0.0 {
+            return None;
+        }
+        let sq = disc.sqrt();
+        let (t0, t1) = (((-b - sq) / a).max(self.cam.near), ((-b + sq) / a).min(self.cam.far));
+        (t0 <= t1).then_some(PixelRay { o, d, t0, t1 })
+    }
+
+    /// Renders row `v` of an image into `out` (W values), one parry query per pixel.
+    fn row_rays(&self, img: &ImageRays, v: usize, out: &mut [f32]) {
+        let bg = self.cam.background();
         for (u, px) in out.iter_mut().enumerate() {
-            let xc = (u as f64 - self.cx) / self.scale;
-            // Ray o + t d in the object frame, t = camera-frame z (d has camera-frame z = 1).
-            let (o, d) = if self.perspective {
-                (img.centre, ax * xc + ay * yc + az)
-            } else {
-                (img.centre + ax * xc + ay * yc, az)
-            };
-            // Only the part of the ray inside the bounding sphere (and [near, far]) can hit.
-            let (a, b, c) = (d.length_squared(), o.dot(d), o.length_squared() - r2);
-            let disc = b * b - a * c;
-            if disc < 0.0 {
-                *px = bg;
-                continue;
-            }
-            let sq = disc.sqrt();
-            let (t0, t1) = (((-b - sq) / a).max(near), ((-b + sq) / a).min(far));
-            if t0 > t1 {
-                *px = bg;
-                continue;
-            }
-            let start = o + d * t0;
-            let ray = Ray::new(
-                Vector::new(start.x as f32, start.y as f32, start.z as f32),
-                Vector::new(d.x as f32, d.y as f32, d.z as f32),
-            );
-            *px = match self.obj.mesh.cast_local_ray(&ray, (t1 - t0) as f32, false) {
-                Some(toi) => {
-                    let z = t0 + toi as f64;
-                    if z <= far { z as f32 } else { bg }
+            *px = bg;
+            let Some(r) = self.pixel_ray(img, u, v) else { continue };
+            // Start at the sphere entry: closer origins keep f32 rounding small.
+            let start = r.o + r.d * r.t0;
+            let ray = Ray::new(start.as_vec3(), r.d.as_vec3());
+            if let Some(toi) = self.obj.mesh.cast_local_ray(&ray, (r.t1 - r.t0) as f32, false) {
+                let z = r.t0 + toi as f64;
+                if z <= self.cam.far {
+                    *px = z as f32;
                 }
-                None => bg,
-            };
+            }
         }
     }
+
+    /// Lists each cut node under the tiles whose pixel centres its projected box may cover.
+    fn bin(&self, img: &ImageRays) -> Bins {
+        let (w, h) = (self.cam.width, self.cam.height);
+        let (tiles_x, tiles_y) = (w.div_ceil(TILE_W), h.div_ceil(TILE_H));
+        // Tile rectangle [tx0, tx1] x [ty0, ty1] and nearest depth of every cut node in view.
+        let mut spans: Vec<(usize, usize, usize, usize, f32, u32)> = Vec::with_capacity(self.cut.len());
+        let rt = img.axes.transpose();
+        let (wmax, hmax) = ((w - 1) as f64, (h - 1) as f64);
+        for (k, &(_, c, rho)) in self.cut.iter().enumerate() {
+            // The node's bounding ball, in the camera frame, bounds its projection.
+            let q = rt * (c - img.centre);
+            let (zlo, zhi) = (q.z - rho, q.z + rho);
+            if zhi < self.cam.near || zlo > self.cam.far {
+                continue;
+            }
+            let (u0, u1, v0, v1) = if !self.perspective {
+                let r = rho * self.scale;
+                (self.cx + self.scale * q.x - r, self.cx + self.scale * q.x + r, self.cy + self.scale * q.y - r, self.cy + self.scale * q.y + r)
+            } else if zlo <= 1e-9 {
+                // Reaches the camera plane: its projection is unbounded, take the whole image.
+                (0.0, wmax, 0.0, hmax)
+            } else {
+                // max of x / z over the ball is at most (x + rho) / (z -+ rho), min likewise.
+                let hi = |a: f64| a / if a >= 0.0 { zlo } else { zhi };
+                let lo = |a: f64| a / if a <= 0.0 { zlo } else { zhi };
+                (
+                    self.cx + self.scale * lo(q.x - rho),
+                    self.cx + self.scale * hi(q.x + rho),
+                    self.cy + self.scale * lo(q.y - rho),
+                    self.cy + self.scale * hi(q.y + rho),
+                )
+            };
+            let (u0, u1, v0, v1) = (u0.ceil().max(0.0), u1.floor().min(wmax), v0.ceil().max(0.0), v1.floor().min(hmax));
+            if u0 > u1 || v0 > v1 {
+                continue;
+            }
+            let (u0, u1, v0, v1) = (u0 as usize, u1 as usize, v0 as usize, v1 as usize);
+            spans.push((u0 / TILE_W, u1 / TILE_W, v0 / TILE_H, v1 / TILE_H, zlo as f32, k as u32));
+        }
+        // Filled in this order, every tile's list comes out nearest first.
+        spans.sort_unstable_by(|a, b| a.4.total_cmp(&b.4));
+        let mut start = vec![0u32; tiles_x * tiles_y + 1];
+        for s in &spans {
+            for ty in s.2..=s.3 {
+                for tx in s.0..=s.1 {
+                    start[ty * tiles_x + tx + 1] += 1;
+                }
+            }
+        }
+        for t in 0..tiles_x * tiles_y {
+            start[t + 1] += start[t];
+        }
+        let mut fill = start.clone();
+        let mut items = vec![(0.0f32, 0u32); start[tiles_x * tiles_y] as usize];
+        for s in &spans {
+            for ty in s.2..=s.3 {
+                for tx in s.0..=s.1 {
+                    let f = &mut fill[ty * tiles_x + tx];
+                    items[*f as usize] = (s.4, s.5);
+                    *f += 1;
+                }
+            }
+        }
+        Bins { tiles_x, start, items }
+    }
+
+    /// Renders rows `v0..v0 + out.len() / W` of an image (at most TILE_H rows) tile by tile.
+    fn rows_tiles(&self, img: &ImageRays, bins: &Bins, v0: usize, out: &mut [f32]) {
+        let w = self.cam.width;
+        let rows = out.len() / w;
+        out.fill(self.cam.background());
+        let ty = v0 / TILE_H;
+        for tx in 0..bins.tiles_x {
+            let t = ty * bins.tiles_x + tx;
+            let items = &bins.items[bins.start[t] as usize..bins.start[t + 1] as usize];
+            if items.is_empty() {
+                continue;
+            }
+            let u0 = tx * TILE_W;
+            let cols = TILE_W.min(w - u0);
+            let mut p = Packet::empty();
+            let mut any = false;
+            for dv in 0..rows {
+                for du in 0..cols {
+                    if let Some(r) = self.pixel_ray(img, u0 + du, v0 + dv) {
+                        p.set_lane(dv * TILE_W + du, &r);
+                        any = true;
+                    }
+                }
+            }
+            if !any {
+                continue;
+            }
+            let near = self.cam.near as f32;
+            for &(zmin, k) in items {
+                // Items are nearest first: once one starts beyond every ray's best, all do.
+                if zmin > p.bound() {
+                    break;
+                }
+                p.traverse(&self.obj.mesh, self.cut[k as usize].0, near);
+            }
+            for dv in 0..rows {
+                for du in 0..cols {
+                    let i = dv * TILE_W + du;
+                    if p.hit & (1 << i) != 0 {
+                        out[dv * w + u0 + du] = p.best[i];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A tile of rays in structure-of-arrays form, so the node test vectorises over its lanes.
+/// Lane i is the ray `o + t d`, searched over `lo[i] <= t <= best[i]`; an unused lane has
+/// `lo = +inf`, `best = -inf` and never enters a node.
+struct Packet {
+    o: [[f32; LANES]; 3],
+    d: [[f32; LANES]; 3],
+    inv: [[f32; LANES]; 3],
+    lo: [f32; LANES],
+    best: [f32; LANES],
+    hit: u32,
+}
+
+impl Packet {
+    fn empty() -> Self {
+        Packet {
+            o: [[0.0; LANES]; 3],
+            d: [[0.0; LANES]; 3],
+            inv: [[0.0; LANES]; 3],
+            lo: [f32::INFINITY; LANES],
+            best: [f32::NEG_INFINITY; LANES],
+            hit: 0,
+        }
+    }
+
+    fn set_lane(&mut self, i: usize, r: &PixelRay) {
+        for k in 0..3 {
+            let dk = r.d[k] as f32;
+            self.o[k][i] = r.o[k] as f32;
+            self.d[k][i] = dk;
+            // As parry's own ray-box test: a vanishing component gets a huge finite inverse.
+            self.inv[k][i] = if dk.abs() < f32::EPSILON { dk.signum() / f32::EPSILON } else { 1.0 / dk };
+        }
+        self.lo[i] = r.t0 as f32;
+        // Inflated by a few ulps so rounding of the depth range never loses a surface at t1.
+        self.best[i] = (r.t1 as f32) * (1.0 + 4.0 * f32::EPSILON);
+    }
+
+    /// The farthest depth any lane still searches to.
+    fn bound(&self) -> f32 {
+        self.best.iter().fold(f32::NEG_INFINITY, |a, &x| if x > a { x } else { a })
+    }
+
+    /// Bit i set where lane i enters the box before its best hit so far.
+    #[inline(always)]
+    fn enters(&self, mins: Vector, maxs: Vector) -> u32 {
+        let (mn, mx) = (mins.to_array(), maxs.to_array());
+        let mut tmin = self.lo;
+        let mut tmax = self.best;
+        for k in 0..3 {
+            let (o, inv) = (&self.o[k], &self.inv[k]);
+            for i in 0..LANES {
+                let a = (mn[k] - o[i]) * inv[i];
+                let b = (mx[k] - o[i]) * inv[i];
+                let (near, far) = if a < b { (a, b) } else { (b, a) };
+                tmin[i] = if near > tmin[i] { near } else { tmin[i] };
+                tmax[i] = if far < tmax[i] { far } else { tmax[i] };
+            }
+        }
+        let mut mask = 0u32;
+        for i in 0..LANES {
+            mask |= ((tmin[i] <= tmax[i]) as u32) << i;
+        }
+        mask
+    }
+
+    /// Casts the lanes through the subtree of `root`, keeping each lane's nearest hit.
+    fn traverse(&mut self, mesh: &TriMesh, root: BvhNodeIndex, near: f32) {
+        mesh.bvh().traverse_indexed(Some(root), |node, _| {
+            let mut mask = self.enters(node.mins(), node.maxs());
+            if mask == 0 {
+                return TraversalAction::Prune;
+            }
+            if let Some(id) = node.leaf_data() {
+                let tri = mesh.triangle(id);
+                while mask != 0 {
+                    let i = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let ray = Ray::new(
+                        Vector::new(self.o[0][i], self.o[1][i], self.o[2][i]),
+                        Vector::new(self.d[0][i], self.d[1][i], self.d[2][i]),
+                    );
+                    if let Some(t) = tri.cast_local_ray(&ray, self.best[i], false) {
+                        if t >= near && (t < self.best[i] || self.hit & (1 << i) == 0) {
+                            self.best[i] = t;
+                            self.hit |= 1 << i;
+                        }
+                    }
+                }
+            }
+            TraversalAction::Continue
+        });
+    }
+}
+
+/// The highest BVH nodes whose boxes are at most `size` across (or leaves), with the centre and
+/// radius of the ball around each box: every triangle lies under exactly one of them.
+fn bvh_cut(mesh: &TriMesh, size: f32) -> Vec<(BvhNodeIndex, DVec3, f64)> {
+    let mut cut = Vec::new();
+    mesh.bvh().traverse_indexed(None, |node, idx| {
+        if node.is_leaf() || (node.maxs() - node.mins()).max_element() <= size {
+            let (mn, mx) = (node.mins().as_dvec3(), node.maxs().as_dvec3());
+            // Slightly inflated: the ball must contain the f32 box after rounding.
+            cut.push((idx, (mn + mx) * 0.5, (mx - mn).length() * 0.5 * (1.0 + 1e-6) + 1e-7));
+            TraversalAction::Prune
+        } else {
+            TraversalAction::Continue
+        }
+    });
+    cut
 }
 
 /// Renders one depth image per transform: `transforms` holds k row-major 3x3 rotations (`n = 3`)
@@ -315,6 +576,11 @@ impl Setup<'_> {
 /// (`[image][v][u]`), in metres. Runs on the current rayon pool (see [`crate::parallel`]),
 /// parallel over images and rows; the result does not depend on the thread count.
 pub fn render_depth(obj: &ObjectShape, transforms: &[f64], n: usize, cam: &Camera) -> Result<Vec<f32>> {
+    render_depth_with(obj, transforms, n, cam, Traversal::default())
+}
+
+/// [`render_depth`] with a chosen [`Traversal`] (for benchmarks and cross-checks).
+pub fn render_depth_with(obj: &ObjectShape, transforms: &[f64], n: usize, cam: &Camera, traversal: Traversal) -> Result<Vec<f32>> {
     cam.validate()?;
     if !(n == 3 || n == 4) || transforms.len() % (n * n) != 0 {
         return Err(Error::Invalid(format!("transforms must be (k, 3, 3) or (k, 4, 4), got {} values for n = {n}", transforms.len())));
@@ -323,12 +589,15 @@ pub fn render_depth(obj: &ObjectShape, transforms: &[f64], n: usize, cam: &Camer
         .chunks_exact(n * n)
         .enumerate()
         .map(|(i, m)| {
-            let (rot, t) = rigid_from_rows(m, n).map_err(|e| Error::Invalid(format!("transform {i}: {e}")))?;
+            let (rot, t) = rigid_from_rows(m, n).map_err(|e| match e {
+                Error::Invalid(msg) => Error::Invalid(format!("transform {i}: {msg}")),
+                other => other,
+            })?;
             Ok(ImageRays::new(cam, rot, t))
         })
         .collect::<Result<_>>()?;
     let (cx, cy) = cam.principal_point();
-    let setup = Setup {
+    let mut setup = Setup {
         cam: *cam,
         obj,
         radius: obj.radius as f64 * (1.0 + 1e-5) + 1e-6,
@@ -336,12 +605,31 @@ pub fn render_depth(obj: &ObjectShape, transforms: &[f64], n: usize, cam: &Camer
         cy,
         scale: cam.scale(),
         perspective: matches!(cam.projection, Projection::Perspective { .. }),
+        cut: Vec::new(),
     };
     let (w, h) = (cam.width, cam.height);
     let mut out = vec![0.0f32; images.len() * h * w];
-    out.par_chunks_mut(w).with_min_len(4).enumerate().for_each(|(row, px)| {
-        setup.row(&images[row / h], row % h, px);
-    });
+    if out.is_empty() {
+        return Ok(out);
+    }
+    match traversal {
+        Traversal::Rays => out.par_chunks_mut(w).with_min_len(4).enumerate().for_each(|(row, px)| {
+            setup.row_rays(&images[row / h], row % h, px);
+        }),
+        Traversal::Tiles => {
+            // Cut nodes about CUT_TILES tiles across where the centre of mass is seen.
+            let tile_m = TILE_W.max(TILE_H) as f64 / cam.scale() * if setup.perspective { cam.distance } else { 1.0 };
+            setup.cut = bvh_cut(&obj.mesh, (CUT_TILES * tile_m) as f32);
+            let setup = &setup;
+            out.par_chunks_mut(h * w).zip(images.par_iter()).for_each(|(img_out, img)| {
+                let bins = setup.bin(img);
+                img_out
+                    .par_chunks_mut(TILE_H * w)
+                    .enumerate()
+                    .for_each(|(band, px)| setup.rows_tiles(img, &bins, band * TILE_H, px));
+            })
+        }
+    }
     Ok(out)
 }
 

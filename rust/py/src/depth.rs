@@ -4,7 +4,7 @@
 
 use crate::convert::{check_shape, guard, slice};
 use crate::object::PyObjectShape;
-use grasp6d_core::depth::{render_depth as core_render, Camera, Projection};
+use grasp6d_core::depth::{render_depth_with, Camera, Projection, Traversal};
 use grasp6d_core::parallel::with_threads;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -27,9 +27,10 @@ fn camera(width: usize, height: usize, distance: f64, projection: &str, fov: f64
 }
 
 /// Renders k depth images (k, H, W) float32 (m) of the object at k rotations (k,3,3) or object
-/// poses in the world (k,4,4), float64. Background pixels read `far`.
+/// poses in the world (k,4,4), float64. Background pixels read `far`. `traversal`: "tiles"
+/// (coherent tiles of rays, the default) or "rays" (one parry ray query per pixel); same images.
 #[pyfunction]
-#[pyo3(signature = (obj, transforms, *, width, height, distance, projection, fov, window, near, far, threads=None))]
+#[pyo3(signature = (obj, transforms, *, width, height, distance, projection, fov, window, near, far, threads=None, traversal="tiles"))]
 #[allow(clippy::too_many_arguments)]
 fn render_depth<'py>(
     py: Python<'py>,
@@ -44,8 +45,14 @@ fn render_depth<'py>(
     near: f64,
     far: f64,
     threads: Option<usize>,
+    traversal: &str,
 ) -> PyResult<Arr<'py, f32, numpy::Ix3>> {
     let cam = camera(width, height, distance, projection, fov, window, near, far)?;
+    let traversal = match traversal {
+        "tiles" => Traversal::Tiles,
+        "rays" => Traversal::Rays,
+        other => return Err(PyValueError::new_err(format!("traversal must be 'tiles' or 'rays', got {other:?}"))),
+    };
     let shape = transforms.shape();
     let n = match shape {
         [_, 3, 3] => 3,
@@ -55,7 +62,7 @@ fn render_depth<'py>(
     let k = shape[0];
     let m = slice("rotations", &transforms)?;
     let o = obj.inner.clone();
-    let img = py.detach(|| guard(|| with_threads(threads, || core_render(&o, m, n, &cam))?))?;
+    let img = py.detach(|| guard(|| with_threads(threads, || render_depth_with(&o, m, n, &cam, traversal))?))?;
     PyArray1::from_vec(py, img).reshape([k, height, width])
 }
 
@@ -97,12 +104,12 @@ fn project_points<'py>(
 ) -> PyResult<Arr<'py, f64, numpy::Ix2>> {
     let cam = camera(width, height, distance, projection, fov, window, near, far)?;
     check_shape("points", points.shape(), &[None, Some(3)])?;
-    let p: &[[f64; 3]] = slice("points", &points)?.as_chunks::<3>().0;
-    if let Some(i) = p.iter().position(|q| q.iter().any(|x| !x.is_finite())) {
-        return Err(PyValueError::new_err(format!("points: point {i} is not finite: {:?}", p[i])));
+    let p = slice("points", &points)?;
+    if let Some(i) = p.iter().position(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!("points: point {} is not finite: {:?}", i / 3, &p[i / 3 * 3..i / 3 * 3 + 3])));
     }
-    let out: Vec<f64> = p.iter().flat_map(|q| cam.project(*q)).collect();
-    PyArray1::from_vec(py, out).reshape([p.len(), 3])
+    let out: Vec<f64> = p.chunks_exact(3).flat_map(|q| cam.project([q[0], q[1], q[2]])).collect();
+    PyArray1::from_vec(py, out).reshape([p.len() / 3, 3])
 }
 
 /// Whether a ball of `radius` (m) about the centre of mass is seen whole (inside the image and
