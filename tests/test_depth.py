@@ -51,8 +51,10 @@ def box_depth(cam, R, half, du=0.0, dv=0.0):
     t2 = np.where(np.isnan(t2), np.inf, t2)
     tmin = np.minimum(t1, t2).max(1)
     tmax = np.maximum(t1, t2).min(1)
-    hit = (tmin <= tmax) & (tmin >= cam.near) & (tmin <= cam.far)
-    return np.where(hit, tmin, cam.far).reshape(cam.height, cam.width)
+    # the first surface at depth >= near: the entry, or the exit when near cuts the box
+    t = np.where(tmin >= cam.near, tmin, tmax)
+    hit = (tmin <= tmax) & (t >= cam.near) & (t <= cam.far)
+    return np.where(hit, t, cam.far).reshape(cam.height, cam.width)
 
 
 def ambiguous(depth_fn, far, eps=1e-4):
@@ -90,6 +92,18 @@ def test_box_depth_is_exact_at_every_pixel(box, cam):
         assert err.max() < TOL, f"rotation {i}: worst {err.max():.2e} m"
         assert (want < cam.far).sum() > 200  # the box is really in view
     assert n_amb <= len(R)  # a grazing ray now and then, no more
+
+
+def test_near_and_far_clip_the_box(box):
+    """A near plane through the box shows its far side; a far plane through it, background."""
+    obj, half = box
+    R = rotations()[:3]
+    for cam in (Camera(near=0.49), Camera(far=0.505), Camera.orthographic(near=0.49)):
+        img = render_depth(obj, R, cam)
+        for i in range(len(R)):
+            want, amb = ambiguous(lambda du, dv: box_depth(cam, R[i], half, du, dv), cam.far)
+            assert (want < cam.far).sum() > 100
+            assert np.abs(img[i] - want)[~amb].max() < TOL
 
 
 def ray_triangles(o, d, tri):

@@ -290,9 +290,9 @@ struct Setup<'a> {
     cy: f64,
     scale: f64,
     perspective: bool,
-    /// Where tile traversal starts: the BVH cut's nodes, with the centre and radius of a ball
-    /// bounding each node's box (object frame).
-    cut: Vec<(BvhNodeIndex, DVec3, f64)>,
+    /// Where tile traversal starts: the BVH cut's nodes, with the centre and half-extents of
+    /// each node's box and the radius of the ball around it (object frame, slightly inflated).
+    cut: Vec<(BvhNodeIndex, DVec3, DVec3, f64)>,
 }
 
 /// The ray of one pixel in the object frame, clipped to the bounding sphere and [near, far]:
@@ -355,10 +355,13 @@ impl Setup<'_> {
         let mut spans: Vec<(usize, usize, usize, usize, f32, u32)> = Vec::with_capacity(self.cut.len());
         let rt = img.axes.transpose();
         let (wmax, hmax) = ((w - 1) as f64, (h - 1) as f64);
-        for (k, &(_, c, rho)) in self.cut.iter().enumerate() {
-            // The node's bounding ball, in the camera frame, bounds its projection.
+        let zaxis = img.axes.z_axis.abs();
+        for (k, &(_, c, half, rho)) in self.cut.iter().enumerate() {
+            // The node's box lies in its bounding ball and in the box's exact depth range; the
+            // ball's extent in x and y and that depth range bound its projection.
             let q = rt * (c - img.centre);
-            let (zlo, zhi) = (q.z - rho, q.z + rho);
+            let dz = zaxis.dot(half).min(rho);
+            let (zlo, zhi) = (q.z - dz, q.z + dz);
             if zhi < self.cam.near || zlo > self.cam.far {
                 continue;
             }
@@ -513,7 +516,10 @@ impl Packet {
             for i in 0..LANES {
                 let a = (mn[k] - o[i]) * inv[i];
                 let b = (mx[k] - o[i]) * inv[i];
-                let (near, far) = if a < b { (a, b) } else { (b, a) };
+                // Written as selects so they compile to plain SIMD min/max (no NaN can arise:
+                // the inverse directions are finite).
+                let near = if a < b { a } else { b };
+                let far = if a > b { a } else { b };
                 tmin[i] = if near > tmin[i] { near } else { tmin[i] };
                 tmax[i] = if far < tmax[i] { far } else { tmax[i] };
             }
@@ -555,14 +561,16 @@ impl Packet {
 }
 
 /// The highest BVH nodes whose boxes are at most `size` across (or leaves), with the centre and
-/// radius of the ball around each box: every triangle lies under exactly one of them.
-fn bvh_cut(mesh: &TriMesh, size: f32) -> Vec<(BvhNodeIndex, DVec3, f64)> {
+/// half-extents of each box and the radius of the ball around it: every triangle lies under
+/// exactly one of them.
+fn bvh_cut(mesh: &TriMesh, size: f32) -> Vec<(BvhNodeIndex, DVec3, DVec3, f64)> {
     let mut cut = Vec::new();
     mesh.bvh().traverse_indexed(None, |node, idx| {
         if node.is_leaf() || (node.maxs() - node.mins()).max_element() <= size {
             let (mn, mx) = (node.mins().as_dvec3(), node.maxs().as_dvec3());
-            // Slightly inflated: the ball must contain the f32 box after rounding.
-            cut.push((idx, (mn + mx) * 0.5, (mx - mn).length() * 0.5 * (1.0 + 1e-6) + 1e-7));
+            // Slightly inflated, so that rounding never leaves part of the f32 box outside.
+            let half = (mx - mn) * 0.5 * (1.0 + 1e-6) + DVec3::splat(1e-7);
+            cut.push((idx, (mn + mx) * 0.5, half, half.length()));
             TraversalAction::Prune
         } else {
             TraversalAction::Continue
