@@ -1,4 +1,4 @@
-"""`grasp6d bench geometry`: throughput of the Rust geometry on a ~16k-triangle mesh.
+"""Throughput of the Rust geometry on a ~16k-triangle mesh (`grasp6d bench geometry`).
 
 Prints, on 1 thread and on all cores: depth images per second (128x128 by default) side by side
 with Open3D's Embree ``RaycastingScene`` on the same mesh and the same camera rays (when the
@@ -7,7 +7,7 @@ intersection tests, distance queries and qualified grasp poses per second. ``--j
 the figures. Run as ``python -m grasp6d.bench_geometry`` or ``grasp6d bench geometry``.
 
 Open3D is timed generously: only its ``cast_rays`` calls count, with the rays of every image
-already built in the object frame (moving rays or the mesh is part of our time, not of its).
+already built in the object frame (moving the rays into the object frame is in our time, not in Open3D's).
 """
 
 from __future__ import annotations
@@ -259,8 +259,8 @@ def main(argv=None) -> int:
     ap.add_argument("--images", type=int, default=256, help="depth images per timed batch (default 256)")
     ap.add_argument("--size", type=int, default=None, help="image width = height in pixels (default: the camera's)")
     ap.add_argument("--orthographic", action="store_true", help="use the orthographic default camera")
-    ap.add_argument("--poses", type=int, default=20000, help="most hand poses per timed intersection/distance batch")
-    ap.add_argument("--qualified", type=int, default=500, help="most qualified poses per timed sampling batch")
+    ap.add_argument("--poses", type=int, default=20000, help="most hand poses per timed intersection/distance batch (default 20000)")
+    ap.add_argument("--qualified", type=int, default=500, help="qualified poses asked of each timed sample_qualified call (default 500)")
     ap.add_argument("--min-time", type=float, default=1.0, help="seconds each figure is measured for, at least")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", type=Path, help="write the figures to this JSON file")
