@@ -31,7 +31,7 @@ pub struct SamplingParams {
     pub closing: Vec<f64>,
     /// Radius of the disk of line offsets, as a fraction of the object's radius.
     pub offset_fraction: f32,
-    /// Lines evaluated per parallel batch (results are in line order whatever the threads).
+    /// Most lines evaluated per parallel batch (results are in line order whatever the threads).
     pub batch_lines: usize,
     /// Give up after this many lines.
     pub max_lines: usize,
@@ -139,8 +139,11 @@ pub fn sample_qualified(hand: &HandModel, obj: &ObjectShape, n: usize, seed: u64
     let center = hand.grasp_center();
     let mut out = Sampled::default();
     let mut next_line = 0usize;
+    // batches grow from 8 lines up to `batch_lines`, so that a small request stays cheap
+    let mut batch = p.batch_lines.min(8);
     while out.poses.len() < n && next_line < p.max_lines {
-        let end = (next_line + p.batch_lines).min(p.max_lines);
+        let end = (next_line + batch).min(p.max_lines);
+        batch = (batch * 2).min(p.batch_lines);
         let batch: Vec<(Vec<Pose>, LineStats)> = (next_line..end)
             .into_par_iter()
             .map(|l| sample_line(hand, obj, &closing, center, p, seed, l as u64))
