@@ -259,7 +259,7 @@ mod tests {
             for i in 0..3 {
                 if at[i].is_some_and(|a| f.g >= a) {
                     contact[i] = true;
-                    actual[i] -= 1.0;
+                    actual[i] -= 2.0;
                 }
             }
             f.tick(1.0, speed, 0.04, 3, actual, contact, [false; 3]);
@@ -291,11 +291,12 @@ mod tests {
         assert!((c[2] + 48.0).abs() < 1e-9, "distal keeps orientation: -30 - 18");
         // medial at its limit at g1 + 100 = 160; distal curls after.
         let f = run([Some(60.0), None, None], 220.0);
-        let c = f.command();
+        let c = f.command_at(180.0);
         assert!((c[1] - 90.0).abs() < 1e-9);
-        let want = -55.0 + 98.0 * (f.g - 160.0) / (255.0 - f.g);
+        let want = -55.0 + 98.0 * (180.0 - 160.0) / (255.0 - 180.0);
         assert!((c[2] - want).abs() < 1e-6, "{} vs {want}", c[2]);
         assert!(c[2] > -55.0);
+        assert!((f.command()[2] - 43.0).abs() < 1e-6, "curled to its limit at g = {}", f.g);
     }
 
     #[test]

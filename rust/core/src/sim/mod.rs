@@ -13,6 +13,8 @@
 //! initial hand frame (palm at the origin); outputs are in the hand frame, replays in the
 //! object's initial frame.
 
+pub mod contacts;
+pub mod cputime;
 pub mod decomposition;
 pub mod fingers;
 pub mod params;

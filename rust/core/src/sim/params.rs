@@ -9,13 +9,16 @@ pub struct SimParams {
     // --- physics ---
     /// Physics time step (s). Default 1/240 (HAND.md: 1/240 to 1/500 for a ~0.2 m hand).
     pub dt: f32,
-    /// Velocity-solver iterations per step. Default 4 (rapier's default; fewer let the grip
-    /// creep under the shakes).
+    /// Solver substeps per step (rapier's `num_solver_iterations`: each one rebuilds and solves
+    /// the constraints). Default 4: with `pgs_iterations` 2, labels agree at 82 % with a run at
+    /// 8 x 3 (fewer let held objects jitter and creep, which turns robust grasps loose).
     pub solver_iterations: usize,
-    /// Projected Gauss-Seidel iterations inside each solver iteration. Default 1.
+    /// Projected Gauss-Seidel iterations inside each substep. Default 2.
     pub pgs_iterations: usize,
-    /// Contact stiffness as a natural frequency (Hz) and damping ratio of rapier's soft contacts.
-    /// Defaults 30 Hz and 10 (rapier's).
+    /// Contact stiffness as a natural frequency (Hz) and damping ratio of rapier's soft
+    /// contacts. Defaults 200 Hz and 1: a 30 N grip sinks a phalanx about 0.3 mm into the
+    /// object (rapier's 30 Hz, 10 let it sink 3 to 5 mm; Klamp't's contacts, 2e6 N/m and
+    /// 1000 N s/m, are about 700 Hz and 1 for a 0.1 kg body).
     pub contact_frequency: f32,
     pub contact_damping_ratio: f32,
     /// Coulomb friction coefficient between hand and object. Default: the hand file's (1.0, as
@@ -67,7 +70,7 @@ pub struct SimParams {
     pub slip_distance: f32,
     /// Loose criterion: the centre of mass leaves the hand region (the convex hull of the palm
     /// and finger boxes at the end of closing, grown by this margin, m) having been inside it.
-    /// Default 0.005 m.
+    /// Default 0.01 m.
     pub region_margin: f32,
     /// A phalanx is "in contact" when a contact point with the object is within this distance
     /// (m). Default: the hand file's collision padding (1 mm).
@@ -93,9 +96,9 @@ impl SimParams {
         SimParams {
             dt: 1.0 / 240.0,
             solver_iterations: 4,
-            pgs_iterations: 1,
-            contact_frequency: 30.0,
-            contact_damping_ratio: 10.0,
+            pgs_iterations: 2,
+            contact_frequency: 200.0,
+            contact_damping_ratio: 1.0,
             friction: p.contact.friction as f32,
             object_density: 500.0,
             object_mass: None,
@@ -113,7 +116,7 @@ impl SimParams {
             shake_amplitude: 0.05,
             shake_duration: 0.3,
             slip_distance: 0.03,
-            region_margin: 0.005,
+            region_margin: 0.01,
             contact_distance: p.contact.padding_m as f32,
             max_speed: 20.0,
             max_angular_speed: 500.0,

@@ -4,19 +4,23 @@
 //!    A grasp whose open hand already intersects the object is invalid (it is not qualified).
 //! 2. Closing: every finger's command advances at the closing speed under the underactuated
 //!    controller, for `closing_time`, or less once every finger has stopped and the object has
-//!    been at rest for `settle_time`. Then: an object still moving (faster than `rest_speed` or
-//!    `rest_angular_speed`), or touching no phalanx, was knocked away or not caught: *failed*.
+//!    been at rest for `settle_time`. Then: an object still moving (its mean speed relative to
+//!    the hand over the last `settle_time` above `rest_speed`, or its mean spin above
+//!    `rest_angular_speed`: a mean, so that the solver's contact jitter is not motion), or
+//!    touching no phalanx, was knocked away or not caught: *failed*.
 //!    A failed outcome is decided before the end as soon as it is certain: the object, touching
 //!    nothing, is on a straight path (no gravity) that never comes within reach of the hand.
 //! 3. Shaking: `shakes` times, the palm moves by a random displacement (x, y, z uniform in
 //!    [-a, a], hand frame, drawn from the grasp's own generator) and back, along a smooth
-//!    profile of `shake_duration`. If the object's centre of mass (in the hand frame) moves
+//!    profile of `shake_duration`. The world is the palm's frame: the palm stays fixed and every
+//!    body feels the uniform fictitious field -a_palm(t), exactly the palm's translation (see
+//!    `world`). If the object's centre of mass (in the hand frame) moves
 //!    farther than `slip_distance` from where it was after closing, or leaves the hand region
 //!    (the convex hull of the hand's boxes after closing, grown by `region_margin`) having been
 //!    inside it: *loose*, with the number of shakes completed before. Otherwise *robust*.
 //!
 //! Every step checks for blow-ups: rapier's quarantine of non-finite state, runaway speeds,
-//! deep penetrations, broken joints. Any of them makes the grasp *invalid*, with its reason.
+//! deep penetrations. Any of them makes the grasp *invalid*, with its reason.
 
 use super::decomposition::SimObject;
 use super::fingers::FingerStop;
@@ -29,7 +33,7 @@ use rapier3d::math::{Pose, Vector};
 use rapier3d::parry::query::PointQuery;
 use rapier3d::parry::shape::ConvexPolyhedron;
 use rayon::prelude::*;
-use std::time::Instant;
+use super::cputime::thread_seconds;
 
 /// Generator stream of the shakes.
 pub const SHAKE_STREAM: u64 = 0x5348_414B;
@@ -52,7 +56,8 @@ impl Label {
     }
 }
 
-/// Wall-clock time spent in each phase (s); not deterministic, for benchmarks only.
+/// CPU time (s, of the thread that ran it) spent in each phase; not deterministic, for
+/// benchmarks only.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PhaseTimes {
     pub setup: f64,
@@ -93,6 +98,15 @@ pub struct GraspOutcome {
     pub closing_time: f32,
     /// Physics steps taken.
     pub steps: u32,
+    /// Largest distance (m) the object's centre of mass moved relative to the hand during the
+    /// shakes, from its position after closing.
+    pub shake_slip: f32,
+    /// Whether the object ended loose by leaving the hand region (else by slipping).
+    pub left_region: bool,
+    /// Deepest hand-object penetration seen (m, >= 0).
+    pub max_penetration: f32,
+    /// Largest speed (m/s) of any body seen.
+    pub max_speed: f32,
     pub times: PhaseTimes,
 }
 
@@ -144,7 +158,7 @@ impl<'a> Simulator<'a> {
     /// Simulates the grasp `grasp` (hand pose in the object frame), number `index` of its batch
     /// (which, with `seed`, picks its shakes). With `replay`, records the time series.
     pub fn run(&self, grasp: &Pose, seed: u64, index: u64, mut replay: Option<&mut Replay>) -> GraspOutcome {
-        let t0 = Instant::now();
+        let t0 = thread_seconds();
         let p = &self.params;
         let mut rng = Rng::for_item(seed, SHAKE_STREAM, index);
         let a = p.shake_amplitude as f64;
@@ -169,33 +183,47 @@ impl<'a> Simulator<'a> {
             sim_time: 0.0,
             closing_time: 0.0,
             steps: 0,
+            shake_slip: 0.0,
+            left_region: false,
+            max_penetration: 0.0,
+            max_speed: 0.0,
             times: PhaseTimes::default(),
         };
         if hand_intersects(&self.object.shape, grasp, &self.hand.boxes(&self.hand.joint_angles([0.0; NUM_FINGERS], p.scissor))) {
             out.label = Label::Invalid;
             out.invalid_reason = Some("the open hand intersects the object at the start (not a qualified grasp)".into());
-            out.times.setup = t0.elapsed().as_secs_f64();
+            out.times.setup = thread_seconds() - t0;
             return out;
         }
         let mut w = GraspWorld::new(&self.rig, self.object, object_start, p);
-        out.times.setup = t0.elapsed().as_secs_f64();
-        let t1 = Instant::now();
+        out.times.setup = thread_seconds() - t0;
+        let t1 = thread_seconds();
         let mut steps = 0u32;
-        let record = |w: &GraspWorld, r: &mut Option<&mut Replay>, t: f32, phase: u32| {
+        // the world is the palm frame; `palm` is the palm's displacement in the inertial frame
+        let record = |w: &GraspWorld, r: &mut Option<&mut Replay>, t: f32, phase: u32, palm: Vector| {
             if let Some(r) = r.as_deref_mut() {
+                let to_obj = *grasp * Pose::from_translation(palm);
                 r.times.push(t);
                 r.phase.push(phase);
-                r.links.push(w.link_poses().into_iter().map(|x| *grasp * x).collect());
-                r.object.push(*grasp * w.pose(w.object));
+                r.links.push(w.link_poses().into_iter().map(|x| to_obj * x).collect());
+                r.object.push(to_obj * w.pose(w.object));
             }
         };
-        record(&w, &mut replay, 0.0, 0);
+        record(&w, &mut replay, 0.0, 0, Vector::ZERO);
 
         // --- closing ---
         let close_steps = p.steps(p.closing_time);
         let settle_steps = p.steps(p.settle_time.max(p.dt));
         let reach = self.rig.radius + self.object.shape.radius;
-        let mut rest_steps = 0u32;
+        // object poses of the last `settle_steps` steps: "moving" is judged on the displacement
+        // over that window (mean speed), which the solver's contact jitter does not trip
+        let mut window: std::collections::VecDeque<Pose> = std::collections::VecDeque::with_capacity(settle_steps as usize + 1);
+        window.push_back(w.pose(w.object));
+        let moving = |window: &std::collections::VecDeque<Pose>| {
+            let (a, b) = (window.front().expect("non-empty"), window.back().expect("non-empty"));
+            let span = (window.len() - 1).max(1) as f32 * p.dt;
+            (b.translation - a.translation).length() / span >= p.rest_speed || a.rotation.angle_between(b.rotation) / span >= p.rest_angular_speed
+        };
         let mut stop: Option<Stop> = None;
         let mut dists = w.contact_distances();
         while steps < close_steps {
@@ -204,12 +232,12 @@ impl<'a> Simulator<'a> {
             w.step();
             steps += 1;
             dists = w.contact_distances();
-            if let Some(r) = self.check(&w, &dists, steps) {
+            if let Some(r) = self.check(&w, &dists, steps, &mut out) {
                 stop = Some(Stop::Invalid(r));
                 break;
             }
             if replay.is_some() && steps % p.record_every == 0 {
-                record(&w, &mut replay, steps as f32 * p.dt, 0);
+                record(&w, &mut replay, steps as f32 * p.dt, 0, Vector::ZERO);
             }
             let ob = &w.bodies[w.object];
             let (v, om) = (ob.linvel(), ob.angvel());
@@ -224,16 +252,18 @@ impl<'a> Simulator<'a> {
                     break;
                 }
             }
-            let at_rest = v.length() < p.rest_speed && om.length() < p.rest_angular_speed;
-            rest_steps = if at_rest { rest_steps + 1 } else { 0 };
-            if rest_steps >= settle_steps && w.controllers.iter().all(|c| !c.running()) {
+            let _ = om;
+            window.push_back(w.pose(w.object));
+            if window.len() > settle_steps as usize + 1 {
+                window.pop_front();
+            }
+            if window.len() > settle_steps as usize && !moving(&window) && w.controllers.iter().all(|c| !c.running()) {
                 break;
             }
         }
         out.closing_time = steps as f32 * p.dt;
         // end-of-closing statistics
-        let palm = w.pose(self.rig.palm);
-        out.object_after_closing = palm.inverse() * w.pose(w.object);
+        out.object_after_closing = w.pose(w.object);
         out.speed_after_closing = [w.bodies[w.object].linvel().length(), w.bodies[w.object].angvel().length()];
         let angles = w.finger_angles();
         out.finger_angles = angles;
@@ -251,51 +281,61 @@ impl<'a> Simulator<'a> {
         }
         if stop.is_none() {
             let ob = &w.bodies[w.object];
-            let moving = ob.linvel().length() >= p.rest_speed || ob.angvel().length() >= p.rest_angular_speed;
+            let _ = ob;
             let held = self.hand.fingers.iter().any(|f| f.links.iter().any(|&l| out.touching[l]));
-            if moving || !held {
+            if moving(&window) || !held {
                 stop = Some(Stop::Failed);
             }
         }
-        out.times.closing = t1.elapsed().as_secs_f64();
+        out.times.closing = thread_seconds() - t1;
 
         // --- shaking ---
-        let t2 = Instant::now();
+        let t2 = thread_seconds();
         let mut survived = 0u32;
+        let mut palm_now = Vector::ZERO;
         if stop.is_none() {
-            let com0 = palm.inverse() * w.bodies[w.object].center_of_mass();
+            let com0 = w.bodies[w.object].center_of_mass();
             let region = ConvexPolyhedron::from_convex_hull(&w.hand_box_corners());
             let inside0 = region.as_ref().is_some_and(|r| r.distance_to_local_point(com0, true) <= p.region_margin);
-            let shake_steps = p.steps(p.shake_duration);
+            let n = p.steps(p.shake_duration);
+            let period = n as f32 * p.dt;
+            let omega = std::f32::consts::TAU / period;
             'shakes: for (i, d) in shakes.iter().enumerate() {
-                for s in 1..=shake_steps {
-                    let u = s as f32 / shake_steps as f32;
-                    let prof = 0.5 * (1.0 - (std::f32::consts::TAU * u).cos());
-                    w.move_palm(Pose::from_translation(*d * prof));
+                for s in 1..=n {
+                    // palm displacement d (1 - cos wt) / 2: the step's mean acceleration, as a
+                    // uniform field -a on every body of the (palm-fixed, non-inertial) world
+                    let (t0, t1) = ((s - 1) as f32 * p.dt, s as f32 * p.dt);
+                    let vel = |t: f32| *d * (0.5 * omega * (omega * t).sin());
+                    w.field = -(vel(t1) - vel(t0)) / p.dt;
                     let contacts = w.phalanx_contacts(&dists, p.contact_distance);
                     w.control(p, &contacts);
                     w.step();
                     steps += 1;
                     dists = w.contact_distances();
-                    if let Some(r) = self.check(&w, &dists, steps) {
+                    if let Some(r) = self.check(&w, &dists, steps, &mut out) {
                         stop = Some(Stop::Invalid(r));
                         break 'shakes;
                     }
+                    palm_now = *d * (0.5 * (1.0 - (omega * t1).cos()));
                     if replay.is_some() && steps % p.record_every == 0 {
-                        record(&w, &mut replay, steps as f32 * p.dt, 1 + i as u32);
+                        record(&w, &mut replay, steps as f32 * p.dt, 1 + i as u32, palm_now);
                     }
-                    let com = w.pose(self.rig.palm).inverse() * w.bodies[w.object].center_of_mass();
-                    let slipped = (com - com0).length() > p.slip_distance;
+                    let com = w.bodies[w.object].center_of_mass();
+                    let slip = (com - com0).length();
+                    out.shake_slip = out.shake_slip.max(slip);
+                    let slipped = slip > p.slip_distance;
                     let left = inside0 && region.as_ref().is_some_and(|r| r.distance_to_local_point(com, true) > p.region_margin);
                     if slipped || left {
+                        out.left_region = left;
                         stop = Some(Stop::Loose);
                         break 'shakes;
                     }
                 }
                 survived += 1;
             }
+            w.field = Vector::ZERO;
         }
-        out.times.shaking = t2.elapsed().as_secs_f64();
+        out.times.shaking = thread_seconds() - t2;
         out.shakes_survived = survived;
         out.label = match stop {
             None => Label::Robust,
@@ -309,25 +349,29 @@ impl<'a> Simulator<'a> {
         if out.label != Label::Loose && out.label != Label::Robust {
             out.shakes_survived = 0;
         }
-        out.object_final = w.pose(self.rig.palm).inverse() * w.pose(w.object);
+        out.object_final = w.pose(w.object);
         out.steps = steps;
         out.sim_time = steps as f32 * p.dt;
         if let Some(r) = replay.as_deref_mut() {
             if r.times.last() != Some(&out.sim_time) {
-                record(&w, &mut Some(r), out.sim_time, if out.closing_time >= out.sim_time { 0 } else { p.shakes.min(survived + 1) });
+                let phase = if out.closing_time >= out.sim_time { 0 } else { p.shakes.min(survived + 1) };
+                record(&w, &mut Some(r), out.sim_time, phase, palm_now);
             }
         }
         out
     }
 
     /// The blow-up checks after a step; Some(reason) when the state is not to be trusted.
-    fn check(&self, w: &GraspWorld, dists: &[Option<f32>], steps: u32) -> Option<String> {
+    fn check(&self, w: &GraspWorld, dists: &[Option<f32>], steps: u32, out: &mut GraspOutcome) -> Option<String> {
         let p = &self.params;
         let t = steps as f32 * p.dt;
+        let deepest = dists.iter().flatten().copied().fold(0.0f32, f32::min);
+        out.max_penetration = out.max_penetration.max(-deepest);
         if w.quarantined() {
             return Some(format!("non-finite state (NaN or infinity) at t = {t:.3} s"));
         }
         let (v, om) = w.max_speeds();
+        out.max_speed = out.max_speed.max(v);
         if !(v <= p.max_speed) {
             return Some(format!("runaway speed {v:.1} m/s (limit {}) at t = {t:.3} s", p.max_speed));
         }
@@ -337,16 +381,6 @@ impl<'a> Simulator<'a> {
         if let Some(d) = dists.iter().flatten().copied().reduce(f32::min) {
             if d < -p.max_penetration {
                 return Some(format!("hand-object penetration {:.1} mm (limit {:.1}) at t = {t:.3} s", -d * 1e3, p.max_penetration * 1e3));
-            }
-        }
-        if steps % 8 == 0 {
-            for f in &self.rig.fingers {
-                for j in &f.joints {
-                    let d = w.joint_drift(j);
-                    if !(d <= p.max_joint_drift) {
-                        return Some(format!("finger joint drifted {:.1} mm apart (limit {:.1}) at t = {t:.3} s", d * 1e3, p.max_joint_drift * 1e3));
-                    }
-                }
             }
         }
         None

@@ -1,7 +1,10 @@
-//! Physical-truth tests of the simulation.
+//! Physical-truth tests of the simulation (HAND.md's behaviour, the protocol's labels, blow-ups,
+//! determinism). Figures are printed (`cargo test -- --nocapture`) for the record.
 
 use super::*;
 use crate::object::ObjectShape;
+use crate::parallel::with_threads;
+use crate::sampling::{sample_qualified, SamplingParams};
 use rapier3d::math::{Pose, Rotation, Vector};
 use std::sync::Arc;
 
@@ -33,32 +36,60 @@ pub(crate) fn cuboid(s: [f64; 3]) -> Arc<ObjectShape> {
     Arc::new(ObjectShape::new(&v, &f).unwrap())
 }
 
-/// Hand pose in the object frame: approach along object +x, hand y along object z, the
-/// grasp centre of the hand at `at` (object frame).
-pub(crate) fn facing_x(hand: &HandModel, at: Vector) -> Pose {
-    // columns: hand x = object y, hand y = object z, hand z = object x
-    let rot = Rotation::from_mat3(&rapier3d::glamx::Mat3::from_cols(Vector::Y, Vector::Z, Vector::X));
-    let c = hand.grasp_center();
-    Pose::from_parts(at - rot * c, rot)
+/// An L of two bars (concave: decomposed into several hulls).
+pub(crate) fn l_shape() -> Arc<ObjectShape> {
+    let (mut v, mut f) = ObjectShape::box_mesh([0.10, 0.03, 0.03]);
+    let (v2, f2) = ObjectShape::box_mesh([0.03, 0.08, 0.03]);
+    let n = v.len() as i64;
+    v.extend(v2.iter().map(|p| [p[0] + 0.035, p[1] + 0.055, p[2]]));
+    f.extend(f2.iter().map(|t| [t[0] + n, t[1] + n, t[2] + n]));
+    Arc::new(ObjectShape::new(&v, &f).unwrap())
 }
 
-#[test]
-fn debug_cylinder() {
-    let hand = HandModel::robotiq();
-    let cyl = cylinder(0.025, 0.14, 32);
-    let p = SimParams::for_hand(&hand);
-    for zc in [0.06f32, 0.07, 0.08, 0.09, 0.10, 0.11, 0.12] {
-        let pose = facing_x(&hand, Vector::ZERO);
-        let pose = pose * Pose::from_translation(hand.grasp_center() - Vector::new(0.0, 0.0, zc));
-        let t = std::time::Instant::now();
-        let (out, _r) = replay(&hand, &cyl, &pose, 1, 0, &p, &DecompositionParams::default()).unwrap();
-        println!("z {zc}: {:?} shakes {} blocked {:?} stop {:?} g {:?} angles(deg) {:?} touching {:?} disp {:?} rot {} t {} wall {:?}", out.label, out.shakes_survived, out.blocked_at, out.finger_stop, out.finger_command,
-            out.finger_angles.map(|a| a.map(|x| (x.to_degrees() * 10.0).round() / 10.0)), out.touching.iter().enumerate().filter(|x| *x.1).map(|x| x.0).collect::<Vec<_>>(), out.closing_displacement(), out.closing_rotation(), out.closing_time, t.elapsed());
-    }
+/// The test objects (procedural stand-ins for fixture meshes): convex and concave, 2 to 14 cm.
+pub(crate) fn fixture_objects() -> Vec<(&'static str, Arc<ObjectShape>)> {
+    vec![
+        ("cube6", cuboid([0.06, 0.06, 0.06])),
+        ("bar", cuboid([0.14, 0.04, 0.03])),
+        ("cylinder", cylinder(0.03, 0.10, 24)),
+        ("disk", cylinder(0.05, 0.02, 24)),
+        ("l_shape", l_shape()),
+    ]
 }
 
-/// Closes the hand with the object far away; returns (g, actual angles (deg)) of each finger per step.
-pub(crate) fn free_closing(hand: &HandModel, p: &SimParams, seconds: f32) -> Vec<([f64; 3], [[f64; 3]; 3])> {
+/// Simulates the object placed at `obj_in_hand` (its pose in the hand frame).
+fn run_obj(hand: &HandModel, obj: &Arc<ObjectShape>, obj_in_hand: Pose, p: &SimParams) -> GraspOutcome {
+    let out = simulate(hand, obj, &[obj_in_hand.inverse()], 3, p, &DecompositionParams::default()).unwrap();
+    out.into_iter().next().unwrap()
+}
+
+fn show(name: &str, out: &GraspOutcome) {
+    println!(
+        "{name}: {:?} {:?} shakes {} blocked {:?} stop {:?} g {:?} touching {:?} moved {:.1} mm / {:.3} rad in closing, closing {:.3} s, {} steps",
+        out.label,
+        out.invalid_reason,
+        out.shakes_survived,
+        out.blocked_at,
+        out.finger_stop,
+        out.finger_command,
+        out.touching.iter().enumerate().filter(|x| *x.1).map(|x| x.0).collect::<Vec<_>>(),
+        out.closing_displacement().length() * 1e3,
+        out.closing_rotation(),
+        out.closing_time,
+        out.steps
+    );
+}
+
+/// Whether the hand at `grasp` (hand in object frame) is qualified: open free, closing touches.
+fn qualified(hand: &HandModel, obj: &ObjectShape, grasp: &Pose) -> bool {
+    use crate::collision::hand_intersects;
+    !hand_intersects(obj, grasp, hand.open_boxes())
+        && (1..=255).step_by(2).any(|g| hand_intersects(obj, grasp, &hand.boxes(&hand.joint_angles([g as f64; 3], 0.0))))
+}
+
+/// Closes the hand with the object far away; returns, per step, the command of each finger and
+/// the actual angles (deg) after the step.
+fn free_closing(hand: &HandModel, p: &SimParams, seconds: f32) -> Vec<([f64; 3], [[f64; 3]; 3])> {
     let obj = SimObject::new(cuboid([0.01, 0.01, 0.01]), &DecompositionParams::default()).unwrap();
     let rig = world::HandRig::new(hand, p).unwrap();
     let mut w = world::GraspWorld::new(&rig, &obj, Pose::from_translation(Vector::new(2.0, 0.0, 0.0)), p);
@@ -76,193 +107,284 @@ pub(crate) fn free_closing(hand: &HandModel, p: &SimParams, seconds: f32) -> Vec
 }
 
 #[test]
-fn debug_free() {
+fn unobstructed_closing_reproduces_the_coupling_table() {
+    // Tolerance: 1 deg at any time while closing at full speed (the motors trail a moving
+    // command by a fraction of a step), 0.2 deg once the command has stopped.
     let hand = HandModel::robotiq();
     let p = SimParams::for_hand(&hand);
-    let s = free_closing(&hand, &p, 1.2);
-    for (i, (g, a)) in s.iter().enumerate() {
-        if i % 12 == 0 {
-            let t = hand.unobstructed_angles(g[0]).map(f64::to_degrees);
-            println!("g {:.1} table {:?} actual {:?}", g[0], t.map(|x| (x*100.0).round()/100.0), a.map(|f| f.map(|x| (x*100.0).round()/100.0)));
+    let series = free_closing(&hand, &p, 1.3);
+    let mut worst = [0.0f64; 3];
+    for (g, a) in &series {
+        for f in 0..3 {
+            let want = hand.unobstructed_angles(g[f]).map(f64::to_degrees);
+            for k in 0..3 {
+                worst[k] = worst[k].max((a[f][k] - want[k]).abs());
+            }
+        }
+    }
+    println!("largest deviation from the table while closing (deg): proximal {:.2}, medial {:.2}, distal {:.2}", worst[0], worst[1], worst[2]);
+    assert!(worst.iter().all(|&w| w < 1.0), "deviation {worst:?}");
+    // HAND.md's table rows, read where the command passed them
+    for (gq, want) in [(50.0, [25.0, 0.0, -25.0]), (110.0, [55.0, 0.0, -55.0]), (140.0, [70.0, 0.0, -55.0]), (190.0, [70.0, 45.0, -55.0]), (240.0, [70.0, 90.0, -55.0])] {
+        let (_, a) = series.iter().find(|(g, _)| g[0] >= gq).unwrap();
+        for f in 0..3 {
+            for k in 0..3 {
+                assert!((a[f][k] - want[k]).abs() < 1.0, "g {gq} finger {f} joint {k}: {} vs {}", a[f][k], want[k]);
+            }
+        }
+        println!("g = {gq}: table {want:?}, simulated (finger 1) {:?}", a[0].map(|x| (x * 100.0).round() / 100.0));
+    }
+    let (g, a) = series.last().unwrap();
+    assert_eq!(g[0], 255.0);
+    for f in 0..3 {
+        for (k, want) in [70.0, 90.0, -55.0].into_iter().enumerate() {
+            assert!((a[f][k] - want).abs() < 0.2, "final finger {f} joint {k}: {}", a[f][k]);
         }
     }
 }
 
 #[test]
-fn debug_tip() {
+fn fingers_wrap_a_cylinder() {
+    // 5 cm diameter cylinder across the fingers' curl planes (axis along hand y), centred on
+    // the approach axis 8.5 cm above the palm origin (its surface 9 mm from the palm face).
     let hand = HandModel::robotiq();
-    let th = &hand.fingers[2];
-    for g in (0..=255).step_by(15) {
-        let b = hand.boxes(&hand.joint_angles([g as f64; 3], 0.0));
-        let d = b.iter().find(|b| b.link == th.links[2]).unwrap();
-        let corners: Vec<Vector> = (0..8).map(|i| { let h = d.cuboid.half_extents; d.pose * Vector::new(if i&1==0 {-h.x} else {h.x}, if i&2==0 {-h.y} else {h.y}, if i&4==0 {-h.z} else {h.z}) }).collect();
-        let zmax = corners.iter().map(|c| c.z).fold(f32::MIN, f32::max);
-        let xmin = corners.iter().map(|c| c.x).fold(f32::MAX, f32::min);
-        let xmax = corners.iter().map(|c| c.x).fold(f32::MIN, f32::max);
-        let f1 = b.iter().find(|b| b.link == hand.fingers[0].links[2]).unwrap();
-        println!("g {g}: thumb distal zmax {zmax:.4} x [{xmin:.4}, {xmax:.4}] y {:.4}; finger1 distal centre {:?}", d.pose.translation.y, f1.pose.translation);
+    let p = SimParams::for_hand(&hand);
+    let cyl = cylinder(0.025, 0.14, 32);
+    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    assert!(qualified(&hand, &cyl, &pose.inverse()));
+    let out = run_obj(&hand, &cyl, pose, &p);
+    show("cylinder wrap", &out);
+    for (f, fing) in hand.fingers.iter().enumerate() {
+        let a = out.finger_angles[f].map(|x| x.to_degrees());
+        println!(
+            "  {}: touching {:?}, blocked at g {:?}, stop {:?}, angles {:.1} {:.1} {:.1} deg, distal orientation {:.1} deg",
+            fing.name,
+            fing.links.map(|l| out.touching[l]),
+            out.blocked_at[f],
+            out.finger_stop[f],
+            a[0],
+            a[1],
+            a[2],
+            a[0] + a[1] + a[2]
+        );
     }
-}
-
-fn run_obj(hand: &HandModel, obj: &Arc<ObjectShape>, obj_in_hand: Pose, p: &SimParams) -> GraspOutcome {
-    let (out, _) = replay(hand, obj, &obj_in_hand.inverse(), 3, 0, p, &DecompositionParams::default()).unwrap();
-    out
-}
-
-fn show(name: &str, out: &GraspOutcome) {
-    println!("{name}: {:?} {:?} shakes {} blocked {:?} stop {:?} g {:?} touching {:?} disp {:?} rot {:.3} tclose {} steps {} final {:?}", out.label, out.invalid_reason, out.shakes_survived, out.blocked_at, out.finger_stop, out.finger_command,
-        out.touching.iter().enumerate().filter(|x| *x.1).map(|x| x.0).collect::<Vec<_>>(), out.closing_displacement(), out.closing_rotation(), out.closing_time, out.steps, out.object_final.translation);
+    assert_eq!(out.label, Label::Robust, "{:?}", out.invalid_reason);
+    assert_eq!(out.shakes_survived, 10);
+    for (f, fing) in hand.fingers.iter().enumerate() {
+        assert!(fing.links.iter().any(|&l| out.touching[l]), "finger {f} ends in contact");
+    }
+    // a proximal blocked while the distal still pointed along the approach (g1 < 110: theta3 =
+    // -theta1), after which the medial flexed and the distal curled toward the object
+    let wrapped = (0..3).any(|f| {
+        let a = out.finger_angles[f].map(|x| x.to_degrees());
+        out.blocked_at[f][0] < 110.0 && a[1] > 10.0 && a[0] + a[1] + a[2] > 10.0
+    });
+    assert!(wrapped, "no finger wrapped: {:?} {:?}", out.blocked_at, out.finger_angles);
+    assert!(out.closing_displacement().length() < 0.01, "the object stays put while wrapped");
 }
 
 #[test]
-fn debug_scenarios() {
+fn fingertip_brushing_a_box_edge_is_never_robust() {
+    // A 6 cm cube turned 45 deg about y, its lowest edge just below the height the thumb's tip
+    // reaches while closing (0.176 m at g = 60): only the thumb's tip brushes the edge.
     let hand = HandModel::robotiq();
     let p = SimParams::for_hand(&hand);
-    let cube6 = cuboid([0.06, 0.06, 0.06]);
+    let cube = cuboid([0.06, 0.06, 0.06]);
+    let mut labels = Vec::new();
     for xc in [0.03f32, 0.05, 0.07] {
-        for ze in [0.168f32, 0.171, 0.174] {
-            let pose = Pose::from_parts(Vector::new(xc, 0.0, ze + 0.03 * 2f32.sqrt()), Rotation::from_rotation_y(std::f32::consts::FRAC_PI_4));
-            show(&format!("edge x {xc} z {ze}"), &run_obj(&hand, &cube6, pose, &p));
+        for edge_z in [0.168f32, 0.171, 0.174] {
+            let pose = Pose::from_parts(Vector::new(xc, 0.0, edge_z + 0.03 * 2f32.sqrt()), Rotation::from_rotation_y(std::f32::consts::FRAC_PI_4));
+            assert!(qualified(&hand, &cube, &pose.inverse()), "x {xc} z {edge_z} is qualified");
+            let out = run_obj(&hand, &cube, pose, &p);
+            show(&format!("edge at x {xc} z {edge_z}"), &out);
+            assert!(matches!(out.label, Label::Failed | Label::Loose), "a brushed edge is not a grasp: {:?}", out.label);
+            labels.push(out.label);
         }
-    }
-    let cube2 = cuboid([0.02, 0.02, 0.02]);
-    for (x, z) in [(0.035f32, 0.08f32), (0.04, 0.09), (0.03, 0.07), (0.045, 0.1)] {
-        show(&format!("knock x {x} z {z}"), &run_obj(&hand, &cube2, Pose::from_translation(Vector::new(x, 0.0, z)), &p));
     }
 }
 
 #[test]
-fn debug_sweep() {
+fn hard_off_centre_hit_knocks_the_object_away() {
+    // A light 2 cm cube in front of the thumb's proximal, off the approach axis: the closing
+    // thumb hits it and throws it out between fingers 1 and 2.
+    let hand = HandModel::robotiq();
+    let p = SimParams::for_hand(&hand);
+    let cube = cuboid([0.02, 0.02, 0.02]);
+    let pose = Pose::from_translation(Vector::new(0.04, 0.0, 0.09));
+    assert!(qualified(&hand, &cube, &pose.inverse()));
+    let out = run_obj(&hand, &cube, pose, &p);
+    show("off-centre hit", &out);
+    assert_eq!(out.label, Label::Failed);
+    let moved = (out.object_final.translation - out.object_start.translation).length();
+    println!("  thrown {:.0} mm in {:.2} s", moved * 1e3, out.sim_time);
+    assert!(moved > 0.05, "knocked away, not nudged: {moved}");
+    assert!(out.sim_time <= p.closing_time + 1e-4);
+}
+
+#[test]
+fn larger_shakes_turn_a_marginal_grasp_loose() {
+    // A heavy (2 kg), slippery (friction 0.3) cylinder in a low-force (15 N) wrap: robust under
+    // gentle shakes, loose under strong ones; the labels and the shakes survived are monotone.
     let hand = HandModel::robotiq();
     let cyl = cylinder(0.025, 0.14, 32);
-    for (z, mass, fric) in [(0.12f32, 0.5f64, 0.5f32), (0.12, 1.0, 1.0), (0.13, 0.3, 0.5), (0.09, 2.0, 0.3)] {
-        let mut line = String::new();
-        for a in [0.005f32, 0.01, 0.02, 0.04, 0.08, 0.16] {
-            let mut p = SimParams::for_hand(&hand);
-            p.object_mass = Some(mass);
-            p.friction = fric;
-            p.grip_force = 15.0;
-            p.shake_amplitude = a;
-            let pose = Pose::from_parts(Vector::new(0.0, 0.0, z), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
-            let o = run_obj(&hand, &cyl, pose, &p);
-            line += &format!(" a={a}:{:?}/{}", o.label, o.shakes_survived);
-        }
-        println!("sweep z {z} m {mass} mu {fric}:{line}");
+    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 0.09), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    let mut seen = Vec::new();
+    for a in [0.005f32, 0.01, 0.02, 0.04, 0.08, 0.16] {
+        let mut p = SimParams::for_hand(&hand);
+        p.object_mass = Some(2.0);
+        p.friction = 0.3;
+        p.grip_force = 15.0;
+        p.shake_amplitude = a;
+        let o = run_obj(&hand, &cyl, pose, &p);
+        println!("amplitude {a} m: {:?}, {} shakes survived, slip {:.1} mm", o.label, o.shakes_survived, o.shake_slip * 1e3);
+        assert!(matches!(o.label, Label::Robust | Label::Loose), "{:?} {:?}", o.label, o.invalid_reason);
+        seen.push((a, o.label, o.shakes_survived));
+    }
+    assert_eq!(seen[0].1, Label::Robust);
+    assert_eq!(seen.last().unwrap().1, Label::Loose);
+    for w in seen.windows(2) {
+        assert!(!(w[0].1 == Label::Loose && w[1].1 == Label::Robust), "not monotone: {seen:?}");
+        assert!(w[1].2 <= w[0].2, "shakes survived grow with the amplitude: {seen:?}");
     }
 }
 
-/// An L of two bars (concave: decomposed into several hulls).
-pub(crate) fn l_shape() -> Arc<ObjectShape> {
-    let (mut v, mut f) = ObjectShape::box_mesh([0.10, 0.03, 0.03]);
-    let (v2, f2) = ObjectShape::box_mesh([0.03, 0.08, 0.03]);
-    let n = v.len() as i64;
-    v.extend(v2.iter().map(|p| [p[0] + 0.035, p[1] + 0.055, p[2]]));
-    f.extend(f2.iter().map(|t| [t[0] + n, t[1] + n, t[2] + n]));
-    Arc::new(ObjectShape::new(&v, &f).unwrap())
-}
-
-pub(crate) fn fixture_objects() -> Vec<(&'static str, Arc<ObjectShape>)> {
-    vec![
-        ("cube6", cuboid([0.06, 0.06, 0.06])),
-        ("bar", cuboid([0.14, 0.04, 0.03])),
-        ("cylinder", cylinder(0.03, 0.10, 24)),
-        ("disk", cylinder(0.05, 0.02, 24)),
-        ("l_shape", l_shape()),
-    ]
-}
-
 #[test]
-#[ignore]
-fn bench_batch() {
-    use crate::sampling::{sample_qualified, SamplingParams};
+fn random_qualified_grasps_do_not_blow_up() {
+    // 500 qualified grasps (100 per object); no NaN, no runaway, no deep penetration among the
+    // valid ones, and every invalid one says why.
     let hand = HandModel::robotiq();
-    let mut p = SimParams::for_hand(&hand);
-    if let Ok(v) = std::env::var("SIM_ITERS") { p.solver_iterations = v.parse().unwrap(); }
-    if let Ok(v) = std::env::var("SIM_DT") { p.dt = 1.0 / v.parse::<f32>().unwrap(); }
-    for (name, o) in fixture_objects() {
-        let s = sample_qualified(&hand, &o, 100, 5, &SamplingParams::default()).unwrap();
-        let t = std::time::Instant::now();
-        let out = crate::parallel::with_threads(Some(1), || simulate(&hand, &o, &s.poses, 9, &p, &DecompositionParams::default()).unwrap()).unwrap();
-        let wall = t.elapsed().as_secs_f64();
-        let mut counts = [0usize; 4];
-        for r in &out { counts[r.label as usize] += 1; }
-        let steps: u32 = out.iter().map(|r| r.steps).sum();
-        let (c, s2, su): (f64, f64, f64) = out.iter().fold((0.0, 0.0, 0.0), |a, r| (a.0 + r.times.closing, a.1 + r.times.shaking, a.2 + r.times.setup));
-        println!("{name}: {counts:?} (failed robust loose invalid) {:.1} grasps/s, {:.1} us/step, closing {c:.3}s shaking {s2:.3}s setup {su:.3}s", out.len() as f64 / wall, wall * 1e6 / steps as f64);
-        for r in out.iter().filter(|r| r.label == Label::Invalid) { println!("  invalid: {:?}", r.invalid_reason); }
+    let p = SimParams::for_hand(&hand);
+    let mut counts = [0usize; 4];
+    let (mut pen, mut speed) = (0.0f32, 0.0f32);
+    for (k, (name, o)) in fixture_objects().into_iter().enumerate() {
+        let s = sample_qualified(&hand, &o, 100, 11 + k as u64, &SamplingParams::default()).unwrap();
+        assert_eq!(s.poses.len(), 100);
+        let out = simulate(&hand, &o, &s.poses, 5, &p, &DecompositionParams::default()).unwrap();
+        let mut c = [0usize; 4];
+        for r in &out {
+            c[r.label as usize] += 1;
+            if r.label == Label::Invalid {
+                let why = r.invalid_reason.as_deref().unwrap_or("");
+                assert!(!why.is_empty(), "an invalid grasp carries a reason");
+                println!("  {name}: invalid: {why}");
+            } else {
+                assert!(r.invalid_reason.is_none());
+                assert!(r.max_penetration <= p.max_penetration && r.max_speed <= p.max_speed);
+                assert!(r.object_final.translation.is_finite() && r.object_final.rotation.is_finite());
+                pen = pen.max(r.max_penetration);
+                speed = speed.max(r.max_speed);
+            }
+        }
+        println!("{name}: failed {} robust {} loose {} invalid {}", c[0], c[1], c[2], c[3]);
+        for i in 0..4 {
+            counts[i] += c[i];
+        }
     }
+    println!("500 grasps: failed {} robust {} loose {} invalid {}; deepest penetration {:.1} mm, top speed {:.2} m/s (valid ones)", counts[0], counts[1], counts[2], counts[3], pen * 1e3, speed);
+    assert!(counts[3] <= 10, "at most 2 % invalid: {counts:?}");
 }
 
 #[test]
+fn same_seed_same_results_on_one_and_two_threads() {
+    let hand = HandModel::robotiq();
+    let p = SimParams::for_hand(&hand);
+    let o = cylinder(0.03, 0.10, 24);
+    let s = sample_qualified(&hand, &o, 24, 2, &SamplingParams::default()).unwrap();
+    let d = DecompositionParams::default();
+    let one = with_threads(Some(1), || simulate(&hand, &o, &s.poses, 7, &p, &d).unwrap()).unwrap();
+    let two = with_threads(Some(2), || simulate(&hand, &o, &s.poses, 7, &p, &d).unwrap()).unwrap();
+    for (a, b) in one.iter().zip(&two) {
+        assert_eq!(a.label, b.label);
+        assert_eq!(a.shakes_survived, b.shakes_survived);
+        assert_eq!(a.steps, b.steps);
+        // bit-identical poses
+        assert_eq!(a.object_final.translation.to_array().map(f32::to_bits), b.object_final.translation.to_array().map(f32::to_bits));
+        assert_eq!(a.object_final.rotation.to_array().map(f32::to_bits), b.object_final.rotation.to_array().map(f32::to_bits));
+        assert_eq!(a.finger_angles, b.finger_angles);
+    }
+    // another seed changes the shakes (so the final poses of grasps that were shaken)
+    let other = simulate(&hand, &o, &s.poses, 8, &p, &d).unwrap();
+    let shaken: Vec<usize> = (0..one.len()).filter(|&i| one[i].shakes_survived > 0).collect();
+    assert!(!shaken.is_empty());
+    assert!(shaken.iter().any(|&i| one[i].object_final != other[i].object_final));
+    // and the replay of grasp i reproduces it
+    let i = shaken[0];
+    let (r, rep) = replay(&hand, &o, &s.poses[i], 7, i as u64, &p, &d).unwrap();
+    assert_eq!(r.object_final, one[i].object_final);
+    assert_eq!(rep.links.len(), rep.times.len());
+    assert_eq!(rep.object.len(), rep.times.len());
+    assert_eq!(rep.links[0].len(), hand.urdf.links.len());
+    // the first frame is the grasp itself: hand at the grasp pose, object at the origin
+    assert!((rep.links[0][hand.palm].translation - s.poses[i].translation).length() < 1e-5);
+    assert!(rep.object[0].translation.length() < 1e-5);
+}
+
+#[test]
+fn bad_parameters_and_open_intersection_are_refused() {
+    let hand = HandModel::robotiq();
+    let o = cuboid([0.05, 0.05, 0.05]);
+    let d = DecompositionParams::default();
+    let mut p = SimParams::for_hand(&hand);
+    p.grip_force = 100.0;
+    let e = simulate(&hand, &o, &[Pose::IDENTITY], 0, &p, &d).unwrap_err();
+    assert!(e.to_string().contains("grip_force"), "{e}");
+    let mut p = SimParams::for_hand(&hand);
+    p.dt = 0.0;
+    assert!(simulate(&hand, &o, &[Pose::IDENTITY], 0, &p, &d).is_err());
+    // the open hand around the object's centre intersects it: invalid, with the reason
+    let p = SimParams::for_hand(&hand);
+    let r = simulate(&hand, &o, &[Pose::IDENTITY], 0, &p, &d).unwrap();
+    assert_eq!(r[0].label, Label::Invalid);
+    assert!(r[0].invalid_reason.as_deref().unwrap().contains("intersects"));
+}
+
+/// Label agreement of cheaper solver settings with a converged reference (8 substeps x 3 PGS
+/// iterations), on 60 qualified grasps per object. Run with `--ignored --nocapture`; env
+/// SIM_ITS="8:3,4:2,2:2" picks the settings (substeps:pgs).
+#[test]
 #[ignore]
-fn debug_diff() {
-    use crate::sampling::{sample_qualified, SamplingParams};
+fn convergence_study() {
     let hand = HandModel::robotiq();
     let env = |k: &str| std::env::var(k).ok();
-    let mut p = SimParams::for_hand(&hand);
-    if let Some(v) = env("SIM_CF") { p.contact_frequency = v.parse().unwrap(); }
-    if let Some(v) = env("SIM_CZ") { p.contact_damping_ratio = v.parse().unwrap(); }
-    if let Some(v) = env("SIM_PGS") { p.pgs_iterations = v.parse().unwrap(); }
-    if let Some(v) = env("SIM_DT") { p.dt = 1.0 / v.parse::<f32>().unwrap(); }
-    if let Some(v) = env("SIM_SAT") { p.saturation_error_deg = v.parse().unwrap(); }
-    if let Some(v) = env("SIM_GRIP") { p.grip_force = v.parse().unwrap(); }
-    if let Some(v) = env("SIM_DENS") { p.object_density = v.parse().unwrap(); }
-    let its: Vec<usize> = env("SIM_ITS").unwrap_or("4,8".into()).split(',').map(|x| x.parse().unwrap()).collect();
+    let p = SimParams::for_hand(&hand);
+    let its: Vec<(usize, usize)> = env("SIM_ITS")
+        .unwrap_or("8:3,4:2,3:2,2:2".into())
+        .split(',')
+        .map(|x| {
+            let mut k = x.split(':').map(|y| y.parse().unwrap());
+            (k.next().unwrap(), k.next().unwrap_or(1))
+        })
+        .collect();
     let mut all = vec![Vec::new(); its.len()];
     for (name, o) in fixture_objects() {
         let s = sample_qualified(&hand, &o, 60, 5, &SamplingParams::default()).unwrap();
         let mut line = format!("{name}:");
-        for (k, &it) in its.iter().enumerate() {
+        for (k, &(it, pgs)) in its.iter().enumerate() {
             let mut q = p.clone();
             q.solver_iterations = it;
-            let t = std::time::Instant::now();
+            q.pgs_iterations = pgs;
             let a = simulate(&hand, &o, &s.poses, 9, &q, &DecompositionParams::default()).unwrap();
+            let cpu: f64 = a.iter().map(|r| r.times.setup + r.times.closing + r.times.shaking).sum();
+            let steps: u32 = a.iter().map(|r| r.steps).sum();
             let mut counts = [0usize; 4];
-            for r in &a { counts[r.label as usize] += 1; }
-            let touching_failed: Vec<String> = a.iter().filter(|r| r.label == Label::Failed && r.touching.iter().any(|&x| x)).map(|r| format!("{:.3}/{:.2}", r.speed_after_closing[0], r.speed_after_closing[1])).collect();
-            line += &format!(" it{it} {counts:?} {:.0}/s", a.len() as f64 / t.elapsed().as_secs_f64());
-            if env("SHOWV").is_some() { println!("  it{it} failed with contact: {}", touching_failed.join(" ")); }
+            for r in &a {
+                counts[r.label as usize] += 1;
+            }
+            let mut pens: Vec<f32> = a.iter().map(|r| r.max_penetration).collect();
+            pens.sort_by(|x, y| x.partial_cmp(y).unwrap());
+            line += &format!(
+                " {it}x{pgs} {counts:?} {:.0}/cpu-s {:.0}us/step pen median {:.1} max {:.1} mm;",
+                a.len() as f64 / cpu,
+                cpu * 1e6 / steps as f64,
+                pens[pens.len() / 2] * 1e3,
+                pens[pens.len() - 1] * 1e3
+            );
             all[k].extend(a.into_iter().map(|r| r.label));
         }
         println!("{line}");
     }
     for k in 1..its.len() {
         let agree = all[0].iter().zip(&all[k]).filter(|(a, b)| a == b).count();
-        println!("agreement it{} vs it{}: {:.2}", its[0], its[k], agree as f64 / all[0].len() as f64);
-    }
-}
-
-#[test]
-#[ignore]
-fn debug_one() {
-    use crate::sampling::{sample_qualified, SamplingParams};
-    let hand = HandModel::robotiq();
-    let (_, o) = fixture_objects().remove(0);
-    let s = sample_qualified(&hand, &o, 60, 5, &SamplingParams::default()).unwrap();
-    let env = |k: &str| std::env::var(k).ok();
-    let mut p = SimParams::for_hand(&hand);
-    p.record_every = 1;
-    if let Some(v) = env("SIM_CF") { p.contact_frequency = v.parse().unwrap(); }
-    if let Some(v) = env("SIM_CZ") { p.contact_damping_ratio = v.parse().unwrap(); }
-    let mut first = None;
-    for i in 0..s.poses.len() {
-        let mut a = p.clone(); a.solver_iterations = 4;
-        let mut b = p.clone(); b.solver_iterations = 16;
-        let (ra, _) = replay(&hand, &o, &s.poses[i], 9, i as u64, &a, &DecompositionParams::default()).unwrap();
-        let (rb, _) = replay(&hand, &o, &s.poses[i], 9, i as u64, &b, &DecompositionParams::default()).unwrap();
-        if ra.label == Label::Failed && rb.label == Label::Robust { first = Some(i); break; }
-    }
-    let i = first.unwrap();
-    println!("index {i}");
-    for it in [4usize, 16] {
-        let mut a = p.clone(); a.solver_iterations = it;
-        let (out, r) = replay(&hand, &o, &s.poses[i], 9, i as u64, &a, &DecompositionParams::default()).unwrap();
-        show(&format!("it{it}"), &out);
-        for k in (1..r.times.len()).step_by(10) {
-            if r.phase[k] != 0 { break; }
-            let v = (r.object[k].translation - r.object[k - 1].translation).length() / (r.times[k] - r.times[k - 1]);
-            let w = r.object[k].rotation.angle_between(r.object[k - 1].rotation) / (r.times[k] - r.times[k - 1]);
-            println!("t {:.3} v {:.4} w {:.3}", r.times[k], v, w);
-        }
+        println!("label agreement {:?} vs {:?}: {:.2}", its[0], its[k], agree as f64 / all[0].len() as f64);
     }
 }

@@ -1,15 +1,19 @@
 //! The rapier world of one grasp: the hand rig (built once per batch and cloned) and the object.
 //!
-//! Hand dynamics. The palm is a kinematic body that follows the commanded trajectory (still while
-//! closing, the shakes after). Each phalanx is a dynamic body with the URDF mass and inertia,
-//! held to its parent by an impulse revolute joint with the URDF limits and a position motor.
-//! Why kinematic and not "fixed palm + fictitious forces on the object": the shake then moves
-//! the real hand, so the fingers feel the same accelerations as the object (a fixed palm would
-//! need fictitious forces on every phalanx too), and rapier's impulse joints follow a kinematic
-//! body well (HAND.md; multibody roots ignore kinematic targets). Links that the URDF attaches
-//! rigidly to the palm at the simulated scissor angle (the fingers' link_0) are merged into the
-//! palm body. Hand colliders do not collide with each other (the thumb interleaves fingers 1
-//! and 2 when closing empty), only with the object.
+//! Frame and palm. The world is the palm's frame, and the palm is a fixed body. The shakes move
+//! the hand by pure translations, so in the palm frame every body feels one uniform fictitious
+//! field, minus the palm's acceleration: it is applied as rapier's gravity (there is no real
+//! gravity), which is exact, acts on the fingers as on the object, and keeps the palm, the
+//! root of every finger chain, perfectly still. (A kinematic palm would do as well with impulse
+//! joints, HAND.md; a fixed one keeps the contacts against the palm "static" for the solver
+//! and the hand frame free of drift.)
+//!
+//! Fingers. Each phalanx is a dynamic body with the URDF mass and inertia, held to its parent
+//! by an impulse revolute joint with the URDF limits and a position motor. (Reduced-coordinate
+//! multibody chains were tried: exact joints, but about 3 times slower per step here and no
+//! better converged.) Links that the URDF attaches rigidly to the palm at the simulated scissor
+//! angle (the fingers' link_0) are merged into the palm. Hand colliders do not collide with each
+//! other (the thumb interleaves fingers 1 and 2 when closing empty), only with the object.
 //!
 //! Motors. Joint k of a finger has a torque limit `tau_k = grip_force * lever_k`, lever_k the
 //! distance from joint k to the fingertip pad centre of the open hand (the RobotiQ grip force is
@@ -28,8 +32,8 @@ use crate::error::{Error, Result};
 use crate::hand::{HandModel, NUM_FINGERS};
 use crate::urdf::JointKind;
 use rapier3d::dynamics::{
-    CCDSolver, FrictionModel, SpringCoefficients, GenericJointBuilder, ImpulseJointHandle, ImpulseJointSet, IntegrationParameters, IslandManager,
-    JointAxesMask, JointAxis, MotorModel, MultibodyJointSet, RigidBodyBuilder, RigidBodyHandle, RigidBodySet, SoftBodySet,
+    CCDSolver, FrictionModel, GenericJointBuilder, ImpulseJointHandle, ImpulseJointSet, IntegrationParameters, IslandManager, JointAxesMask,
+    JointAxis, MotorModel, MultibodyJointSet, RigidBodyBuilder, RigidBodyHandle, RigidBodySet, SoftBodySet, SpringCoefficients,
 };
 use rapier3d::geometry::{BroadPhaseBvh, ColliderBuilder, ColliderHandle, ColliderSet, Group, InteractionGroups, InteractionTestMode, NarrowPhase};
 use rapier3d::math::{Pose, Rotation, Vector};
@@ -119,7 +123,7 @@ impl HandRig {
         let mut colliders = ColliderSet::new();
         let mut joints = ImpulseJointSet::new();
         let groups = InteractionGroups::new(HAND_GROUP, OBJECT_GROUP, InteractionTestMode::And);
-        let palm = bodies.insert(RigidBodyBuilder::kinematic_position_based().pose(Pose::IDENTITY).can_sleep(false));
+        let palm = bodies.insert(RigidBodyBuilder::fixed().pose(Pose::IDENTITY));
         let mut link_body = vec![(palm, Pose::IDENTITY); nl];
         for (li, link) in urdf.links.iter().enumerate() {
             if phalanx_of[li].is_some() {
@@ -232,7 +236,13 @@ impl HandRig {
         ip.length_unit = 0.1;
         ip.warmstart_joints = true;
         ip.contact_recycling = false;
+        // no CCD: the fastest finger point moves about 1 mm per step, and CCD against the
+        // fixed palm costs a shape cast per pair and step
+        ip.max_ccd_substeps = 0;
         ip.friction_model = FrictionModel::Coulomb;
+        // friction also in the position-correction pass: otherwise each correction pushes the
+        // pressed object sideways without friction, and it creeps out of a static grip
+        ip.friction_in_bias_pass = true;
         Ok(HandRig {
             bodies,
             colliders,
@@ -269,6 +279,9 @@ pub struct GraspWorld<'r> {
     pub colliders: ColliderSet,
     pub joints: ImpulseJointSet,
     multibody: MultibodyJointSet,
+    /// The uniform field applied to every dynamic body during the next step (m/s^2): the
+    /// fictitious force of the palm's acceleration.
+    pub field: Vector,
     soft: SoftBodySet,
     ccd: CCDSolver,
     pub object: RigidBodyHandle,
@@ -287,10 +300,11 @@ impl<'r> GraspWorld<'r> {
         let mut colliders = rig.colliders.clone();
         let joints = rig.joints.clone();
         let mp = obj.mass_properties(p.object_density, p.object_mass);
-        let object = bodies.insert(RigidBodyBuilder::dynamic().pose(object_pose).additional_mass_properties(mp).can_sleep(false));
+        let object = bodies.insert(RigidBodyBuilder::dynamic().pose(object_pose).can_sleep(false));
         let groups = InteractionGroups::new(OBJECT_GROUP, HAND_GROUP, InteractionTestMode::And);
+        // the mass properties are given, so rapier does not integrate them over the hulls
         let c = ColliderBuilder::new(obj.collider.clone())
-            .density(0.0)
+            .mass_properties(mp)
             .friction(p.friction)
             .restitution(0.0)
             .collision_groups(groups)
@@ -302,11 +316,12 @@ impl<'r> GraspWorld<'r> {
             pipeline: PhysicsPipeline::new(),
             islands: IslandManager::new(),
             broad_phase: BroadPhaseBvh::new(),
-            narrow_phase: NarrowPhase::new(),
+            narrow_phase: NarrowPhase::with_query_dispatcher(super::contacts::CheckedDispatcher),
             bodies,
             colliders,
             joints,
             multibody: MultibodyJointSet::new(),
+            field: Vector::ZERO,
             soft: SoftBodySet::new(),
             ccd: CCDSolver::new(),
             object,
@@ -320,7 +335,7 @@ impl<'r> GraspWorld<'r> {
     /// Advances the physics by one step.
     pub fn step(&mut self) {
         self.pipeline.step(
-            Vector::ZERO,
+            self.field,
             &self.rig.integration,
             &mut self.islands,
             &mut self.broad_phase,
@@ -350,13 +365,6 @@ impl<'r> GraspWorld<'r> {
             d = -d;
         }
         2.0 * d.x.atan2(d.w)
-    }
-
-    /// Distance (m) between the anchors of a rig joint (0 for a perfect joint).
-    pub fn joint_drift(&self, j: &RigJoint) -> f32 {
-        let a1 = *self.bodies[j.body1].position() * j.frame1.translation;
-        let a2 = *self.bodies[j.body2].position() * j.frame2.translation;
-        (a1 - a2).length()
     }
 
     /// Per collider of the hand: the smallest contact distance to the object (None: no contact
@@ -444,11 +452,6 @@ impl<'r> GraspWorld<'r> {
     /// Pose of a body.
     pub fn pose(&self, b: RigidBodyHandle) -> Pose {
         *self.bodies[b].position()
-    }
-
-    /// Sets the palm's next pose (kinematic).
-    pub fn move_palm(&mut self, pose: Pose) {
-        self.bodies[self.rig.palm].set_next_kinematic_position(pose);
     }
 
     /// Pose of every URDF link (world frame).
