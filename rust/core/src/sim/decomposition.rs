@@ -77,7 +77,7 @@ impl SimObject {
     pub fn new(shape: Arc<ObjectShape>, p: &DecompositionParams) -> Result<Self> {
         p.validate()?;
         let verts = &shape.vertices;
-        let convex = shape.watertight && shape.volume > 0.0 && hull_volume(verts) <= shape.volume * (1.0 + p.convex_tolerance);
+        let convex = shape.solid && shape.volume > 0.0 && hull_volume(verts) <= shape.volume * (1.0 + p.convex_tolerance);
         let parts: Vec<Vec<Vector>> = if convex {
             vec![verts.clone()]
         } else {
@@ -85,7 +85,7 @@ impl SimObject {
                 resolution: p.resolution,
                 concavity: p.concavity,
                 max_convex_hulls: p.max_hulls,
-                fill_mode: if shape.watertight { FillMode::default() } else { FillMode::SurfaceOnly },
+                fill_mode: if shape.solid { FillMode::default() } else { FillMode::SurfaceOnly },
                 ..VHACDParameters::default()
             };
             let d = VHACD::decompose(&vp, verts, &shape.indices, true);
@@ -111,7 +111,7 @@ impl SimObject {
             return Err(Error::Mesh("the convex decomposition produced no usable hull (flat or degenerate object?)".into()));
         }
         let collider = SharedShape::compound(shapes);
-        let unit_mass = if shape.watertight && shape.volume > 0.0 {
+        let unit_mass = if shape.solid && shape.volume > 0.0 {
             MassProperties::from_trimesh(1.0, &shape.vertices, &shape.indices)
         } else {
             collider.mass_properties(1.0)

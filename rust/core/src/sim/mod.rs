@@ -27,7 +27,7 @@ mod tests;
 pub use decomposition::{DecompositionParams, SimObject};
 pub use fingers::FingerStop;
 pub use params::SimParams;
-pub use protocol::{GraspOutcome, Label, PhaseTimes, Replay, Simulator};
+pub use protocol::{GraspOutcome, InvalidKind, Label, PhaseTimes, Replay, Simulator};
 
 use crate::error::Result;
 use crate::hand::HandModel;

@@ -56,6 +56,26 @@ impl Label {
     }
 }
 
+/// Why a grasp is invalid (the integer values are those of the Python API).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum InvalidKind {
+    Valid = 0,
+    /// The open hand intersects the object at the start (not a qualified grasp).
+    OpenIntersects = 1,
+    /// Non-finite state (rapier quarantined a body).
+    NonFinite = 2,
+    /// A body faster than `max_speed`.
+    RunawaySpeed = 3,
+    /// A body spinning faster than `max_angular_speed`.
+    RunawaySpin = 4,
+    /// A hand-object penetration deeper than `max_penetration`.
+    Penetration = 5,
+}
+
+impl InvalidKind {
+    pub const NAMES: [&'static str; 6] = ["valid", "open_hand_intersects", "non_finite", "runaway_speed", "runaway_spin", "penetration"];
+}
+
 /// CPU time (s, of the thread that ran it) spent in each phase; not deterministic, for
 /// benchmarks only.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -71,8 +91,9 @@ pub struct GraspOutcome {
     pub label: Label,
     /// Shakes completed with the object held (all of them when robust, 0 when failed).
     pub shakes_survived: u32,
-    /// Why the grasp is invalid (None otherwise).
+    /// Why the grasp is invalid (None otherwise), in words and as a code.
     pub invalid_reason: Option<String>,
+    pub invalid_kind: InvalidKind,
     /// Object pose in the hand frame at the start.
     pub object_start: Pose,
     /// Object pose in the hand frame at the end of closing (or when the simulation stopped, if earlier).
@@ -143,7 +164,7 @@ pub struct Simulator<'a> {
 }
 
 enum Stop {
-    Invalid(String),
+    Invalid(InvalidKind, String),
     Failed,
     Loose,
 }
@@ -170,6 +191,7 @@ impl<'a> Simulator<'a> {
             label: Label::Failed,
             shakes_survived: 0,
             invalid_reason: None,
+            invalid_kind: InvalidKind::Valid,
             object_start,
             object_after_closing: object_start,
             object_final: object_start,
@@ -191,6 +213,7 @@ impl<'a> Simulator<'a> {
         };
         if hand_intersects(&self.object.shape, grasp, &self.hand.boxes(&self.hand.joint_angles([0.0; NUM_FINGERS], p.scissor))) {
             out.label = Label::Invalid;
+            out.invalid_kind = InvalidKind::OpenIntersects;
             out.invalid_reason = Some("the open hand intersects the object at the start (not a qualified grasp)".into());
             out.times.setup = thread_seconds() - t0;
             return out;
@@ -232,8 +255,8 @@ impl<'a> Simulator<'a> {
             w.step();
             steps += 1;
             dists = w.contact_distances();
-            if let Some(r) = self.check(&w, &dists, steps, &mut out) {
-                stop = Some(Stop::Invalid(r));
+            if let Some((k, r)) = self.check(&w, &dists, steps, &mut out) {
+                stop = Some(Stop::Invalid(k, r));
                 break;
             }
             if replay.is_some() && steps % p.record_every == 0 {
@@ -312,8 +335,8 @@ impl<'a> Simulator<'a> {
                     w.step();
                     steps += 1;
                     dists = w.contact_distances();
-                    if let Some(r) = self.check(&w, &dists, steps, &mut out) {
-                        stop = Some(Stop::Invalid(r));
+                    if let Some((k, r)) = self.check(&w, &dists, steps, &mut out) {
+                        stop = Some(Stop::Invalid(k, r));
                         break 'shakes;
                     }
                     palm_now = *d * (0.5 * (1.0 - (omega * t1).cos()));
@@ -341,7 +364,8 @@ impl<'a> Simulator<'a> {
             None => Label::Robust,
             Some(Stop::Loose) => Label::Loose,
             Some(Stop::Failed) => Label::Failed,
-            Some(Stop::Invalid(r)) => {
+            Some(Stop::Invalid(k, r)) => {
+                out.invalid_kind = k;
                 out.invalid_reason = Some(r);
                 Label::Invalid
             }
@@ -362,25 +386,25 @@ impl<'a> Simulator<'a> {
     }
 
     /// The blow-up checks after a step; Some(reason) when the state is not to be trusted.
-    fn check(&self, w: &GraspWorld, dists: &[Option<f32>], steps: u32, out: &mut GraspOutcome) -> Option<String> {
+    fn check(&self, w: &GraspWorld, dists: &[Option<f32>], steps: u32, out: &mut GraspOutcome) -> Option<(InvalidKind, String)> {
         let p = &self.params;
         let t = steps as f32 * p.dt;
         let deepest = dists.iter().flatten().copied().fold(0.0f32, f32::min);
         out.max_penetration = out.max_penetration.max(-deepest);
         if w.quarantined() {
-            return Some(format!("non-finite state (NaN or infinity) at t = {t:.3} s"));
+            return Some((InvalidKind::NonFinite, format!("non-finite state (NaN or infinity) at t = {t:.3} s")));
         }
         let (v, om) = w.max_speeds();
         out.max_speed = out.max_speed.max(v);
         if !(v <= p.max_speed) {
-            return Some(format!("runaway speed {v:.1} m/s (limit {}) at t = {t:.3} s", p.max_speed));
+            return Some((InvalidKind::RunawaySpeed, format!("runaway speed {v:.1} m/s (limit {}) at t = {t:.3} s", p.max_speed)));
         }
         if !(om <= p.max_angular_speed) {
-            return Some(format!("runaway spin {om:.1} rad/s (limit {}) at t = {t:.3} s", p.max_angular_speed));
+            return Some((InvalidKind::RunawaySpin, format!("runaway spin {om:.1} rad/s (limit {}) at t = {t:.3} s", p.max_angular_speed)));
         }
         if let Some(d) = dists.iter().flatten().copied().reduce(f32::min) {
             if d < -p.max_penetration {
-                return Some(format!("hand-object penetration {:.1} mm (limit {:.1}) at t = {t:.3} s", -d * 1e3, p.max_penetration * 1e3));
+                return Some((InvalidKind::Penetration, format!("hand-object penetration {:.1} mm (limit {:.1}) at t = {t:.3} s", -d * 1e3, p.max_penetration * 1e3)));
             }
         }
         None

@@ -1,0 +1,220 @@
+"""Grasp labels by physics (paper III.A): a free-floating underactuated RobotiQ 3-finger hand
+closes on a free-floating object in zero gravity (rapier, in the Rust core), then shakes it 10
+times. Each grasp ends *robust* (held through every shake), *loose* (the object's centre of mass
+left the hand during a shake), *failed* (knocked away or not caught by the closing) or *invalid*
+(the simulation blew up, or the open hand already intersects the object), with its reason.
+
+    res = grasp6d.simulate(hand, obj, poses, shakes=10, seed=0)
+    res.labels             # (n,) int8: 0 failed, 1 robust, 2 loose, 3 invalid (LABEL_NAMES)
+    res.shakes_survived    # (n,)
+    res.invalid_reason     # list of str ("" for valid grasps)
+
+The protocol, the hand's underactuation (one command per finger, phalanges blocked by real
+contacts, after-contact curling, grip-force limit) and every parameter with its default are
+documented in `rust/core/src/sim/` (`params.rs`, `protocol.rs`, `world.rs`, `fingers.rs`);
+`default_params()` lists them. Results depend only on the inputs and the seed (grasp i's shakes
+come from (seed, i)), never on the thread count.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from . import _core
+from ._checks import as_poses, as_seed, as_threads
+
+#: Label values and names. 0 failed and 1 robust are the paper's classifier labels.
+LABEL_NAMES: tuple[str, ...] = tuple(_core.SIM_LABEL_NAMES)
+FAILED, ROBUST, LOOSE, INVALID = range(4)
+#: Codes of `invalid_code` (0: valid).
+INVALID_NAMES: tuple[str, ...] = tuple(_core.SIM_INVALID_NAMES)
+#: Codes of `finger_stop`: why each finger stopped closing.
+FINGER_STOP_NAMES: tuple[str, ...] = tuple(_core.SIM_FINGER_STOP_NAMES)
+
+
+def _hand(hand) -> _core.Hand:
+    core = getattr(hand, "core", hand)
+    if not isinstance(core, _core.Hand):
+        raise TypeError(f"hand must be a grasp6d.Hand or a grasp6d._core.Hand, got {type(hand).__name__}")
+    return core
+
+
+def _shape(obj) -> _core.ObjectShape:
+    core = getattr(obj, "shape", obj)
+    if not isinstance(core, _core.ObjectShape):
+        raise TypeError(f"obj must be a grasp6d.Object or a grasp6d._core.ObjectShape, got {type(obj).__name__}")
+    return core
+
+
+def default_params(hand=None) -> dict:
+    """Every simulation parameter with its default (SI units; see rust/core/src/sim/params.rs)."""
+    from .hand import Hand
+
+    return dict(_core.sim_default_params(_hand(hand if hand is not None else Hand.default())))
+
+
+def decomposition_defaults() -> dict:
+    """The convex decomposition's parameters and defaults (VHACD resolution, concavity, ...)."""
+    return dict(_core.sim_decomposition_defaults())
+
+
+@dataclass
+class SimulationResult:
+    """Per-grasp outcomes of `simulate` (arrays of length n). Frames: the hand frame unless said."""
+
+    labels: np.ndarray  #: (n,) int8, index into label_names
+    shakes_survived: np.ndarray  #: (n,) shakes completed with the object held
+    invalid_reason: list  #: n str, "" for valid grasps
+    invalid_code: np.ndarray  #: (n,) int8, index into INVALID_NAMES (0 valid)
+    displacement: np.ndarray  #: (n, 3) object COM motion relative to the hand during closing (m)
+    rotation: np.ndarray  #: (n,) object rotation relative to the hand during closing (rad)
+    object_start: np.ndarray  #: (n, 4, 4) object pose at the start
+    object_after_closing: np.ndarray  #: (n, 4, 4) object pose at the end of closing
+    object_final: np.ndarray  #: (n, 4, 4) object pose when the simulation ended
+    speed_after_closing: np.ndarray  #: (n, 2) object speed (m/s), spin (rad/s) after closing
+    touching: np.ndarray  #: (n, L) bool: link l touches the object at the end of closing
+    finger_angles: np.ndarray  #: (n, 3, 3) actual joint angles (rad) after closing [finger][phalanx]
+    finger_targets: np.ndarray  #: (n, 3, 3) commanded joint angles (rad) after closing
+    finger_command: np.ndarray  #: (n, 3) command g of each finger after closing
+    blocked_at: np.ndarray  #: (n, 3, 3) command at which each phalanx was blocked (NaN: never)
+    finger_stop: np.ndarray  #: (n, 3) int8, index into FINGER_STOP_NAMES
+    sim_time: np.ndarray  #: (n,) simulated seconds
+    closing_time: np.ndarray  #: (n,) simulated seconds of the closing phase
+    steps: np.ndarray  #: (n,) physics steps
+    shake_slip: np.ndarray  #: (n,) largest COM motion relative to the hand while shaking (m)
+    left_region: np.ndarray  #: (n,) bool: loose by leaving the hand region (else by slipping)
+    max_penetration: np.ndarray  #: (n,) deepest hand-object penetration seen (m)
+    max_speed: np.ndarray  #: (n,) fastest body speed seen (m/s)
+    cpu_seconds: np.ndarray  #: (n, 3) CPU time of set-up, closing, shaking (not deterministic)
+    link_names: list = field(default_factory=list)  #: names of the L links of `touching`
+    label_names: tuple = LABEL_NAMES
+    params: dict = field(default_factory=dict)  #: the parameters used
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+    @property
+    def names(self) -> list[str]:
+        """The label of each grasp, as a name."""
+        return [self.label_names[i] for i in self.labels]
+
+    def counts(self) -> dict[str, int]:
+        """Number of grasps per label name."""
+        return {n: int((self.labels == i).sum()) for i, n in enumerate(self.label_names)}
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every per-grasp numeric array by name ("label" for the labels): what datasets store."""
+        out = {"label": self.labels}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name != "labels" and isinstance(v, np.ndarray):
+                out[f.name] = v
+        return out
+
+
+def _cache_parts(shape: _core.ObjectShape, decomposition: dict | None, cache_dir) -> None:
+    """Loads the object's convex parts from `cache_dir` (or computes and saves them)."""
+    key = hashlib.sha256()
+    key.update(np.ascontiguousarray(shape.vertices).tobytes())
+    key.update(np.ascontiguousarray(shape.faces).tobytes())
+    key.update(repr(sorted((decomposition or decomposition_defaults()).items())).encode())
+    path = Path(cache_dir) / f"convex-{key.hexdigest()[:32]}.npz"
+    if _core.sim_is_cached(shape, decomposition):
+        return
+    if path.is_file():
+        with np.load(path) as z:
+            verts, offsets = z["vertices"], z["offsets"]
+        parts = [np.ascontiguousarray(verts[a:b]) for a, b in zip(offsets[:-1], offsets[1:])]
+        _core.sim_set_convex_parts(shape, parts, decomposition)
+        return
+    parts = _core.sim_convex_parts(shape, decomposition)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    offsets = np.cumsum([0] + [len(p) for p in parts])
+    tmp = path.with_name(path.name + ".partial.npz")
+    np.savez(tmp, vertices=np.concatenate(parts), offsets=offsets)
+    tmp.replace(path)
+
+
+def _check_params(params: dict) -> dict:
+    out = {}
+    for k, v in params.items():
+        if isinstance(v, (bool, np.bool_)):
+            raise ValueError(f"simulation parameter {k} must be a number, got {v!r}")
+        if isinstance(v, np.generic):
+            v = v.item()
+        out[k] = v
+    return out
+
+
+def simulate(
+    hand,
+    obj,
+    poses,
+    shakes: int = 10,
+    seed: int = 0,
+    *,
+    threads: int | None = None,
+    decomposition: dict | None = None,
+    cache_dir=None,
+    **params,
+) -> SimulationResult:
+    """Labels grasps of one object by simulation.
+
+    `hand`: a `grasp6d.Hand` (or `_core.Hand`); `obj`: a `grasp6d.Object` (or `_core.ObjectShape`);
+    `poses`: (n, 4, 4) hand poses in the object frame (a (4, 4) is one grasp). `shakes`: number of
+    shakes; `seed`: the shakes' randomness (grasp i uses (seed, i)). Keyword `params` override the
+    simulation's defaults (`default_params()`: dt, grip_force, friction, object_density,
+    shake_amplitude, ...). `decomposition`: VHACD parameters of the object's convex parts
+    (`decomposition_defaults()`), computed once per object and kept in memory; with `cache_dir`
+    they are also saved there and read back by later runs. `threads`: None for every core.
+    """
+    core_hand, shape = _hand(hand), _shape(obj)
+    poses = as_poses(poses)
+    if isinstance(shakes, bool) or not isinstance(shakes, (int, np.integer)) or shakes < 0:
+        raise ValueError(f"shakes must be a non-negative integer, got {shakes!r}")
+    params = _check_params(dict(params, shakes=int(shakes)))
+    if cache_dir is not None:
+        _cache_parts(shape, decomposition, cache_dir)
+    d = _core.simulate(core_hand, shape, poses, as_seed(seed), params=params, decomposition=decomposition, threads=as_threads(threads))
+    return _result(d, core_hand, params)
+
+
+def _result(d: dict, core_hand: _core.Hand, params: dict) -> SimulationResult:
+    kw = {f.name: d[f.name] for f in fields(SimulationResult) if f.name in d}
+    return SimulationResult(labels=d["label"], link_names=list(core_hand.link_names), params=params, **kw)
+
+
+@dataclass
+class Replay:
+    """One grasp's time series, in the object's initial frame (the frame of the grasp pose)."""
+
+    times: np.ndarray  #: (T,) s
+    phase: np.ndarray  #: (T,) 0 closing, i during shake i
+    links: np.ndarray  #: (T, L, 4, 4) pose of every link
+    object: np.ndarray  #: (T, 4, 4) pose of the object
+    outcome: SimulationResult  #: the grasp's outcome (n = 1), identical to its batch result
+    link_names: list = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+
+def replay(hand, obj, pose, shakes: int = 10, seed: int = 0, index: int = 0, *, record_every: int = 4, decomposition: dict | None = None, **params) -> Replay:
+    """Simulates one grasp as grasp `index` of a `simulate` batch with the same seed (hence the
+    same outcome) and records every link pose and the object pose every `record_every` steps.
+    Turn it into a picture with `grasp6d.replay.save_gif` or `save_strip`."""
+    core_hand, shape = _hand(hand), _shape(obj)
+    pose = as_poses(pose, "pose")
+    if len(pose) != 1:
+        raise ValueError(f"replay takes one pose, got {len(pose)}")
+    if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
+        raise ValueError(f"index must be a non-negative integer, got {index!r}")
+    params = _check_params(dict(params, shakes=int(shakes), record_every=int(record_every)))
+    d = _core.sim_replay(core_hand, shape, pose, as_seed(seed), int(index), params=params, decomposition=decomposition)
+    return Replay(
+        times=d["times"], phase=d["phase"], links=d["links"], object=d["object"], outcome=_result(d["outcome"], core_hand, params), link_names=list(core_hand.link_names)
+    )
