@@ -139,3 +139,44 @@ def camera_fits(
     far: float,
 ) -> bool: ...
 # --- end depth ---
+
+# --- simulation ---
+# Grasp labels by physics (rust/core/src/sim). `params` keys are those of sim_default_params (SI
+# units); `decomposition` keys those of sim_decomposition_defaults. Per-grasp dicts hold numpy
+# arrays: label (n,) int8 (SIM_LABEL_NAMES), shakes_survived (n,) int32, invalid_code (n,) int8
+# (SIM_INVALID_NAMES), invalid_reason (list of n str), object_start / object_after_closing /
+# object_final (n, 4, 4) in the hand frame, displacement (n, 3), rotation (n,),
+# speed_after_closing (n, 2), touching (n, L) bool, finger_angles / finger_targets / blocked_at
+# (n, 3, 3), finger_command (n, 3), finger_stop (n, 3) int8 (SIM_FINGER_STOP_NAMES), sim_time,
+# closing_time, shake_slip, max_penetration, max_speed (n,) float64, steps (n,) int64,
+# left_region (n,) bool, cpu_seconds (n, 3) (set-up, closing, shaking).
+SIM_LABEL_NAMES: list[str]
+SIM_INVALID_NAMES: list[str]
+SIM_FINGER_STOP_NAMES: list[str]
+
+def simulate(
+    hand: Hand,
+    obj: ObjectShape,
+    poses: npt.NDArray[np.float64],
+    seed: int,
+    params: Optional[dict[str, float | int | None]] = None,
+    decomposition: Optional[dict[str, float | int]] = None,
+    threads: Optional[int] = None,
+) -> dict[str, npt.NDArray[np.generic] | list[str]]: ...
+def sim_replay(
+    hand: Hand,
+    obj: ObjectShape,
+    pose: npt.NDArray[np.float64],
+    seed: int,
+    index: int = 0,
+    params: Optional[dict[str, float | int | None]] = None,
+    decomposition: Optional[dict[str, float | int]] = None,
+) -> dict[str, object]: ...
+def sim_default_params(hand: Hand) -> dict[str, float | int | None]: ...
+def sim_decomposition_defaults() -> dict[str, float | int]: ...
+def sim_convex_parts(obj: ObjectShape, decomposition: Optional[dict[str, float | int]] = None) -> list[npt.NDArray[np.float64]]: ...
+def sim_set_convex_parts(
+    obj: ObjectShape, parts: Sequence[npt.NDArray[np.float64]], decomposition: Optional[dict[str, float | int]] = None
+) -> int: ...
+def sim_is_cached(obj: ObjectShape, decomposition: Optional[dict[str, float | int]] = None) -> bool: ...
+# --- end simulation ---
