@@ -123,15 +123,15 @@ def _cache_parts(shape: _core.ObjectShape, decomposition: dict | None, cache_dir
     key.update(np.ascontiguousarray(shape.faces).tobytes())
     key.update(repr(sorted((decomposition or decomposition_defaults()).items())).encode())
     path = Path(cache_dir) / f"convex-{key.hexdigest()[:32]}.npz"
-    if _core.sim_is_cached(shape, decomposition):
-        return
     if path.is_file():
+        if _core.sim_is_cached(shape, decomposition):
+            return
         with np.load(path) as z:
             verts, offsets = z["vertices"], z["offsets"]
         parts = [np.ascontiguousarray(verts[a:b]) for a, b in zip(offsets[:-1], offsets[1:])]
         _core.sim_set_convex_parts(shape, parts, decomposition)
         return
-    parts = _core.sim_convex_parts(shape, decomposition)
+    parts = _core.sim_convex_parts(shape, decomposition)  # from memory, or computed now
     path.parent.mkdir(parents=True, exist_ok=True)
     offsets = np.cumsum([0] + [len(p) for p in parts])
     tmp = path.with_name(path.name + ".partial.npz")
