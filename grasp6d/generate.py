@@ -24,7 +24,6 @@ import json
 import os
 import sys
 import time
-import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -131,16 +130,21 @@ def read_shard_summary(path: Path, config_hash: str) -> dict | None:
         return None
 
 
+#: Per-grasp simulation outputs that are not deterministic (timings): kept out of the shards,
+#: which must be identical from run to run.
+NONDETERMINISTIC = ("cpu_seconds",)
+
+
 def _label_grasps(hand, obj, poses, cfg: GenerateConfig, seed: int, threads):
-    """Simulates the grasps: (dict of per-grasp arrays, label names)."""
+    """Simulates the grasps: (dict of per-grasp arrays, label names, CPU seconds)."""
     from .simulation import simulate
 
     res = simulate(hand, obj, poses, shakes=cfg.shakes, seed=seed, threads=threads, **cfg.simulation)
-    arrays = res.arrays() if hasattr(res, "arrays") else {k: v for k, v in vars(res).items() if isinstance(v, np.ndarray)}
-    names = list(getattr(res, "label_names"))
-    if "label" not in arrays and "labels" in arrays:
-        arrays["label"] = arrays.pop("labels")
-    return arrays, names
+    arrays = res.arrays()
+    cpu = float(np.sum(arrays["cpu_seconds"])) if "cpu_seconds" in arrays else 0.0
+    for k in NONDETERMINISTIC:
+        arrays.pop(k, None)
+    return arrays, list(res.label_names), cpu
 
 
 def run_unit(cfg_dict: dict, unit: int, ref_dict: dict, out: str, threads: int | None) -> dict:
@@ -152,8 +156,7 @@ def run_unit(cfg_dict: dict, unit: int, ref_dict: dict, out: str, threads: int |
     from .sampling import sample_qualified_with_stats
     from .sources import ObjectRef
 
-    cfg = GenerateConfig(**{k: v for k, v in cfg_dict.items()})
-    cfg.camera = {k: v for k, v in cfg.camera.items()}
+    cfg = GenerateConfig(**cfg_dict)
     chash = cfg.hash()
     ref = ObjectRef(**ref_dict)
     shard_dir = Path(out) / SHARDS
@@ -169,13 +172,13 @@ def run_unit(cfg_dict: dict, unit: int, ref_dict: dict, out: str, threads: int |
     t1 = time.perf_counter()
     poses, stats = sample_qualified_with_stats(hand, obj, cfg.grasps_per_object, seed=unit_seed(cfg.seed, unit, "sample"), threads=threads, **cfg.sampling)
     t2 = time.perf_counter()
-    arrays, names = _label_grasps(hand, obj, poses, cfg, unit_seed(cfg.seed, unit, "simulate"), threads)
+    arrays, names, cpu_sim = _label_grasps(hand, obj, poses, cfg, unit_seed(cfg.seed, unit, "simulate"), threads)
     t3 = time.perf_counter()
     camera = Camera(**cfg.camera)
     rotations = random_rotations(cfg.images_per_object, seed=unit_seed(cfg.seed, unit, "images"))
     depth = render_depth(obj, rotations, camera=camera, threads=threads)
     t4 = time.perf_counter()
-    seconds = {"load": t1 - t0, "sample": t2 - t1, "simulate": t3 - t2, "render": t4 - t3}
+    seconds = {"load": t1 - t0, "sample": t2 - t1, "simulate": t3 - t2, "render": t4 - t3, "simulate_cpu": cpu_sim}
     partial = final.with_name(final.name + ".partial")
     comp = {"compression": cfg.compression} if cfg.compression else {}
     with h5py.File(partial, "w", track_order=True) as f:

@@ -157,3 +157,9 @@ def test_splits_do_not_leak(small_dataset):
 
 def cam_shape(data):
     return data.camera.shape
+
+
+def test_ray_executor_gives_the_same_dataset(small_dataset, tmp_path):
+    pytest.importorskip("ray", reason="the Ray executor is the optional extra grasp6d[ray], not installed here")
+    generate(GenerateConfig(objects="procedural:3", **SMALL), tmp_path, executor="ray", progress=False)
+    assert_same(shard_contents(small_dataset), shard_contents(tmp_path))
