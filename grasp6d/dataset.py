@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .generate import MANIFEST
+from .poses import ENCODINGS as ENCODING_DIMS
 
 ROBUST, LOOSE, FAILED = "robust", "loose", "failed"
 
@@ -87,6 +88,29 @@ class GraspData:
     def depth(self, i: int, j: int) -> np.ndarray:
         """Image j of object i, (H, W) float32 metres."""
         return self._file(i)["images/depth"][j]
+
+    def depths(self, i: int, images) -> np.ndarray:
+        """Images (k, H, W) of object i, in the order given (one HDF5 read for all of them)."""
+        images = np.asarray(images, dtype=np.int64)
+        ds = self._file(i)["images/depth"]
+        out = np.empty((len(images),) + ds.shape[1:], dtype=np.float32)
+        if ds.compression is None and ds.chunks == (1,) + ds.shape[1:] and ds.dtype == np.float32:
+            # one raw chunk per image: h5py's fancy indexing is ~20x slower than this
+            for k, j in enumerate(images):
+                out[k] = np.frombuffer(ds.id.read_direct_chunk((int(j), 0, 0))[1], dtype=np.float32).reshape(ds.shape[1:])
+        else:
+            for k, j in enumerate(images):
+                ds.read_direct(out, np.s_[int(j)], np.s_[k])
+        return out
+
+    def object_in_camera(self, i: int) -> np.ndarray:
+        """(K, 4, 4): object i's frame in the camera frame of each of its images (cached)."""
+        key = (i, "object_in_camera")
+        if key not in self._cache:
+            from .images import object_in_camera
+
+            self._cache[key] = object_in_camera(self.rotations(i), self.camera)
+        return self._cache[key]
 
     def mesh(self, i: int):
         """The object of shard i as a grasp6d.Object (object frame)."""
@@ -199,11 +223,9 @@ PARTS = {
 
 def sample_pose(data: GraspData, i: int, image: int, grasp: int, encoding: str = "rpy") -> np.ndarray:
     """The CNN pose features of grasp `grasp` of object i seen in image `image`."""
-    from .images import object_in_camera
     from .poses import encode
 
-    T = object_in_camera(data.rotations(i)[image][None], data.camera)[0] @ data.poses(i)[grasp]
-    return encode(T, encoding)
+    return encode(data.object_in_camera(i)[image] @ data.poses(i)[grasp], encoding)
 
 
 try:
@@ -244,13 +266,27 @@ class GraspDataset(_TorchDataset):
         return self.objects[o], int(self.images[o][r // ng]), int(self.grasps[o][r % ng])
 
     def __getitem__(self, k):
+        return self.__getitems__([k])[0]
+
+    def __getitems__(self, ks):
+        """A batch of samples (the DataLoader calls this with a whole batch of indices): images
+        are read with one HDF5 call per object and poses are encoded together."""
         import torch
 
-        i, image, grasp = self.locate(int(k))
-        depth = torch.from_numpy(np.ascontiguousarray(self.data.depth(i, image)))[None]
-        pose = torch.from_numpy(sample_pose(self.data, i, image, grasp, self.encoding).astype(np.float32))
-        label = int(self.data.labels(i)[grasp] == self.robust)
-        return depth, pose, torch.tensor(label, dtype=torch.int64)
+        from .poses import encode
+
+        loc = np.array([self.locate(int(k)) for k in ks], dtype=np.int64).reshape(-1, 3)
+        depth = np.empty((len(loc), 1) + self.data.camera.shape, dtype=np.float32)
+        pose = np.empty((len(loc), ENCODING_DIMS[self.encoding]), dtype=np.float32)
+        label = np.empty(len(loc), dtype=np.int64)
+        for i in np.unique(loc[:, 0]):
+            sel = np.flatnonzero(loc[:, 0] == i)
+            img, gr = loc[sel, 1], loc[sel, 2]
+            depth[sel, 0] = self.data.depths(int(i), img)
+            pose[sel] = encode(self.data.object_in_camera(int(i))[img] @ self.data.poses(int(i))[gr], self.encoding)
+            label[sel] = self.data.labels(int(i))[gr] == self.robust
+        d, p, y = torch.from_numpy(depth), torch.from_numpy(pose), torch.from_numpy(label)
+        return [(d[j], p[j], y[j]) for j in range(len(loc))]
 
 
 def info_main(argv=None) -> int:

@@ -163,3 +163,14 @@ def test_ray_executor_gives_the_same_dataset(small_dataset, tmp_path):
     pytest.importorskip("ray", reason="the Ray executor is the optional extra grasp6d[ray], not installed here")
     generate(GenerateConfig(objects="procedural:3", **SMALL), tmp_path, executor="ray", progress=False)
     assert_same(shard_contents(small_dataset), shard_contents(tmp_path))
+
+
+def test_compressed_shards_read_the_same(small_dataset, tmp_path):
+    generate(GenerateConfig(objects="procedural:3", **SMALL, compression="lzf"), tmp_path, workers=1, progress=False)
+    a, b = GraspData(small_dataset), GraspData(tmp_path)
+    for i in range(len(a)):
+        k = len(a.rotations(i))
+        order = np.arange(k)[::-1]
+        np.testing.assert_array_equal(a.depths(i, order), b.depths(i, order))
+        np.testing.assert_array_equal(a.depths(i, order)[0], a.depth(i, k - 1))
+        np.testing.assert_array_equal(a.poses(i), b.poses(i))
