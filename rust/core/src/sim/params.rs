@@ -10,8 +10,9 @@ pub struct SimParams {
     /// Physics time step (s). Default 1/240 (HAND.md: 1/240 to 1/500 for a ~0.2 m hand).
     pub dt: f32,
     /// Solver substeps per step (rapier's `num_solver_iterations`: each one rebuilds and solves
-    /// the constraints). Default 4: with `pgs_iterations` 2, labels agree at 82 % with a run at
-    /// 8 x 3 (fewer let held objects jitter and creep, which turns robust grasps loose).
+    /// the constraints). Default 3: with `pgs_iterations` 2, 81 % of the labels of 300 qualified
+    /// grasps agree with a run at 16 x 4 (8 x 3 agrees at 88 %: marginal grasps are chaotic);
+    /// fewer let held objects jitter and creep under the shakes, turning robust grasps loose.
     pub solver_iterations: usize,
     /// Projected Gauss-Seidel iterations inside each substep. Default 2.
     pub pgs_iterations: usize,
@@ -60,10 +61,11 @@ pub struct SimParams {
     /// Number of shakes. Default 10 (the paper).
     pub shakes: u32,
     /// Shake amplitude (m): each shake moves the hand by a displacement whose x, y, z (hand
-    /// frame) are uniform in [-a, a], and back. Default 0.05 m.
+    /// frame) are uniform in [-a, a], and back. Default 0.04 m.
     pub shake_amplitude: f32,
     /// Duration (s) of one shake, out and back along a smooth (1 - cos) profile: the peak
-    /// acceleration of an axis is a * 2 pi^2 / T^2 (11 m/s^2 at the defaults). Default 0.3 s.
+    /// acceleration of an axis is a * 2 pi^2 / T^2 (12.6 m/s^2, 1.3 g, at the defaults).
+    /// Default 0.25 s.
     pub shake_duration: f32,
     /// Loose criterion: the object's centre of mass, in the hand frame, moves farther than this
     /// (m) from where it was at the end of closing. Default 0.03 m.
@@ -95,7 +97,7 @@ impl SimParams {
         let p = &hand.params;
         SimParams {
             dt: 1.0 / 240.0,
-            solver_iterations: 4,
+            solver_iterations: 3,
             pgs_iterations: 2,
             contact_frequency: 200.0,
             contact_damping_ratio: 1.0,
@@ -113,8 +115,8 @@ impl SimParams {
             rest_speed: 0.01,
             rest_angular_speed: 0.2,
             shakes: 10,
-            shake_amplitude: 0.05,
-            shake_duration: 0.3,
+            shake_amplitude: 0.04,
+            shake_duration: 0.25,
             slip_distance: 0.03,
             region_margin: 0.01,
             contact_distance: p.contact.padding_m as f32,

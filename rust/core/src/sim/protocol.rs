@@ -9,7 +9,8 @@
 //!    `rest_angular_speed`: a mean, so that the solver's contact jitter is not motion), or
 //!    touching no phalanx, was knocked away or not caught: *failed*.
 //!    A failed outcome is decided before the end as soon as it is certain: the object, touching
-//!    nothing, is on a straight path (no gravity) that never comes within reach of the hand.
+//!    nothing, moves on a straight path (no gravity) away from the box that holds the hand in
+//!    every finger configuration, its bounding sphere already outside it.
 //! 3. Shaking: `shakes` times, the palm moves by a random displacement (x, y, z uniform in
 //!    [-a, a], hand frame, drawn from the grasp's own generator) and back, along a smooth
 //!    profile of `shake_duration`. The world is the palm's frame: the palm stays fixed and every
@@ -237,7 +238,8 @@ impl<'a> Simulator<'a> {
         // --- closing ---
         let close_steps = p.steps(p.closing_time);
         let settle_steps = p.steps(p.settle_time.max(p.dt));
-        let reach = self.rig.radius + self.object.shape.radius;
+        let reach = self.rig.reach;
+        let r_obj = self.object.shape.radius;
         // object poses of the last `settle_steps` steps: "moving" is judged on the displacement
         // over that window (mean speed), which the solver's contact jitter does not trip
         let mut window: std::collections::VecDeque<Pose> = std::collections::VecDeque::with_capacity(settle_steps as usize + 1);
@@ -266,11 +268,12 @@ impl<'a> Simulator<'a> {
             let (v, om) = (ob.linvel(), ob.angvel());
             let touching = dists.iter().any(|d| d.is_some_and(|d| d <= p.contact_distance));
             if !touching {
-                // certain failure: a free straight path that never comes within reach
+                // certain failure: the object's bounding sphere, on a free straight path, is
+                // outside the box the hand can ever reach and getting farther (the distance to
+                // a convex set along a line is convex: once it grows, it grows for ever)
                 let x = ob.center_of_mass();
-                let along = x.dot(v);
-                let closest = if along >= 0.0 { x.length() } else { (x - v * (along / v.length_squared().max(1e-30))).length() };
-                if along >= 0.0 && closest > reach && v.length() > p.rest_speed {
+                let off = x - x.clamp(reach.mins, reach.maxs);
+                if off.length() > r_obj && off.dot(v) > 0.0 && v.length() > p.rest_speed {
                     stop = Some(Stop::Failed);
                     break;
                 }

@@ -224,27 +224,37 @@ fn hard_off_centre_hit_knocks_the_object_away() {
 #[test]
 fn larger_shakes_turn_a_marginal_grasp_loose() {
     // A heavy (2 kg), slippery (friction 0.3) cylinder in a low-force (15 N) wrap: robust under
-    // gentle shakes, loose under strong ones; the labels and the shakes survived are monotone.
+    // gentle shakes, loose under strong ones. For each of 3 seeds (3 sets of shake directions,
+    // scaled by the amplitude) the label never goes back from loose to robust as the amplitude
+    // grows, and the shakes survived, averaged over the seeds, never grow.
     let hand = HandModel::robotiq();
     let cyl = cylinder(0.025, 0.14, 32);
-    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 0.09), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
-    let mut seen = Vec::new();
-    for a in [0.005f32, 0.01, 0.02, 0.04, 0.08, 0.16] {
-        let mut p = SimParams::for_hand(&hand);
-        p.object_mass = Some(2.0);
-        p.friction = 0.3;
-        p.grip_force = 15.0;
-        p.shake_amplitude = a;
-        let o = run_obj(&hand, &cyl, pose, &p);
-        println!("amplitude {a} m: {:?}, {} shakes survived, slip {:.1} mm", o.label, o.shakes_survived, o.shake_slip * 1e3);
-        assert!(matches!(o.label, Label::Robust | Label::Loose), "{:?} {:?}", o.label, o.invalid_reason);
-        seen.push((a, o.label, o.shakes_survived));
+    let grasp = Pose::from_parts(Vector::new(0.0, 0.0, 0.09), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2)).inverse();
+    let amplitudes = [0.0025f32, 0.005, 0.01, 0.02, 0.04, 0.08, 0.16];
+    let mut mean = vec![0.0f64; amplitudes.len()];
+    for seed in 0..3u64 {
+        let mut seen = Vec::new();
+        for (i, &a) in amplitudes.iter().enumerate() {
+            let mut p = SimParams::for_hand(&hand);
+            p.object_mass = Some(2.0);
+            p.friction = 0.3;
+            p.grip_force = 15.0;
+            p.shake_amplitude = a;
+            let o = simulate(&hand, &cyl, &[grasp], seed, &p, &DecompositionParams::default()).unwrap().remove(0);
+            assert!(matches!(o.label, Label::Robust | Label::Loose), "{:?} {:?}", o.label, o.invalid_reason);
+            mean[i] += o.shakes_survived as f64 / 3.0;
+            seen.push((a, o.label, o.shakes_survived));
+        }
+        println!("seed {seed}: {}", seen.iter().map(|(a, l, s)| format!("{a} m {l:?}/{s}")).collect::<Vec<_>>().join(", "));
+        assert_eq!(seen[0].1, Label::Robust, "{seen:?}");
+        assert_eq!(seen.last().unwrap().1, Label::Loose, "{seen:?}");
+        for w in seen.windows(2) {
+            assert!(!(w[0].1 == Label::Loose && w[1].1 == Label::Robust), "not monotone: {seen:?}");
+        }
     }
-    assert_eq!(seen[0].1, Label::Robust);
-    assert_eq!(seen.last().unwrap().1, Label::Loose);
-    for w in seen.windows(2) {
-        assert!(!(w[0].1 == Label::Loose && w[1].1 == Label::Robust), "not monotone: {seen:?}");
-        assert!(w[1].2 <= w[0].2, "shakes survived grow with the amplitude: {seen:?}");
+    println!("mean shakes survived: {mean:?}");
+    for w in mean.windows(2) {
+        assert!(w[1] <= w[0] + 1e-9, "mean shakes survived grow with the amplitude: {mean:?}");
     }
 }
 

@@ -37,6 +37,7 @@ use rapier3d::dynamics::{
 };
 use rapier3d::geometry::{BroadPhaseBvh, ColliderBuilder, ColliderHandle, ColliderSet, Group, InteractionGroups, InteractionTestMode, NarrowPhase};
 use rapier3d::math::{Pose, Rotation, Vector};
+use rapier3d::parry::bounding_volume::BoundingVolume;
 use rapier3d::parry::mass_properties::MassProperties;
 use rapier3d::parry::shape::Cuboid;
 use rapier3d::pipeline::PhysicsPipeline;
@@ -96,6 +97,9 @@ pub struct HandRig {
     pub integration: IntegrationParameters,
     /// Radius of a sphere about the palm origin holding the hand, open or closed (m).
     pub radius: f32,
+    /// A box (palm frame) holding the hand in every finger configuration, with a 1 cm margin:
+    /// nothing outside it can ever be touched.
+    pub reach: rapier3d::parry::bounding_volume::Aabb,
     pub num_links: usize,
     pub friction: f32,
 }
@@ -227,6 +231,26 @@ impl HandRig {
             let colliders = [col(0)?, col(1)?, col(2)?];
             fingers.push(RigFinger { joints: rj.try_into().expect("3 joints"), colliders, coupling: Coupling::of(hand, fi) });
         }
+        // every configuration on a grid over the joint ranges (each finger takes all of them)
+        let mut reach = rapier3d::parry::bounding_volume::Aabb::new_invalid();
+        let steps = 8;
+        for a in 0..=steps {
+            for b in 0..=steps {
+                for c in 0..=steps {
+                    let mut q = q0.clone();
+                    for f in &hand.fingers {
+                        for (k, t) in [a, b, c].into_iter().enumerate() {
+                            let j = &urdf.joints[f.joints[k]];
+                            q[f.joints[k]] = j.lower + (j.upper - j.lower) * t as f64 / steps as f64;
+                        }
+                    }
+                    for bx in hand.boxes(&q) {
+                        reach.merge(&bx.cuboid.aabb(&bx.pose));
+                    }
+                }
+            }
+        }
+        let reach = reach.loosened(0.01);
         let mut ip = IntegrationParameters::default();
         ip.dt = p.dt;
         ip.num_solver_iterations = p.solver_iterations;
@@ -253,6 +277,7 @@ impl HandRig {
             boxes,
             integration: ip,
             radius: hand.radius(),
+            reach,
             num_links: nl,
             friction: p.friction,
         })
