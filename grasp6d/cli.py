@@ -12,9 +12,12 @@ COMMANDS = {
     "generate": ("grasp6d.generate", "make (or resume) a dataset: grasps, simulated labels, depth images"),
     "dataset": ("grasp6d.dataset", "dataset info DIR | dataset show DIR --sample I --out FILE.png"),
     "train": ("grasp6d.training", "train the mix-in CNN on a dataset (resumable)"),
-    "evaluate": ("grasp6d.evaluation", "evaluate classifier (Table I) | evaluate planner (the paper's planning study)"),
     "plan": ("grasp6d.planning", "plan a grasp for an object by optimising the learned score"),
     "toy": ("grasp6d.toy", "the paper's toy problem (Fig. 7)"),
+}
+EVALUATIONS = {
+    "classifier": ("grasp6d.evaluation", "classifier_main", "the paper's Table I: accuracy on seen and unseen objects"),
+    "planner": ("grasp6d.evaluation_planner", "main", "the paper's planning study: robust after 1 and 10 shakes"),
 }
 BENCHES = {
     "geometry": ("grasp6d.bench_geometry", "depth images, intersection, distance and sampling rates (vs Open3D)"),
@@ -28,6 +31,7 @@ BENCHES = {
 def _usage() -> str:
     lines = ["usage: grasp6d <command> [options]", "", "commands:"]
     lines += [f"  {k:<16} {h}" for k, (_, h) in COMMANDS.items()]
+    lines += [f"  evaluate {k:<7} {h}" for k, (_, _, h) in EVALUATIONS.items()]
     lines += [f"  bench {k:<10} {h}" for k, (_, h) in BENCHES.items()]
     lines += ["", "`grasp6d <command> --help` describes a command's options."]
     return "\n".join(lines)
@@ -39,6 +43,12 @@ def main(argv=None) -> int:
         print(_usage())
         return 0 if argv else 2
     cmd, rest = argv[0], argv[1:]
+    if cmd == "evaluate":
+        if not rest or rest[0] not in EVALUATIONS:
+            print("usage: grasp6d evaluate {" + ",".join(EVALUATIONS) + "} [options]", file=sys.stderr)
+            return 2
+        module, func, _ = EVALUATIONS[rest[0]]
+        return int(getattr(importlib.import_module(module), func)(rest[1:]) or 0)
     if cmd == "bench":
         if not rest or rest[0] not in BENCHES:
             print("usage: grasp6d bench {" + ",".join(BENCHES) + "} [options]", file=sys.stderr)

@@ -1,0 +1,36 @@
+"""The command line: every command answers --help, unknown commands fail clearly, the demo runs."""
+
+import subprocess
+import sys
+
+import pytest
+
+from grasp6d import cli
+
+
+def run(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "grasp6d.cli", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [[c] for c in cli.COMMANDS if c != "dataset"] + [["dataset", "info"]] + [["evaluate", e] for e in cli.EVALUATIONS] + [["bench", b] for b in cli.BENCHES],
+)
+def test_every_command_has_help(args):
+    r = run(*args, "--help")
+    assert r.returncode == 0, r.stderr
+    assert "usage" in r.stdout.lower()
+
+
+def test_unknown_commands_fail_clearly():
+    r = run("fly")
+    assert r.returncode == 2 and "unknown command" in r.stderr
+    assert run("bench", "nothing").returncode == 2
+    assert run("evaluate").returncode == 2
+
+
+def test_geometry_demo_writes_its_pictures(tmp_path):
+    r = run("demo", "--geometry-only", "--out", str(tmp_path), "--grasps", "40", "--pictures", "2", "--objects", "fixtures/objects/box.ply", "fixtures/objects/torus.ply")
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["box.png", "torus.png"]
+    assert "qualified" in r.stdout
