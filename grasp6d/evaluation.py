@@ -152,14 +152,13 @@ def predict_part(model, data, splits, part: str, images: int = 500, grasps_per_i
     import torch
 
     from .dataset import ROBUST
-    from .images import object_in_camera
     from .poses import encode
 
     pairs, gr = part_pairs(data, splits, part)
     rng = np.random.default_rng(np.random.SeedSequence([seed, CLASSIFIER_PARTS.index(part), 0xC1A5]))
     if images and len(pairs) > images:
         pairs = [pairs[k] for k in np.sort(rng.choice(len(pairs), size=images, replace=False))]
-    robust, cam, enc = data.label_code(ROBUST), data.camera, model.config.encoding
+    robust, enc = data.label_code(ROBUST), model.config.encoding
     probs, labels, groups, objects = [], [], [], []
     model.eval()
     with torch.no_grad():
@@ -171,7 +170,7 @@ def predict_part(model, data, splits, part: str, images: int = 500, grasps_per_i
                 g = gr[i]
                 if grasps_per_image and len(g) > grasps_per_image:
                     g = np.sort(rng.choice(g, size=grasps_per_image, replace=False))
-                T = object_in_camera(data.rotations(i)[j][None], cam)[0] @ data.poses(i)[g]
+                T = data.object_in_camera(i)[j] @ data.poses(i)[g]  # the grasps in image j's camera frame
                 pose = torch.from_numpy(encode(T, enc).astype(np.float32)).to(device)
                 p = torch.softmax(model.head(feats[k : k + 1], pose), 1)[:, 1]
                 probs.append(p.float().cpu().numpy())
@@ -235,8 +234,8 @@ def table_i_text(parts: dict, mode: str = "") -> str:
 
 
 def calibration_figure(parts: dict, path: str | Path, title: str = "") -> Path:
-    """Reliability diagram (observed robust fraction against predicted P(robust)) per part, with the
-    distribution of predictions below."""
+    """Reliability diagram (observed robust fraction against predicted P(robust), bins of >= 10
+    pairs) per part, with the distribution of predictions below."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -251,7 +250,7 @@ def calibration_figure(parts: dict, path: str | Path, title: str = "") -> Path:
             continue
         c = m["calibration"]
         cnt = np.array(c["count"])
-        ok = cnt > 0
+        ok = cnt >= 10  # bins with at least 10 pairs
         centers = (np.array(c["edges"][:-1]) + np.array(c["edges"][1:])) / 2
         ax.plot(np.array(c["mean_predicted"])[ok], np.array(c["observed"])[ok], marker="o", ms=4, label=f"{part} (ECE {c['ece']:.3f})")
         hx.plot(centers, cnt / cnt.sum(), drawstyle="steps-mid")

@@ -51,10 +51,12 @@ PARTS_EVAL = ("train", "image_train/grasp_test", "image_test/grasp_train", "imag
 
 
 def default_workers() -> int:
-    """DataLoader workers: loading costs < 1 % of a CPU training step, so on a small machine one
-    worker (overlapping reads with compute) is enough; more on bigger machines (GPU training)."""
-    n = os.cpu_count() or 1
-    return 0 if n <= 1 else min(8, max(1, n // 4))
+    """DataLoader workers. On <= 2 cores none: the loader reads about 15,000 samples/s in the main
+    process (measured here, 128x128), 500x a CPU training step, and a worker process would only take
+    a core from the computation (and it moves images through shared memory at about 6,500/s). On
+    bigger machines (GPU training, thousands of samples/s) half the cores, at most 8."""
+    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return 0 if n <= 2 else min(8, n // 2)
 
 
 @dataclass

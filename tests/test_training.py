@@ -62,10 +62,15 @@ def test_learning_rate_schedule():
     assert all(a >= b for a, b in zip(lrs[20:], lrs[21:]))
 
 
-def test_training_lowers_the_loss_and_beats_chance(data_dir, tmp_path):
-    cfg = TrainConfig(data=str(data_dir), out=str(tmp_path / "run"), epochs=12, batch=32, lr=3e-3, eval_samples=400,
-                      threads=1, workers=0, checkpoint_minutes=0, **SMALL_NET)
-    res = train(cfg, progress=False, log=lambda m: None)
+@pytest.fixture(scope="module")
+def trained_run(data_dir, tmp_path_factory):
+    cfg = TrainConfig(data=str(data_dir), out=str(tmp_path_factory.mktemp("trained") / "run"), epochs=12, batch=32, lr=3e-3,
+                      eval_samples=400, threads=1, workers=0, checkpoint_minutes=0, **SMALL_NET)
+    return cfg, train(cfg, progress=False, log=lambda m: None)
+
+
+def test_training_lowers_the_loss_and_beats_chance(data_dir, trained_run):
+    cfg, res = trained_run
     h = res["history"]
     assert res["finished"] and len(h) == 12 and h[-1]["step"] == 12 * 17  # ~200 steps of 32
     assert h[-1]["train_loss"] < h[0]["train_loss"] - 0.1, [r["train_loss"] for r in h]
@@ -169,3 +174,79 @@ def test_clear_errors(data_dir, tmp_path):
     r = subprocess.run([sys.executable, "-m", "grasp6d.training", "--data", str(tmp_path / "nothing"), "--out", str(tmp_path / "r4")],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "not a grasp6d dataset" in r.stderr
+
+
+# --- classifier evaluation (Table I) of the trained run ---------------------------------------
+
+
+def test_metrics_against_brute_force():
+    from grasp6d.evaluation import binary_metrics, calibration_bins, roc_auc
+
+    rng = np.random.default_rng(0)
+    y = rng.integers(0, 2, 300)
+    p = np.clip(0.5 * y + 0.5 * rng.random(300) - 0.1, 0, 1).round(2)  # ties on purpose
+    pos, neg = p[y == 1], p[y == 0]
+    brute = np.mean([(a > b) + 0.5 * (a == b) for a in pos for b in neg])
+    assert roc_auc(p, y) == pytest.approx(brute)
+    m = binary_metrics(p, y)
+    pred = p >= 0.5
+    assert m["accuracy"] == pytest.approx(np.mean(pred == y))
+    assert m["precision"] == pytest.approx((pred & (y == 1)).sum() / pred.sum())
+    assert m["recall"] == pytest.approx((pred & (y == 1)).sum() / (y == 1).sum())
+    lo, hi = m["accuracy_ci95"]
+    assert lo <= m["accuracy"] <= hi
+    q = rng.random(20000)
+    assert calibration_bins(q, rng.random(20000) < q)["ece"] < 0.02  # calibrated by construction
+    assert calibration_bins(np.full(100, 0.9), np.zeros(100))["ece"] == pytest.approx(0.9)
+
+
+def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_path, capsys):
+    from grasp6d.evaluation import PAPER_CLASSIFIER, classifier_main
+
+    cfg, _ = trained_run
+    out = tmp_path / "eval.json"
+    assert classifier_main(["--model", cfg.out, "--data", str(data_dir), "--json", str(out), "--images", "0",
+                            "--grasps-per-image", "0", "--no-progress", "--threads", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "Table I" in text and "(88.9)" in text and "(88.7)" in text and "paper 83.3 %" in text
+    res = json.loads(out.read_text())
+    assert res["mode"] == "training splits" and res["paper"] == PAPER_CLASSIFIER
+    assert Path(res["figure"]).read_bytes()[:4] == b"\x89PNG"
+    data = GraspData(data_dir)
+    splits = Splits.from_json((Path(cfg.out) / "splits.json").read_text())
+    held = []
+    for part, m in res["parts"].items():
+        ds = GraspDataset(data, splits, part)
+        assert m["n"] == len(ds), part  # --images 0 --grasps-per-image 0: every pair of the part
+        for k in ("precision", "recall", "roc_auc", "ece", "accuracy_ci95"):
+            assert k in m
+        if part != "train":
+            held.append(m["accuracy"])
+    assert min(held) > 0.6, held
+    # the same figure through the training loader's path (GraspDataset -> model.forward)
+    from grasp6d.training import predict
+
+    model = load_model(cfg.out)
+    ds = GraspDataset(data, splits, "unseen")
+    p, y = predict(model, torch.utils.data.DataLoader(ds, batch_size=256), "cpu")
+    assert res["parts"]["unseen"]["accuracy"] == pytest.approx(float(((p >= 0.5) == (y == 1)).mean()), abs=1e-9)
+
+
+def test_evaluate_on_other_data_counts_every_object_unseen(trained_run, tmp_path, capsys):
+    from grasp6d.evaluation import classifier_main
+
+    cfg, _ = trained_run
+    other = write_synthetic_dataset(tmp_path / "other", objects=3, grasps_per_object=150, images_per_object=6,
+                                    camera=Camera(width=48, height=48), seed=42)
+    out = tmp_path / "o.json"
+    assert classifier_main(["--model", cfg.out + "/model.safetensors", "--data", str(other), "--json", str(out), "--no-progress"]) == 0
+    res = json.loads(out.read_text())
+    assert res["mode"].startswith("all objects unseen")
+    assert all(res["parts"][p]["n"] == 0 for p in res["parts"] if p != "unseen")
+    assert res["parts"]["unseen"]["objects"] == 3
+    assert "n/a" in capsys.readouterr().out
+    big = write_synthetic_dataset(tmp_path / "big", objects=1, grasps_per_object=20, images_per_object=2, seed=1)
+    assert classifier_main(["--model", cfg.out, "--data", str(big), "--no-progress"]) == 2
+    assert "takes 48x48 images" in capsys.readouterr().err
+    assert classifier_main(["--model", str(tmp_path / "none"), "--data", str(other), "--no-progress"]) == 2
+    assert "no model at" in capsys.readouterr().err
