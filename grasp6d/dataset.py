@@ -314,12 +314,16 @@ def show_main(argv=None) -> int:
     ap.add_argument("root", type=Path)
     ap.add_argument("--sample", type=int, default=0, help="index into the training part (seed 0 splits)")
     ap.add_argument("--part", default="train", choices=sorted(PARTS))
+    ap.add_argument("--min-robust", type=int, default=10, help="objects need this many robust grasps (the paper: 10)")
     ap.add_argument("--out", type=Path, default=Path("sample.png"))
     a = ap.parse_args(argv)
     from .viz import sample_figure
 
     data = GraspData(a.root)
-    ds = GraspDataset(data, make_splits(data), a.part)
+    ds = GraspDataset(data, make_splits(data, min_robust=a.min_robust), a.part)
+    if not 0 <= a.sample < len(ds):
+        print(f"grasp6d dataset show: sample {a.sample} is outside the {a.part!r} part ({len(ds)} samples)", file=sys.stderr)
+        return 2
     i, image, grasp = ds.locate(a.sample)
     path = sample_figure(data, i, image, grasp, a.out)
     print(f"object {data.objects[i]['name']}, image {image}, grasp {grasp} ({data.label_names[data.labels(i)[grasp]]}) -> {path}")

@@ -174,3 +174,15 @@ def test_compressed_shards_read_the_same(small_dataset, tmp_path):
         np.testing.assert_array_equal(a.depths(i, order), b.depths(i, order))
         np.testing.assert_array_equal(a.depths(i, order)[0], a.depth(i, k - 1))
         np.testing.assert_array_equal(a.poses(i), b.poses(i))
+
+
+def test_dataset_commands(small_dataset, tmp_path):
+    from grasp6d import cli
+
+    assert cli.main(["dataset", "info", str(small_dataset), "--json", str(tmp_path / "info.json")]) == 0
+    info = json.loads((tmp_path / "info.json").read_text())
+    assert info["objects"] == 3 and info["grasps"] == 3 * SMALL["grasps_per_object"]
+    png = tmp_path / "sample.png"
+    assert cli.main(["dataset", "show", str(small_dataset), "--sample", "0", "--out", str(png), "--min-robust", "0"]) == 0
+    assert png.stat().st_size > 10_000
+    assert cli.main(["dataset", "show", str(small_dataset), "--sample", "10000000", "--min-robust", "0", "--out", str(png)]) == 2

@@ -1,0 +1,74 @@
+"""Object sources: procedural shapes, Princeton Shape Benchmark folders with .cla classes, URDF
+object folders, plain folders of meshes."""
+
+import numpy as np
+import pytest
+import trimesh
+
+import grasp6d
+from grasp6d.procedural import KINDS, MAX_SIZE, MIN_SIZE, make_mesh
+from grasp6d.sources import PSB_SCALE, discover, read_cla
+
+
+def test_procedural_objects_are_deterministic_watertight_and_graspable():
+    for i in range(2 * len(KINDS)):
+        kind, m = make_mesh(5, i)
+        assert kind == KINDS[i % len(KINDS)]
+        assert m.is_watertight, kind
+        assert MIN_SIZE * 0.99 <= m.extents.max() <= MAX_SIZE * 1.8, (kind, m.extents)  # rotated extents
+        np.testing.assert_allclose(m.center_mass, 0, atol=1e-9)
+        _, again = make_mesh(5, i)
+        np.testing.assert_array_equal(m.vertices, again.vertices)
+    assert not np.array_equal(make_mesh(5, 0)[1].vertices, make_mesh(6, 0)[1].vertices)
+    refs = discover("procedural:4:9")
+    assert [r.name for r in refs] == [f"{KINDS[i]}-{i:05d}" for i in range(4)]
+    assert refs[3].load().watertight
+
+
+def test_princeton_shape_benchmark_folder(tmp_path):
+    root = tmp_path / "psb"
+    for mid in (0, 17, 123):
+        d = root / "db" / str(mid // 100) / f"m{mid}"
+        d.mkdir(parents=True)
+        trimesh.creation.box((1.0, 0.5, 0.4)).export(d / f"m{mid}.off")
+    cla = root / "classification" / "v1" / "base" / "train.cla"
+    cla.parent.mkdir(parents=True)
+    cla.write_text("PSB 1\n2 3\n\nchair furniture 2\n0\n123\n\nplane vehicle 1\n17\n")
+    assert read_cla(cla) == {"0": "chair", "123": "chair", "17": "plane"}
+    refs = discover(root)
+    assert [r.name for r in refs] == ["m0", "m17", "m123"]
+    assert [r.category for r in refs] == ["chair", "plane", "chair"]
+    assert all(r.scale == PSB_SCALE for r in refs)
+    obj = refs[1].load()
+    np.testing.assert_allclose(obj.bounds[1] - obj.bounds[0], np.array([1.0, 0.5, 0.4]) * 0.3, atol=1e-6)
+
+
+def test_urdf_object_folder(tmp_path):
+    d = tmp_path / "random_urdfs" / "007"
+    d.mkdir(parents=True)
+    trimesh.creation.box((0.2, 0.1, 0.1)).export(d / "007.obj")
+    (d / "007.urdf").write_text(
+        '<robot name="o"><link name="l"><visual><geometry><mesh filename="007.obj" scale="0.5 0.5 0.5"/></geometry></visual></link></robot>'
+    )
+    refs = discover(tmp_path / "random_urdfs")
+    assert [r.kind for r in refs] == ["urdf"]
+    obj = refs[0].load()
+    np.testing.assert_allclose(obj.bounds[1] - obj.bounds[0], [0.1, 0.05, 0.05], atol=1e-6)
+    (d / "007.urdf").write_text('<robot name="o"><link name="l"/></robot>')
+    with pytest.raises(ValueError, match="no <mesh>"):
+        refs[0].load()
+
+
+def test_mesh_folders_and_bad_sources(tmp_path):
+    (tmp_path / "a").mkdir()
+    trimesh.creation.box((0.05, 0.05, 0.05)).export(tmp_path / "a" / "cube.stl")
+    trimesh.creation.icosphere(radius=0.03).export(tmp_path / "ball.ply")
+    assert sorted(r.name for r in discover(tmp_path)) == ["a_cube", "ball"]
+    assert [r.name for r in discover("fixtures")] == [p.stem for p in grasp6d.data.fixture_object_paths()]
+    with pytest.raises(FileNotFoundError):
+        discover(tmp_path / "missing")
+    with pytest.raises(ValueError, match="procedural"):
+        discover("procedural:x")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ValueError, match="no meshes"):
+        discover(tmp_path / "empty")
