@@ -136,6 +136,6 @@ def sample_figure(data, i: int, image: int, grasp: int, path) -> Path:
     hm = hand.mesh(pose=G)
     draw_meshes(ax3, [(rotated, (0.95, 0.6, 0.2), 1.0), (hm, (0.35, 0.5, 0.85), 0.9)])
     _frame(ax3, np.vstack([rotated.vertices, hm.vertices]))
-    ax3.view_init(elev=60, azim=-90)
-    ax3.set_title(f"{data.objects[i]['name']}: hand and object (world frame)", fontsize=9)
+    ax3.view_init(elev=90, azim=-90)  # looking down -z with x right, as the camera
+    ax3.set_title(f"{data.objects[i]['name']}: hand and object seen from above", fontsize=9)
     return save_figure(fig, path)
