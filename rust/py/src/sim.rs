@@ -21,6 +21,7 @@ macro_rules! sim_fields {
         $m!(dt, f32);
         $m!(solver_iterations, usize);
         $m!(pgs_iterations, usize);
+        $m!(stabilization_iterations, usize);
         $m!(contact_frequency, f32);
         $m!(contact_damping_ratio, f32);
         $m!(friction, f32);

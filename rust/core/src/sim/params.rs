@@ -16,6 +16,9 @@ pub struct SimParams {
     pub solver_iterations: usize,
     /// Projected Gauss-Seidel iterations inside each substep. Default 2.
     pub pgs_iterations: usize,
+    /// Stabilization (position-correction) iterations inside each substep; 0 leaves rapier's
+    /// position correction to the velocity pass. Default 1 (rapier's).
+    pub stabilization_iterations: usize,
     /// Contact stiffness as a natural frequency (Hz) and damping ratio of rapier's soft
     /// contacts. Defaults 200 Hz and 1: a 30 N grip sinks a phalanx about 0.3 mm into the
     /// object (rapier's 30 Hz, 10 let it sink 3 to 5 mm; Klamp't's contacts, 2e6 N/m and
@@ -99,6 +102,7 @@ impl SimParams {
             dt: 1.0 / 240.0,
             solver_iterations: 3,
             pgs_iterations: 2,
+            stabilization_iterations: 1,
             contact_frequency: 200.0,
             contact_damping_ratio: 1.0,
             friction: p.contact.friction as f32,
@@ -141,6 +145,9 @@ impl SimParams {
         }
         if !(1..=64).contains(&self.pgs_iterations) {
             return bad("pgs_iterations", self.pgs_iterations.to_string(), "in 1..=64");
+        }
+        if self.stabilization_iterations > 64 {
+            return bad("stabilization_iterations", self.stabilization_iterations.to_string(), "in 0..=64");
         }
         if !(pos(self.contact_frequency as f64) && nonneg(self.contact_damping_ratio as f64)) {
             return bad("contact_frequency", format!("{} (damping ratio {})", self.contact_frequency, self.contact_damping_ratio), "> 0 Hz, with a damping ratio >= 0");

@@ -350,29 +350,31 @@ fn bad_parameters_and_open_intersection_are_refused() {
 
 /// Label agreement of cheaper solver settings with a converged reference (8 substeps x 3 PGS
 /// iterations), on 60 qualified grasps per object. Run with `--ignored --nocapture`; env
-/// SIM_ITS="8:3,4:2,2:2" picks the settings (substeps:pgs).
+/// SIM_ITS="16:4,8:3,4:2,2:2" picks the settings (substeps:pgs[:stabilization]), the first
+/// being the reference.
 #[test]
 #[ignore]
 fn convergence_study() {
     let hand = HandModel::robotiq();
     let env = |k: &str| std::env::var(k).ok();
     let p = SimParams::for_hand(&hand);
-    let its: Vec<(usize, usize)> = env("SIM_ITS")
-        .unwrap_or("8:3,4:2,3:2,2:2".into())
+    let its: Vec<(usize, usize, usize)> = env("SIM_ITS")
+        .unwrap_or("16:4,8:3,4:2,3:2,2:2".into())
         .split(',')
         .map(|x| {
             let mut k = x.split(':').map(|y| y.parse().unwrap());
-            (k.next().unwrap(), k.next().unwrap_or(1))
+            (k.next().unwrap(), k.next().unwrap_or(1), k.next().unwrap_or(1))
         })
         .collect();
     let mut all = vec![Vec::new(); its.len()];
     for (name, o) in fixture_objects() {
         let s = sample_qualified(&hand, &o, 60, 5, &SamplingParams::default()).unwrap();
         let mut line = format!("{name}:");
-        for (k, &(it, pgs)) in its.iter().enumerate() {
+        for (k, &(it, pgs, stab)) in its.iter().enumerate() {
             let mut q = p.clone();
             q.solver_iterations = it;
             q.pgs_iterations = pgs;
+            q.stabilization_iterations = stab;
             let a = simulate(&hand, &o, &s.poses, 9, &q, &DecompositionParams::default()).unwrap();
             let cpu: f64 = a.iter().map(|r| r.times.setup + r.times.closing + r.times.shaking).sum();
             let steps: u32 = a.iter().map(|r| r.steps).sum();
@@ -383,7 +385,7 @@ fn convergence_study() {
             let mut pens: Vec<f32> = a.iter().map(|r| r.max_penetration).collect();
             pens.sort_by(|x, y| x.partial_cmp(y).unwrap());
             line += &format!(
-                " {it}x{pgs} {counts:?} {:.0}/cpu-s {:.0}us/step pen median {:.1} max {:.1} mm;",
+                " {it}x{pgs}x{stab} {counts:?} {:.0}/cpu-s {:.0}us/step pen median {:.1} max {:.1} mm;",
                 a.len() as f64 / cpu,
                 cpu * 1e6 / steps as f64,
                 pens[pens.len() / 2] * 1e3,

@@ -255,11 +255,16 @@ impl HandRig {
         ip.dt = p.dt;
         ip.num_solver_iterations = p.solver_iterations;
         ip.num_internal_pgs_iterations = p.pgs_iterations;
+        ip.num_internal_stabilization_iterations = p.stabilization_iterations;
         ip.contact_softness = SpringCoefficients::new(p.contact_frequency, p.contact_damping_ratio);
         ip.static_contact_softness = ip.contact_softness;
         ip.length_unit = 0.1;
         ip.warmstart_joints = true;
-        ip.contact_recycling = false;
+        // keep a pair's contacts while the two bodies moved less than 0.2 mm relative to each
+        // other since they were computed (rapier's default, 5 mm at this length unit, is too
+        // coarse for 1 mm contact tests); it mostly saves the narrow phase of held objects
+        ip.contact_recycling = true;
+        ip.normalized_contact_recycle_distance = 0.002;
         // no CCD: the fastest finger point moves about 1 mm per step, and CCD against the
         // fixed palm costs a shape cast per pair and step
         ip.max_ccd_substeps = 0;
