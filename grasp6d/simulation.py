@@ -75,7 +75,7 @@ class SimulationResult:
     object_start: np.ndarray  #: (n, 4, 4) object pose at the start
     object_after_closing: np.ndarray  #: (n, 4, 4) object pose at the end of closing
     object_final: np.ndarray  #: (n, 4, 4) object pose when the simulation ended
-    speed_after_closing: np.ndarray  #: (n, 2) object speed (m/s), spin (rad/s) after closing
+    speed_after_closing: np.ndarray  #: (n, 2) object mean speed (m/s), spin (rad/s) over the last settle_time of closing
     touching: np.ndarray  #: (n, L) bool: link l touches the object at the end of closing
     finger_angles: np.ndarray  #: (n, 3, 3) actual joint angles (rad) after closing [finger][phalanx]
     finger_targets: np.ndarray  #: (n, 3, 3) commanded joint angles (rad) after closing

@@ -101,7 +101,8 @@ pub struct GraspOutcome {
     pub object_after_closing: Pose,
     /// Object pose in the hand frame when the simulation ended.
     pub object_final: Pose,
-    /// Object speed (m/s) and angular speed (rad/s) relative to the hand at the end of closing.
+    /// Object mean speed (m/s) and spin (rad/s) relative to the hand over the last `settle_time`
+    /// of closing (what "still moving" is judged on).
     pub speed_after_closing: [f32; 2],
     /// Per URDF link: whether it touches the object at the end of closing.
     pub touching: Vec<bool>,
@@ -244,10 +245,14 @@ impl<'a> Simulator<'a> {
         // over that window (mean speed), which the solver's contact jitter does not trip
         let mut window: std::collections::VecDeque<Pose> = std::collections::VecDeque::with_capacity(settle_steps as usize + 1);
         window.push_back(w.pose(w.object));
-        let moving = |window: &std::collections::VecDeque<Pose>| {
+        let mean_speeds = |window: &std::collections::VecDeque<Pose>| {
             let (a, b) = (window.front().expect("non-empty"), window.back().expect("non-empty"));
             let span = (window.len() - 1).max(1) as f32 * p.dt;
-            (b.translation - a.translation).length() / span >= p.rest_speed || a.rotation.angle_between(b.rotation) / span >= p.rest_angular_speed
+            [(b.translation - a.translation).length() / span, a.rotation.angle_between(b.rotation) / span]
+        };
+        let moving = |window: &std::collections::VecDeque<Pose>| {
+            let [v, w] = mean_speeds(window);
+            v >= p.rest_speed || w >= p.rest_angular_speed
         };
         let mut stop: Option<Stop> = None;
         let mut dists = w.contact_distances();
@@ -265,7 +270,7 @@ impl<'a> Simulator<'a> {
                 record(&w, &mut replay, steps as f32 * p.dt, 0, Vector::ZERO);
             }
             let ob = &w.bodies[w.object];
-            let (v, om) = (ob.linvel(), ob.angvel());
+            let v = ob.linvel();
             let touching = dists.iter().any(|d| d.is_some_and(|d| d <= p.contact_distance));
             if !touching {
                 // certain failure: the object's bounding sphere, on a free straight path, is
@@ -278,7 +283,6 @@ impl<'a> Simulator<'a> {
                     break;
                 }
             }
-            let _ = om;
             window.push_back(w.pose(w.object));
             if window.len() > settle_steps as usize + 1 {
                 window.pop_front();
@@ -290,7 +294,7 @@ impl<'a> Simulator<'a> {
         out.closing_time = steps as f32 * p.dt;
         // end-of-closing statistics
         out.object_after_closing = w.pose(w.object);
-        out.speed_after_closing = [w.bodies[w.object].linvel().length(), w.bodies[w.object].angvel().length()];
+        out.speed_after_closing = mean_speeds(&window);
         let angles = w.finger_angles();
         out.finger_angles = angles;
         out.finger_targets = w.targets;
@@ -306,8 +310,6 @@ impl<'a> Simulator<'a> {
             }
         }
         if stop.is_none() {
-            let ob = &w.bodies[w.object];
-            let _ = ob;
             let held = self.hand.fingers.iter().any(|f| f.links.iter().any(|&l| out.touching[l]));
             if moving(&window) || !held {
                 stop = Some(Stop::Failed);

@@ -39,7 +39,6 @@ use rapier3d::geometry::{BroadPhaseBvh, ColliderBuilder, ColliderHandle, Collide
 use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::parry::bounding_volume::BoundingVolume;
 use rapier3d::parry::mass_properties::MassProperties;
-use rapier3d::parry::shape::Cuboid;
 use rapier3d::pipeline::PhysicsPipeline;
 
 const HAND_GROUP: Group = Group::GROUP_1;
@@ -515,10 +514,5 @@ impl<'r> GraspWorld<'r> {
             }
         }
         (v, w)
-    }
-
-    /// The hand's boxes (for tests and replays).
-    pub fn cuboid(b: &RigBox) -> Cuboid {
-        Cuboid::new(b.half_extents)
     }
 }
