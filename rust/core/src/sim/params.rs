@@ -10,9 +10,11 @@ pub struct SimParams {
     /// Physics time step (s). Default 1/240 (HAND.md: 1/240 to 1/500 for a ~0.2 m hand).
     pub dt: f32,
     /// Solver substeps per step (rapier's `num_solver_iterations`: each one rebuilds and solves
-    /// the constraints). Default 3: with `pgs_iterations` 2, 81 % of the labels of 300 qualified
-    /// grasps agree with a run at 16 x 4 (8 x 3 agrees at 88 %: marginal grasps are chaotic);
-    /// fewer let held objects jitter and creep under the shakes, turning robust grasps loose.
+    /// the constraints). Default 4: with `pgs_iterations` 2, 83 to 90 % of the labels of
+    /// qualified grasps on the fixture objects agree with a run at 16 x 4, which itself agrees
+    /// with 8 x 3 at 88 % (marginal grasps are chaotic); 3 x 2 agrees at 79 to 85 %, 2 x 2 at
+    /// 71 to 76 %: fewer iterations let held objects jitter, spin and creep, so robust grasps
+    /// turn loose or failed (`cargo test -- --ignored convergence_study` measures it).
     pub solver_iterations: usize,
     /// Projected Gauss-Seidel iterations inside each substep. Default 2.
     pub pgs_iterations: usize,
@@ -57,9 +59,12 @@ pub struct SimParams {
     /// The closing phase ends early when every finger has stopped and the object has been at
     /// rest this long (s). Default 0.1 s.
     pub settle_time: f32,
-    /// Object speed (m/s) relative to the hand below which it is at rest ("not moving"). Default 0.01.
+    /// Mean speed (m/s) of the object's centre of mass relative to the hand, over the last
+    /// `settle_time`, below which it is at rest ("not moving"). Default 0.01.
     pub rest_speed: f32,
-    /// Object angular speed (rad/s) below which it is at rest. Default 0.2.
+    /// Mean spin (rad/s) over the last `settle_time` below which the object is at rest. Default
+    /// 1: "still moving" means knocked away, and an object that only turns slowly in the grip
+    /// (a ring about its axis, say) is left to the shakes to judge.
     pub rest_angular_speed: f32,
     /// Number of shakes. Default 10 (the paper).
     pub shakes: u32,
@@ -100,7 +105,7 @@ impl SimParams {
         let p = &hand.params;
         SimParams {
             dt: 1.0 / 240.0,
-            solver_iterations: 3,
+            solver_iterations: 4,
             pgs_iterations: 2,
             stabilization_iterations: 1,
             contact_frequency: 200.0,
@@ -117,7 +122,7 @@ impl SimParams {
             closing_time: 1.25,
             settle_time: 0.1,
             rest_speed: 0.01,
-            rest_angular_speed: 0.2,
+            rest_angular_speed: 1.0,
             shakes: 10,
             shake_amplitude: 0.04,
             shake_duration: 0.25,
