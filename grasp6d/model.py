@@ -263,13 +263,14 @@ class MixinCNN(nn.Module):
         """P(robust) (B,)."""
         return torch.softmax(self.forward(depth, pose), dim=1)[:, ROBUST_CLASS]
 
-    def save(self, path: str | Path, metadata: dict | None = None) -> Path:
-        return save_model(self, path, metadata)
+    def save(self, path: str | Path, metadata: dict | None = None, dtype: torch.dtype | None = None) -> Path:
+        return save_model(self, path, metadata, dtype)
 
 
-def save_model(model: MixinCNN, path: str | Path, metadata: dict | None = None) -> Path:
+def save_model(model: MixinCNN, path: str | Path, metadata: dict | None = None, dtype: torch.dtype | None = None) -> Path:
     """Writes `path` (a .safetensors file, or a folder that gets ``model.safetensors``) with the
-    config in the file's metadata, and the config as JSON beside it. Written atomically."""
+    config in the file's metadata, and the config as JSON beside it. Written atomically.
+    `dtype=torch.float16` halves the file (a shipped model); loading casts back to float32."""
     import os
 
     from safetensors.torch import save_file
@@ -282,7 +283,7 @@ def save_model(model: MixinCNN, path: str | Path, metadata: dict | None = None) 
     meta = {"format": FORMAT, "config": json.dumps(cfg)}
     if metadata:
         meta["info"] = json.dumps(metadata)
-    tensors = {k: v.detach().to("cpu").contiguous() for k, v in model.state_dict().items()}
+    tensors = {k: v.detach().to("cpu", dtype=dtype or v.dtype).contiguous() for k, v in model.state_dict().items()}
     tmp = path.with_name(path.name + ".tmp")
     save_file(tensors, str(tmp), metadata=meta)
     os.replace(tmp, path)
@@ -321,7 +322,7 @@ def load_model(path: str | Path, device: str | torch.device = "cpu") -> MixinCNN
     missing, unexpected = set(model.state_dict()) - set(state), set(state) - set(model.state_dict())
     if missing or unexpected:
         raise ValueError(f"{p}: weights do not match the config (missing {sorted(missing)}, unexpected {sorted(unexpected)})")
-    model.load_state_dict(state)
+    model.load_state_dict({k: v.float() for k, v in state.items()})
     model.info = json.loads(meta.get("info", "{}"))
     return model.to(device).eval()
 

@@ -284,7 +284,7 @@ def run_toy(cfg: ToyConfig = ToyConfig(), seconds: float | None = None, test_mat
         # a start off the blobs that ends on one (if any), so the figure shows a climb
         srng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 0xF16]))
         best = None
-        for _ in range(50):
+        for _ in range(20):
             r = ascend(net, asc_M[0], srng.random(2) * cfg.size)
             if best is None or (r["on_blob"] and not r["started_on_blob"] and len(r["trajectory"]) > 3):
                 best = r

@@ -11,7 +11,9 @@ from (seed, epoch) alone, so a run is reproducible and the sampler can restart a
 
 Defaults (the paper gives none): AdamW, learning rate 1e-3 with a linear warm-up over the first
 2 % of steps (at most 500) and a cosine decay to 2 % of it at the last step, weight decay 1e-4,
-batch 64, cross-entropy on the 2 logits, ReLU, no dropout, 10 epochs.
+batch 64, cross-entropy on the 2 logits, ReLU, no dropout, 10 epochs. After every epoch each of the five
+evaluation parts is measured on fixed draws of 64 images x up to 64 grasps (`--eval-images`,
+`--eval-grasps`; the full Table I is `grasp6d evaluate classifier`).
 
 Exact resume: ``RUN/checkpoint.pt`` holds the model, the optimizer, the torch RNG states, the
 epoch and the sampler position, the running sums of the epoch and the metric history. It is
@@ -81,7 +83,8 @@ class TrainConfig:
     conv_channels: list[int] | None = None  #: None: the paper's [50, 50, 50, 50] (smaller: tests, ablations)
     fc_hidden: list[int] | None = None  #: None: the paper's [1000, 100]
     samples_per_epoch: int | None = None  #: None: one pass over the training grasps
-    eval_samples: int = 1000  #: per part, evaluated after every epoch (fixed subsets)
+    eval_images: int = 64  #: images per part evaluated after every epoch (fixed draws; see grasp6d.evaluation)
+    eval_grasps: int = 64  #: grasps paired with each of them at most
     checkpoint_every: int = 0  #: steps between checkpoints within an epoch (0: off)
     checkpoint_minutes: float = 10.0  #: minutes between checkpoints within an epoch (0: off)
     device: str = "cpu"
@@ -216,14 +219,6 @@ def predict(model, loader, device) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(probs), np.concatenate(labels)
 
 
-def part_subset(ds, n: int, seed: int, tag: int) -> np.ndarray:
-    """A fixed random subset (sorted indices) of `n` samples of a part (all of it if smaller)."""
-    if len(ds) <= n:
-        return np.arange(len(ds))
-    rng = np.random.default_rng(np.random.SeedSequence([seed, tag, 0xE7A1]))
-    return np.sort(rng.choice(len(ds), size=n, replace=False))
-
-
 def _atomic_bytes(path: Path, data: bytes) -> None:
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as f:
@@ -314,6 +309,7 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
 
     Raises ValueError for bad configurations and data with nothing to train on."""
     from .dataset import GraspData, GraspDataset, Splits, make_splits
+    from .evaluation import predict_part, roc_auc
     from .model import MixinCNN, ModelConfig, model_summary, save_model
 
     log = log or (lambda m: print(m, file=sys.stderr))
@@ -378,6 +374,9 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
         epoch, pos, step = int(state["epoch"]), int(state["pos"]), int(state["step"])
         sums, history = dict(state["sums"]), list(state["history"])
         _set_rng_state(state["rng"], device)
+        if int(state.get("epochs", cfg.epochs)) != cfg.epochs:
+            log(f"note: --epochs {cfg.epochs} differs from the run's {state['epochs']}: the learning-rate schedule of the remaining "
+                "steps follows the new total (the result differs from an uninterrupted run of either length)")
         log(f"resuming {run} at epoch {epoch + 1}, step {pos} of {steps_per_epoch} ({step} steps done)")
     else:
         log(model_summary(model))
@@ -388,16 +387,10 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
     pin = device.type == "cuda"
     loader_kw = dict(num_workers=workers, pin_memory=pin, worker_init_fn=_worker_init if workers else None,
                      generator=torch.Generator(), persistent_workers=False)
-    eval_sets = {}
-    for t, part in enumerate(PARTS_EVAL):
-        pds = GraspDataset(data, splits, part, cfg.encoding)
-        idx = part_subset(pds, cfg.eval_samples, cfg.seed, t)
-        if len(idx):
-            eval_sets[part] = torch.utils.data.Subset(pds, idx.tolist())
 
     def checkpoint():
         save_checkpoint(ckpt_path, {
-            "format": 1, "config": json.dumps(cfg.result_dict()), "data_hash": data_hash,
+            "format": 1, "config": json.dumps(cfg.result_dict()), "data_hash": data_hash, "epochs": cfg.epochs,
             "epoch": epoch, "pos": pos, "step": step, "sums": sums, "history": history,
             "model": model.state_dict(), "optimizer": opt.state_dict(), "rng": _rng_state(device),
         })
@@ -464,13 +457,17 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
                    "train_robust_fraction": sums["robust"] / max(sums["n"], 1), "samples": sums["n"],
                    "seconds": sums["seconds"], "samples_per_second": sums["n"] / max(sums["seconds"], 1e-9)}
             t_eval = time.perf_counter()
-            for part, sub in eval_sets.items():
-                dl = torch.utils.data.DataLoader(sub, batch_size=max(cfg.batch, 256), shuffle=False, **loader_kw)
-                p, y = predict(model, dl, device)
+            for part in PARTS_EVAL:  # features once per image, the same draws every epoch
+                r = predict_part(model, data, splits, part, cfg.eval_images, cfg.eval_grasps, seed=cfg.seed, device=device)
+                p, y = r["p"], r["y"]
+                if not len(y):
+                    continue
                 key = part.replace("/", "_")
-                row[f"{key}_accuracy"] = float(((p >= 0.5) == (y == 1)).mean()) if len(y) else float("nan")
-                row[f"{key}_loss"] = float(-np.mean(np.log(np.clip(np.where(y == 1, p, 1 - p), 1e-7, 1)))) if len(y) else float("nan")
+                row[f"{key}_accuracy"] = float(((p >= 0.5) == (y == 1)).mean())
+                row[f"{key}_loss"] = float(-np.mean(np.log(np.clip(np.where(y == 1, p, 1 - p), 1e-7, 1))))
+                row[f"{key}_auc"] = roc_auc(p, y)
                 tb.scalar(f"eval/{key}_accuracy", row[f"{key}_accuracy"], step)
+            model.train()
             row["eval_seconds"] = time.perf_counter() - t_eval
             for k in ("train_loss", "train_accuracy", "lr"):
                 tb.scalar(f"epoch/{k}", row[k], step)
@@ -529,7 +526,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--conv-channels", type=_int_list, help="channels of the 4 conv layers, e.g. 16,16,16,16 (default: the paper's 50 each)")
     ap.add_argument("--fc-hidden", type=_int_list, help="hidden FC sizes, e.g. 256,64 (default: the paper's 1000,100)")
     ap.add_argument("--samples-per-epoch", type=int, help="default: one pass over the training grasps")
-    ap.add_argument("--eval-samples", type=int, default=d.eval_samples, help="samples per part evaluated after each epoch")
+    ap.add_argument("--eval-images", type=int, default=d.eval_images, help="images per part evaluated after each epoch (0: all)")
+    ap.add_argument("--eval-grasps", type=int, default=d.eval_grasps, help="grasps per evaluated image at most (0: all)")
     ap.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every, help="steps between checkpoints within an epoch (0: off)")
     ap.add_argument("--checkpoint-minutes", type=float, default=d.checkpoint_minutes, help="minutes between checkpoints within an epoch (0: off)")
     ap.add_argument("--device", default=d.device, help="cpu or cuda[:N]")
@@ -548,7 +546,7 @@ def main(argv=None) -> int:
         data=str(a.data), out=str(a.out), epochs=a.epochs, batch=a.batch, lr=a.lr, weight_decay=a.weight_decay,
         schedule=a.schedule, seed=a.seed, split_seed=a.split_seed, min_robust=a.min_robust, encoding=a.encoding,
         activation=a.activation, dropout=a.dropout, conv_channels=a.conv_channels, fc_hidden=a.fc_hidden,
-        samples_per_epoch=a.samples_per_epoch, eval_samples=a.eval_samples,
+        samples_per_epoch=a.samples_per_epoch, eval_images=a.eval_images, eval_grasps=a.eval_grasps,
         checkpoint_every=a.checkpoint_every, checkpoint_minutes=a.checkpoint_minutes, device=a.device, workers=a.workers,
         threads=a.threads, deterministic=not a.nondeterministic, channels_last=not a.no_channels_last, max_steps=a.max_steps,
     )
@@ -564,6 +562,71 @@ def main(argv=None) -> int:
         accs = ", ".join(f"{k[:-9]} {100 * v:.1f} %" for k, v in last.items() if k.endswith("_accuracy") and k != "train_accuracy")
         print(f"trained {res['epoch']} epochs ({res['step']} steps): train loss {last['train_loss']:.4f}; {accs} -> {res['model']}")
     return 0
+
+
+# ---------------------------------------------------------------------------------------------
+# Shipping a trained model: half-precision weights and a model card.
+
+
+def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest: str | Path, name: str = "mixin_cnn") -> dict:
+    """Writes ``dest/<name>.safetensors`` (float16 weights, about 4 MB, config and provenance inside),
+    ``dest/<name>.json`` and ``dest/<name>.md``, a model card: the data's generation config and
+    object set, its grasp and image counts, the training command and settings, the epochs trained,
+    and the Table I figures of `evaluation` (the JSON of `grasp6d evaluate classifier`) beside
+    the paper's. Returns the paths."""
+    import torch
+
+    from .dataset import GraspData
+    from .model import load_model, save_model
+
+    run, dest = Path(run), Path(dest)
+    model = load_model(run)
+    d = GraspData(data)
+    if model.config.provenance.get("data_hash") != d.manifest["config_hash"]:
+        raise ValueError(f"{run} was not trained on {data} (data hash {model.config.provenance.get('data_hash')} vs {d.manifest['config_hash']})")
+    ev = json.loads(Path(evaluation).read_text())
+    tc = json.loads((run / TRAIN_CONFIG).read_text())
+    history = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines() if x.strip()]
+    dest.mkdir(parents=True, exist_ok=True)
+    info = {"epochs": len(history), "train_command": " ".join(["grasp6d", "train", *tc.get("argv", [])[1:]]), "data_manifest_hash": d.manifest["config_hash"],
+            "evaluation": {p: {k: m.get(k) for k in ("accuracy", "accuracy_ci95", "precision", "recall", "roc_auc", "ece", "n")} for p, m in ev["parts"].items()}}
+    path = save_model(model, dest / f"{name}.safetensors", metadata=info, dtype=torch.float16)
+    info_d = d.info()
+    cfg = d.manifest["config"]
+    gen = ["grasp6d generate", f"--objects {cfg['objects']}", f"--grasps-per-object {cfg.get('grasps_per_object')}",
+           f"--images-per-object {cfg.get('images_per_object')}", f"--seed {cfg.get('seed')}", f"--shakes {cfg.get('shakes')}"]
+    P = ev["paper"]
+    acc = lambda p: f"{100 * ev['parts'][p]['accuracy']:.1f}" if ev["parts"][p].get("n") else "n/a"
+    last = history[-1] if history else {}
+    card = [
+        f"# Model card: {name}", "",
+        "The paper's mix-in CNN (Zhou & Hauser IV.A) trained by this project's pipeline on data it generated.",
+        f"Weights: `{path.name}` (safetensors, float16; `grasp6d.model.load_model` loads it without executing code).", "",
+        "## Data", "",
+        f"- generation: `{' '.join(gen)}` (manifest hash `{d.manifest['config_hash']}`, grasp6d {d.manifest.get('code_version')})",
+        f"- full generation config: `{json.dumps(cfg, sort_keys=True)}`",
+        f"- objects: {info_d['objects']} ({cfg['objects']}); grasps {info_d['grasps']}, images {info_d['images']}",
+        f"- labels: " + ", ".join(f"{k} {v} ({100 * info_d['fractions'][k]:.1f} %)" for k, v in info_d["labels"].items()), "",
+        "## Training", "",
+        f"- command: `{info['train_command']}`",
+        f"- settings: `{json.dumps({k: tc[k] for k in TrainConfig.RESULT_FIELDS if k in tc}, sort_keys=True)}`",
+        f"- epochs: {len(history)}, steps {last.get('step')}, last train loss {last.get('train_loss', float('nan')):.4f}", "",
+        "## Table I (accuracy %, paper in brackets)", "",
+        f"Evaluation: `grasp6d evaluate classifier` ({ev['mode']}; {ev['images_per_part']} images per part, "
+        f"at most {ev['grasps_per_image']} grasps per image, seed {ev['seed']}).", "",
+        "| | grasp train | grasp test |", "|---|---|---|",
+        f"| image train | {acc('train')} ({P['train']}) | {acc('image_train/grasp_test')} ({P['image_train/grasp_test']}) |",
+        f"| image test | {acc('image_test/grasp_train')} ({P['image_test/grasp_train']}) | {acc('image_test/grasp_test')} ({P['image_test/grasp_test']}) |",
+        "", f"Unseen objects: {acc('unseen')} % (paper {P['unseen']} %).", "",
+        "| part | pairs | accuracy | 95 % CI | precision | recall | ROC AUC | ECE |", "|---|---|---|---|---|---|---|---|",
+    ]
+    for p, m in ev["parts"].items():
+        if m.get("n"):
+            ci = m.get("accuracy_ci95_objects") or m["accuracy_ci95"]
+            card.append(f"| {p} | {m['n']} | {100 * m['accuracy']:.1f} | {100 * ci[0]:.1f}-{100 * ci[1]:.1f} | {100 * m['precision']:.1f} | "
+                        f"{100 * m['recall']:.1f} | {m['roc_auc']:.3f} | {m['ece']:.3f} |")
+    (dest / f"{name}.md").write_text("\n".join(card) + "\n")
+    return {"model": str(path), "config": str(path.with_suffix(".json")), "card": str(dest / f"{name}.md")}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -106,6 +106,12 @@ def test_save_load_round_trip_without_code(tmp_path, paper_model):
         assert torch.equal(loaded(depth, pose), paper_model(depth, pose))
     save_model(paper_model, tmp_path / "run")  # a folder gets model.safetensors
     assert load_model(tmp_path / "run").feature_dim == 1800
+    half = save_model(paper_model, tmp_path / "half.safetensors", dtype=torch.float16)  # a shipped model: ~4 MB
+    assert half.stat().st_size < 0.55 * path.stat().st_size
+    h = load_model(half)
+    assert next(h.parameters()).dtype == torch.float32
+    with torch.no_grad():
+        assert torch.allclose(h(depth, pose), paper_model(depth, pose), atol=1e-2)
 
 
 def test_smaller_images_and_widths():

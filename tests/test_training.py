@@ -20,7 +20,7 @@ from grasp6d.model import load_model
 from grasp6d.training import CHECKPOINT, EpochSampler, TrainConfig, learning_rate, load_checkpoint, train, write_synthetic_dataset
 
 SMALL_NET = dict(conv_channels=[16, 16, 16, 16], fc_hidden=[256, 64])
-ARGS = ["--conv-channels", "16,16,16,16", "--fc-hidden", "256,64", "--batch", "32", "--lr", "3e-3", "--eval-samples", "64",
+ARGS = ["--conv-channels", "16,16,16,16", "--fc-hidden", "256,64", "--batch", "32", "--lr", "3e-3", "--eval-images", "8", "--eval-grasps", "16",
         "--threads", "1", "--no-progress", "--checkpoint-minutes", "0"]
 
 
@@ -65,7 +65,7 @@ def test_learning_rate_schedule():
 @pytest.fixture(scope="module")
 def trained_run(data_dir, tmp_path_factory):
     cfg = TrainConfig(data=str(data_dir), out=str(tmp_path_factory.mktemp("trained") / "run"), epochs=12, batch=32, lr=3e-3,
-                      eval_samples=400, threads=1, workers=0, checkpoint_minutes=0, **SMALL_NET)
+                      eval_images=0, eval_grasps=0, threads=1, workers=0, checkpoint_minutes=0, **SMALL_NET)
     return cfg, train(cfg, progress=False, log=lambda m: None)
 
 
@@ -140,7 +140,7 @@ def test_killed_and_resumed_run_ends_with_the_same_weights(data_dir, tmp_path):
 
 
 def test_stop_at_max_steps_then_resume_in_process(data_dir, tmp_path):
-    base = dict(data=str(data_dir), epochs=2, batch=32, lr=3e-3, eval_samples=32, threads=1, workers=0, checkpoint_minutes=0, **SMALL_NET)
+    base = dict(data=str(data_dir), epochs=2, batch=32, lr=3e-3, eval_images=4, eval_grasps=8, threads=1, workers=0, checkpoint_minutes=0, **SMALL_NET)
     full = train(TrainConfig(out=str(tmp_path / "a"), **base), progress=False, log=lambda m: None)
     part = train(TrainConfig(out=str(tmp_path / "b"), max_steps=7, **base), progress=False, log=lambda m: None)
     assert not part["finished"] and part["step"] == 7
@@ -162,7 +162,7 @@ def test_clear_errors(data_dir, tmp_path):
         train(TrainConfig(data=str(empty), out=str(tmp_path / "r1")), progress=False, log=quiet)
     with pytest.raises(ValueError, match="no training samples"):
         train(TrainConfig(data=str(data_dir), out=str(tmp_path / "r2"), min_robust=10_000), progress=False, log=quiet)
-    base = dict(data=str(data_dir), out=str(tmp_path / "r3"), epochs=1, eval_samples=8, threads=1, workers=0, max_steps=1, **SMALL_NET)
+    base = dict(data=str(data_dir), out=str(tmp_path / "r3"), epochs=1, eval_images=2, eval_grasps=4, threads=1, workers=0, max_steps=1, **SMALL_NET)
     train(TrainConfig(**base), progress=False, log=quiet)
     with pytest.raises(ValueError, match="other settings"):
         train(TrainConfig(**{**base, "lr": 0.1}), progress=False, log=quiet)
@@ -230,6 +230,19 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     ds = GraspDataset(data, splits, "unseen")
     p, y = predict(model, torch.utils.data.DataLoader(ds, batch_size=256), "cpu")
     assert res["parts"]["unseen"]["accuracy"] == pytest.approx(float(((p >= 0.5) == (y == 1)).mean()), abs=1e-9)
+    # shipping it: float16 weights + model card; the shipped file reproduces the card's figures
+    from grasp6d.evaluation import classifier_splits, evaluate_classifier
+    from grasp6d.training import export_model
+
+    paths = export_model(cfg.out, data_dir, out, tmp_path / "ship", name="m")
+    card = Path(paths["card"]).read_text()
+    assert "grasp6d train" in card and "| image train |" in card and "(88.9)" in card and "Unseen objects:" in card
+    shipped = load_model(paths["model"])
+    sp, mode = classifier_splits(paths["model"], shipped, data)
+    assert mode.startswith("training splits")  # provenance kept: recomputed from the split seed
+    again = evaluate_classifier(shipped, data, sp, images=0, grasps_per_image=0)
+    for part, m in again.items():
+        assert abs(m["accuracy"] - res["parts"][part]["accuracy"]) < 0.01, part  # float16 weights: within 1 point
 
 
 def test_evaluate_on_other_data_counts_every_object_unseen(trained_run, tmp_path, capsys):
