@@ -18,8 +18,10 @@ cells are ones); conv 16@3x3, 16@3x3, 2x2 max-pool, 8@3x3 (padding 1, ReLU) -> 8
 cell queries each (the features of a matrix are computed once for its queries). The coordinates
 enter the FC stage as ``coord_scale * (2 x / 20 - 1)`` with coord_scale 30: two inputs among 800
 features need large weights to select one cell, and starting them at that scale trains several
-times faster (the same as a larger learning rate on those two weights; measured here: at 2000
-steps, 7.1 % error with scale 1, 4.2 % with 30).
+times faster (the same as a larger learning rate on those two weights; measured here with 16
+queries per matrix: after 2000 steps, 7.1 % error with scale 1, 4.2 % with 30). Measured with the
+defaults: 2.4 % error, ascent on a blob from 99.3 % of 1000 random starts (99.1 % of those off
+the blobs).
 """
 
 from __future__ import annotations
