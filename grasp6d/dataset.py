@@ -288,6 +288,49 @@ class GraspDataset(_TorchDataset):
         d, p, y = torch.from_numpy(depth), torch.from_numpy(pose), torch.from_numpy(label)
         return [(d[j], p[j], y[j]) for j in range(len(loc))]
 
+    def batch(self, ks):
+        """A batch with each distinct image once: (depth (m, 1, H, W), image (B,) row of each
+        sample's image in `depth`, pose (B, d), label (B,)) as tensors. The network's
+        convolutional stage then runs once per image rather than once per sample
+        (`model.head(model.features(depth)[image], pose)` equals `model(depth[image], pose)`)."""
+        import torch
+
+        from .poses import encode
+
+        loc = np.array([self.locate(int(k)) for k in ks], dtype=np.int64).reshape(-1, 3)
+        keys, first, image = np.unique(loc[:, 0] * (1 << 32) + loc[:, 1], return_index=True, return_inverse=True)
+        depth = np.empty((len(keys), 1) + self.data.camera.shape, dtype=np.float32)
+        pose = np.empty((len(loc), ENCODING_DIMS[self.encoding]), dtype=np.float32)
+        label = np.empty(len(loc), dtype=np.int64)
+        uobj, uimg = loc[first, 0], loc[first, 1]
+        for i in np.unique(loc[:, 0]):
+            u = np.flatnonzero(uobj == i)
+            depth[u, 0] = self.data.depths(int(i), uimg[u])
+            sel = np.flatnonzero(loc[:, 0] == i)
+            img, gr = loc[sel, 1], loc[sel, 2]
+            pose[sel] = encode(self.data.object_in_camera(int(i))[img] @ self.data.poses(int(i))[gr], self.encoding)
+            label[sel] = self.data.labels(int(i))[gr] == self.robust
+        return torch.from_numpy(depth), torch.from_numpy(image.reshape(-1).astype(np.int64)), torch.from_numpy(pose), torch.from_numpy(label)
+
+
+class ImageBatches(_TorchDataset):
+    """A GraspDataset whose DataLoader batches are `GraspDataset.batch` tuples (use with
+    `collate_fn=grasp6d.dataset.as_batch` and a batch sampler or `batch_size`)."""
+
+    def __init__(self, ds: GraspDataset):
+        self.ds = ds
+
+    def __len__(self) -> int:
+        return len(self.ds)
+
+    def __getitems__(self, ks):
+        return self.ds.batch(ks)
+
+
+def as_batch(b):
+    """The DataLoader collate function of `ImageBatches`: the batch is already whole."""
+    return b
+
 
 def info_main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="grasp6d dataset info", description="Summarise a dataset folder.")

@@ -6,7 +6,9 @@ image and grasp splits), recorded in ``RUN/splits.json`` so that evaluation uses
 objects, images and grasps training never saw.
 
 An epoch (default) visits every training grasp once, each paired with a random training image of
-its object (`--samples-per-epoch` changes its length: passes repeat or are cut). The order comes
+its object (`--samples-per-epoch` changes its length: passes repeat or are cut; `--grasps-per-image k`
+deals runs of k grasps that share one image, and each distinct image of a batch goes through the
+convolutional stage once: the loss is the same function, the samples are less independent). The order comes
 from (seed, epoch) alone, so a run is reproducible and the sampler can restart at any position.
 
 Defaults (the paper gives none): AdamW, learning rate 1e-3 with a linear warm-up over the first
@@ -83,6 +85,7 @@ class TrainConfig:
     conv_channels: list[int] | None = None  #: None: the paper's [50, 50, 50, 50] (smaller: tests, ablations)
     fc_hidden: list[int] | None = None  #: None: the paper's [1000, 100]
     samples_per_epoch: int | None = None  #: None: one pass over the training grasps
+    grasps_per_image: int = 1  #: 1: every sample draws its own image (the paper); k: runs of k grasps share one image
     eval_images: int = 64  #: images per part evaluated after every epoch (fixed draws; see grasp6d.evaluation)
     eval_grasps: int = 64  #: grasps paired with each of them at most
     checkpoint_every: int = 0  #: steps between checkpoints within an epoch (0: off)
@@ -96,12 +99,12 @@ class TrainConfig:
 
     RESULT_FIELDS = ("batch", "lr", "weight_decay", "schedule", "min_lr_factor", "warmup_fraction", "seed", "split_seed",
                      "min_robust", "encoding", "activation", "dropout", "conv_channels", "fc_hidden", "samples_per_epoch",
-                     "channels_last")
+                     "channels_last", "grasps_per_image")
 
     def validate(self) -> None:
         from .poses import ENCODINGS
 
-        for name in ("epochs", "batch"):
+        for name in ("epochs", "batch", "grasps_per_image"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
         if not (self.lr > 0 and self.weight_decay >= 0):
@@ -137,10 +140,13 @@ class EpochSampler(torch.utils.data.Sampler):
     """The sample order of one epoch, from (seed, epoch) alone, starting at position `start`.
 
     One pass pairs every grasp of every training object with one random training image of that
-    object; passes are shuffled and repeated (each with fresh images) or cut to `length`."""
+    object; passes are shuffled and repeated (each with fresh images) or cut to `length`.
+    With `group` > 1 an object's grasps are dealt in runs of `group` consecutive samples that
+    share one image (the runs are shuffled, not the samples), so that a batch of B samples holds
+    about B / group images and the convolutional stage runs that many times (`GraspDataset.batch`)."""
 
-    def __init__(self, dataset, seed: int, epoch: int, length: int | None = None, start: int = 0):
-        self.dataset, self.seed, self.epoch = dataset, int(seed), int(epoch)
+    def __init__(self, dataset, seed: int, epoch: int, length: int | None = None, start: int = 0, group: int = 1):
+        self.dataset, self.seed, self.epoch, self.group = dataset, int(seed), int(epoch), int(group)
         self.pass_len = int(sum(len(g) for g, im in zip(dataset.grasps, dataset.images) if len(im)))
         self.length = int(length or self.pass_len)
         self.start = int(start)
@@ -151,9 +157,19 @@ class EpochSampler(torch.utils.data.Sampler):
             ng, ni = len(gr), len(ims)
             if ng == 0 or ni == 0:
                 continue
-            r = rng.integers(0, ni, size=ng)
-            parts.append(int(ds.offsets[o]) + r * ng + np.arange(ng))
-        return rng.permutation(np.concatenate(parts)) if parts else np.zeros(0, np.int64)
+            if self.group <= 1:
+                r = rng.integers(0, ni, size=ng)
+                parts.append(int(ds.offsets[o]) + r * ng + np.arange(ng))
+                continue
+            g = rng.permutation(ng)
+            runs = np.arange(0, ng, self.group)
+            r = rng.integers(0, ni, size=len(runs))
+            parts.extend(int(ds.offsets[o]) + r[k] * ng + g[a : a + self.group] for k, a in enumerate(runs))
+        if not parts:
+            return np.zeros(0, np.int64)
+        if self.group <= 1:
+            return rng.permutation(np.concatenate(parts))
+        return np.concatenate([parts[k] for k in rng.permutation(len(parts))])
 
     def order(self) -> np.ndarray:
         """The epoch's full sample order (length `length`)."""
@@ -193,9 +209,13 @@ def make_optimizer(model: nn.Module, lr: float = 1e-3, weight_decay: float = 1e-
     return torch.optim.AdamW([{"params": decay, "weight_decay": weight_decay}, {"params": rest, "weight_decay": 0.0}], lr=lr)
 
 
-def train_step(model: nn.Module, optimizer: torch.optim.Optimizer, depth: torch.Tensor, pose: torch.Tensor, label: torch.Tensor) -> tuple[float, int]:
-    """One optimisation step on a batch: (mean cross-entropy, number of correct predictions)."""
-    logits = model(depth, pose)
+def train_step(model: nn.Module, optimizer: torch.optim.Optimizer, depth: torch.Tensor, pose: torch.Tensor, label: torch.Tensor,
+               image: torch.Tensor | None = None) -> tuple[float, int]:
+    """One optimisation step on a batch: (mean cross-entropy, number of correct predictions).
+
+    With `image` (B,), `depth` holds each distinct image once and sample j uses depth[image[j]]:
+    the same loss as on the expanded batch, with one convolutional pass per image."""
+    logits = model(depth, pose) if image is None else model.head(model.features(depth)[image], pose)
     loss = nn.functional.cross_entropy(logits, label)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
@@ -308,7 +328,7 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
     """Trains (or resumes) the run `cfg.out`; returns a summary (last epoch's metrics, paths).
 
     Raises ValueError for bad configurations and data with nothing to train on."""
-    from .dataset import GraspData, GraspDataset, Splits, make_splits
+    from .dataset import GraspData, GraspDataset, ImageBatches, Splits, as_batch, make_splits
     from .evaluation import predict_part, roc_auc
     from .model import MixinCNN, ModelConfig, model_summary, save_model
 
@@ -362,7 +382,7 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
         model.use_channels_last()
     model.to(device)
     opt = make_optimizer(model, cfg.lr, cfg.weight_decay)
-    sampler0 = EpochSampler(ds, cfg.seed, 0, cfg.samples_per_epoch)
+    sampler0 = EpochSampler(ds, cfg.seed, 0, cfg.samples_per_epoch, group=cfg.grasps_per_image)
     steps_per_epoch = math.ceil(sampler0.length / cfg.batch)
     total_steps = steps_per_epoch * cfg.epochs
 
@@ -417,14 +437,15 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
     model.train()
     try:
         while epoch < cfg.epochs:
-            sampler = EpochSampler(ds, cfg.seed, epoch, cfg.samples_per_epoch, start=pos * cfg.batch)
-            loader = torch.utils.data.DataLoader(ds, batch_size=cfg.batch, sampler=sampler, **loader_kw)
+            sampler = EpochSampler(ds, cfg.seed, epoch, cfg.samples_per_epoch, start=pos * cfg.batch, group=cfg.grasps_per_image)
+            loader = torch.utils.data.DataLoader(ImageBatches(ds), batch_size=cfg.batch, sampler=sampler, collate_fn=as_batch, **loader_kw)
             t_epoch = time.perf_counter()
-            for depth, pose, label in loader:
+            for depth, image, pose, label in loader:
                 t0 = time.perf_counter()
                 for g in opt.param_groups:
                     g["lr"] = learning_rate(cfg, step, total_steps)
-                loss, correct = train_step(model, opt, depth.to(device, non_blocking=pin), pose.to(device, non_blocking=pin), label.to(device, non_blocking=pin))
+                loss, correct = train_step(model, opt, *(t.to(device, non_blocking=pin) for t in (depth, pose, label)),
+                                           image=image.to(device, non_blocking=pin))
                 if not math.isfinite(loss):
                     raise FloatingPointError(f"training loss became {loss} at step {step}; lower --lr")
                 n = len(label)
@@ -526,6 +547,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--conv-channels", type=_int_list, help="channels of the 4 conv layers, e.g. 16,16,16,16 (default: the paper's 50 each)")
     ap.add_argument("--fc-hidden", type=_int_list, help="hidden FC sizes, e.g. 256,64 (default: the paper's 1000,100)")
     ap.add_argument("--samples-per-epoch", type=int, help="default: one pass over the training grasps")
+    ap.add_argument("--grasps-per-image", type=int, default=1,
+                    help="runs of this many grasps of one object share one image, so the conv stage runs once per run "
+                         "(1: each sample draws its own image, the paper; 16: ~10x faster on a CPU)")
     ap.add_argument("--eval-images", type=int, default=d.eval_images, help="images per part evaluated after each epoch (0: all)")
     ap.add_argument("--eval-grasps", type=int, default=d.eval_grasps, help="grasps per evaluated image at most (0: all)")
     ap.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every, help="steps between checkpoints within an epoch (0: off)")
@@ -546,7 +570,7 @@ def main(argv=None) -> int:
         data=str(a.data), out=str(a.out), epochs=a.epochs, batch=a.batch, lr=a.lr, weight_decay=a.weight_decay,
         schedule=a.schedule, seed=a.seed, split_seed=a.split_seed, min_robust=a.min_robust, encoding=a.encoding,
         activation=a.activation, dropout=a.dropout, conv_channels=a.conv_channels, fc_hidden=a.fc_hidden,
-        samples_per_epoch=a.samples_per_epoch, eval_images=a.eval_images, eval_grasps=a.eval_grasps,
+        samples_per_epoch=a.samples_per_epoch, grasps_per_image=a.grasps_per_image, eval_images=a.eval_images, eval_grasps=a.eval_grasps,
         checkpoint_every=a.checkpoint_every, checkpoint_minutes=a.checkpoint_minutes, device=a.device, workers=a.workers,
         threads=a.threads, deterministic=not a.nondeterministic, channels_last=not a.no_channels_last, max_steps=a.max_steps,
     )

@@ -55,6 +55,37 @@ def test_epoch_sampler_is_a_pass_over_the_grasps_and_restarts_anywhere(data_dir)
     assert len(longer) == int(2.5 * len(order)) and np.array_equal(longer[: len(order)], order)
 
 
+def test_grouped_sampler_shares_images_and_batches_equal_the_expanded_ones(data_dir):
+    from grasp6d.dataset import ImageBatches, as_batch
+    from grasp6d.model import MixinCNN, ModelConfig
+    from grasp6d.training import make_optimizer, train_step
+
+    data = GraspData(data_dir)
+    ds = GraspDataset(data, make_splits(data), "train")
+    order = EpochSampler(ds, seed=3, epoch=0, group=8).order()
+    pairs = np.array([ds.locate(int(k)) for k in order])
+    assert len(order) == sum(len(g) for g in ds.grasps)
+    assert len({(o, g) for o, _, g in pairs}) == len(order)  # every grasp exactly once
+    images = {(o, i) for o, i, _ in pairs}
+    assert len(images) <= sum(int(np.ceil(len(g) / 8)) for g in ds.grasps)  # one image per run of 8
+    assert np.array_equal(order, EpochSampler(ds, seed=3, epoch=0, group=8).order())
+    loader = torch.utils.data.DataLoader(ImageBatches(ds), batch_size=64, sampler=EpochSampler(ds, 3, 0, group=8), collate_fn=as_batch)
+    depth, image, pose, label = next(iter(loader))
+    assert depth.shape[0] <= 64 // 8 + 2 and image.shape == (64,) and pose.shape == (64, 6)
+    d_ref, p_ref, y_ref = torch.utils.data.default_collate(ds.__getitems__(order[:64].tolist()))
+    assert torch.equal(depth[image], d_ref) and torch.equal(pose, p_ref) and torch.equal(label, y_ref)
+    # one conv pass per image: the same loss and the same gradients as the expanded batch
+    torch.manual_seed(0)
+    a = MixinCNN(ModelConfig.from_camera(data.camera, **SMALL_NET))
+    b = MixinCNN(ModelConfig.from_camera(data.camera, **SMALL_NET))
+    b.load_state_dict(a.state_dict())
+    la, _ = train_step(a, make_optimizer(a), depth, pose, label, image=image)
+    lb, _ = train_step(b, make_optimizer(b), d_ref, p_ref, y_ref)
+    assert la == pytest.approx(lb, rel=1e-5)
+    for (n, pa), pb in zip(a.named_parameters(), b.parameters()):
+        assert torch.allclose(pa, pb, atol=1e-6), n
+
+
 def test_learning_rate_schedule():
     cfg = TrainConfig(data="", out="", lr=1e-3)
     lrs = [learning_rate(cfg, s, 1000) for s in range(1000)]
@@ -104,7 +135,7 @@ def cli(data_dir, run, *extra):
 
 
 def test_killed_and_resumed_run_ends_with_the_same_weights(data_dir, tmp_path):
-    common = ["--epochs", "3", "--checkpoint-every", "4", "--dropout", "0.1", "--seed", "5"]
+    common = ["--epochs", "3", "--checkpoint-every", "4", "--dropout", "0.1", "--seed", "5", "--grasps-per-image", "4"]
     ref, run = tmp_path / "ref", tmp_path / "run"
     subprocess.run(cli(data_dir, ref, *common, "--workers", "0"), check=True, capture_output=True, timeout=300)
     # the same run, killed with SIGKILL after a checkpoint within the 2nd epoch, then resumed (with a
