@@ -14,7 +14,7 @@ use crate::hand::PlacedBox;
 use crate::object::ObjectShape;
 use rapier3d::math::{Pose, Vector};
 use rapier3d::parry::bounding_volume::Aabb;
-use rapier3d::parry::partitioning::{BvhNode, TraversalAction};
+use rapier3d::parry::partitioning::BvhNode;
 use rapier3d::parry::query;
 
 /// Distance of the hand to the object at one pose.
@@ -192,7 +192,8 @@ fn box_triangle_closest(b: &Box64, t: [V3; 3]) -> (f64, V3, V3) {
 }
 
 /// A lower bound of the distance between an oriented box and an axis-aligned box: the largest
-/// gap between their projections on the 6 face normals of the two (separating-axis distances).
+/// gap between their projections on the 6 face normals of the two and on the line joining their
+/// centres (separating-axis distances).
 fn obb_aabb_gap(b: &Box64, a: &Aabb) -> f64 {
     let (amin, amax) = (v64(a.mins), v64(a.maxs));
     let ac = scale(add(amin, amax), 0.5);
@@ -207,39 +208,56 @@ fn obb_aabb_gap(b: &Box64, a: &Aabb) -> f64 {
         let r = ax[0].abs() * ah[0] + ax[1].abs() * ah[1] + ax[2].abs() * ah[2];
         gap = gap.max(dot(sub(b.c, ac), ax).abs() - b.h[k] - r);
     }
+    // the axis joining the centres: tight when the box is far in an oblique direction, where
+    // the 6 face normals alone bound the distance by as little as 1/sqrt(3) of it
+    let dc = sub(b.c, ac);
+    let len = dot(dc, dc).sqrt();
+    if len > 0.0 {
+        let u = scale(dc, 1.0 / len);
+        let rb = (0..3).map(|j| dot(u, b.axes[j]).abs() * b.h[j]).sum::<f64>();
+        let ra = u[0].abs() * ah[0] + u[1].abs() * ah[1] + u[2].abs() * ah[2];
+        gap = gap.max(len - rb - ra);
+    }
     gap.max(0.0)
 }
 
-/// The closest (box, triangle) pair of a hand that does not intersect the surface: a
-/// branch-and-bound over the mesh's BVH for every box, pruning nodes whose AABB is farther than
-/// the best exact distance so far (shared by all boxes). Exact in f64 (parry's f32 GJK stops at a
-/// relative gap of ~3.5e-3, too coarse for finite-difference-accurate gradients).
+/// The closest (box, triangle) pair of a hand that does not intersect the surface: for every
+/// box a closer-child-first branch-and-bound over the mesh's BVH (parry's `find_best`), pruning
+/// nodes whose separating-axis gap to the box exceeds the best exact distance so far (shared by
+/// all boxes, nearest box first). Exact in f64 (parry's f32 GJK stops at a relative gap of
+/// ~3.5e-3, too coarse for finite-difference-accurate gradients); only the pruning is in f32.
 fn closest_disjoint(obj: &ObjectShape, world: &[Pose], boxes: &[PlacedBox]) -> (usize, f64, V3, V3) {
     let mesh = &*obj.mesh;
     let bvh = mesh.bvh();
+    let all = mesh.local_aabb();
+    let bxs: Vec<Box64> = world.iter().zip(boxes).map(|(w, b)| Box64::new(w, b)).collect();
+    let gaps: Vec<f64> = bxs.iter().map(|b| obb_aabb_gap(b, &all)).collect();
     let mut order: Vec<usize> = (0..boxes.len()).collect();
-    order.sort_by(|&i, &j| world[i].translation.length().total_cmp(&world[j].translation.length()));
-    let mut best = (usize::MAX, f64::INFINITY, [0.0; 3], [0.0; 3]);
+    order.sort_by(|&i, &j| gaps[i].total_cmp(&gaps[j]));
+    let best = std::cell::Cell::new((usize::MAX, f64::INFINITY, [0.0; 3], [0.0; 3]));
+    // f32 pruning must never drop a candidate the f64 comparison would keep
+    let lower = |g: f64| (g * (1.0 - 1e-6) - 1e-9).max(0.0) as f32;
     for &i in &order {
-        let bx = Box64::new(&world[i], &boxes[i]);
-        if obb_aabb_gap(&bx, &mesh.local_aabb()) >= best.1 {
+        if gaps[i] >= best.get().1 {
             continue;
         }
-        bvh.traverse(|node: &BvhNode| {
-            if obb_aabb_gap(&bx, &node.aabb()) >= best.1 {
-                return TraversalAction::Prune;
-            }
-            if let Some(t) = node.leaf_data() {
+        let bx = &bxs[i];
+        let bound = best.get().1;
+        let max_cost = if bound.is_finite() { (bound * (1.0 + 1e-6) + 1e-9) as f32 } else { f32::MAX };
+        bvh.find_best(
+            max_cost,
+            |node: &BvhNode, _| lower(obb_aabb_gap(bx, &node.aabb())),
+            |t, _| {
                 let tri = mesh.triangle(t);
-                let (d, ph, po) = box_triangle_closest(&bx, [v64(tri.a), v64(tri.b), v64(tri.c)]);
-                if d < best.1 {
-                    best = (i, d, ph, po);
+                let (d, ph, po) = box_triangle_closest(bx, [v64(tri.a), v64(tri.b), v64(tri.c)]);
+                if d < best.get().1 {
+                    best.set((i, d, ph, po));
                 }
-            }
-            TraversalAction::Continue
-        });
+                Some(d as f32)
+            },
+        );
     }
-    best
+    best.get()
 }
 
 /// Signed distance and gradient of the hand (given `boxes` in the hand frame) at `hand_pose`.

@@ -165,7 +165,7 @@ impl ObjectShape {
     /// Whether a point (object frame) is inside the solid. Always false for meshes that bound
     /// no solid (open, or flat), which have no inside.
     pub fn contains(&self, p: Vector) -> bool {
-        self.solid && self.mesh.contains_local_point(p)
+        self.solid && self.mesh.local_aabb().contains_local_point(p) && self.mesh.contains_local_point(p)
     }
 
     /// An axis-aligned box of the given size (m), centred at the origin (for tests and fixtures).
