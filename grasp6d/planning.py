@@ -13,6 +13,16 @@ Angles leaving [0, 2 pi) are wrapped back before the network sees them.
 
 Defaults: eps = 1e-4 m and alpha = 0.05 m, so that the penalty is 500 at distance 0 (the paper:
 "about 500, compared to common values of 2 to 4 for x1") and falls to 5 at 1 cm.
+
+Two additions to the paper's objective, both documented in PlanConfig: BFGS starts from a scaled
+inverse Hessian (translation and rotation differ in units, and the barrier's gradient of ~500 per
+metre would otherwise make scipy's first trial step hundreds of metres long), and a workspace bound
+(a quadratic penalty once the hand's palm is farther from the object than any qualified grasp can
+be), because the barrier alone rewards flying away wherever the network is flat, and far from
+its training data the network is meaningless.
+
+Each step costs one FC pass: the image part of the first FC layer is computed once per image, and
+the FC stage and its gradient run in numpy (about 20 us against about 400 us through torch).
 """
 
 from __future__ import annotations
@@ -38,13 +48,19 @@ class PlanConfig:
     method: str = "BFGS"
     max_iter: int = 100
     gtol: float = 1e-4
-    lr: float = 1e-4  #: gradient ascent step (the paper notes it spends its effort on translation)
+    lr: float = 1e-4  #: gradient ascent's first step (halved when it overshoots; the paper notes that it spends its effort on translation)
+    step_translation: float = 1e-5  #: BFGS initial inverse Hessian, translation (m^2 per unit objective)
+    step_rotation: float = 1e-3  #: BFGS initial inverse Hessian, rotation (rad^2 per unit objective)
+    workspace_margin: float = 0.15  #: m beyond the object's bounding sphere the palm may go freely
+    workspace_weight: float = 1e4  #: penalty per m^2 beyond it (1 at 1 cm)
 
     def validate(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
         if not (self.alpha >= 0 and self.eps > 0 and self.max_iter >= 1 and self.lr > 0):
             raise ValueError("need alpha >= 0, eps > 0, max_iter >= 1, lr > 0")
+        if not (self.step_translation > 0 and self.step_rotation > 0 and self.workspace_margin > 0 and self.workspace_weight >= 0):
+            raise ValueError("need step_translation, step_rotation, workspace_margin > 0 and workspace_weight >= 0")
 
 
 @dataclass
@@ -69,6 +85,73 @@ class PlanResult:
         d = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items() if k != "trajectory"}
         d["trajectory"] = [{"g": g.tolist(), "score": s, "distance": dd} for g, s, dd in self.trajectory]
         return d
+
+
+class _NumpyHead:
+    """The robust logit x1 and its gradient w.r.t. g through the FC stage, in float64 numpy, with
+    the image part of the first layer precomputed (h0). Same function as the torch head."""
+
+    def __init__(self, model, h0, w_pose):
+        import torch.nn as nn
+
+        from .model import ROBUST_CLASS
+
+        self.offset = model.pose_offset.double().numpy()
+        self.scale = model.pose_scale.double().numpy()
+        self.h0 = h0[0].double().numpy()
+        self.w0 = w_pose.double().numpy()
+        self.layers = []  # ("linear", W, b) | ("relu",) | ("elu",) | ("softplus", beta, threshold)
+        for m in list(model.fc)[1:]:
+            if isinstance(m, nn.Linear):
+                self.layers.append(("linear", m.weight.detach().double().numpy(), m.bias.detach().double().numpy()))
+            elif isinstance(m, nn.ReLU):
+                self.layers.append(("relu",))
+            elif isinstance(m, nn.ELU):
+                self.layers.append(("elu", float(m.alpha)))
+            elif isinstance(m, nn.Softplus):
+                self.layers.append(("softplus", float(m.beta), float(m.threshold)))
+            elif isinstance(m, nn.Dropout):
+                continue  # evaluation mode
+            else:
+                raise ValueError(f"the planner's numpy head does not know {type(m).__name__}")
+        W, b = self.layers[-1][1], self.layers[-1][2]
+        self.layers[-1] = ("linear", W[ROBUST_CLASS : ROBUST_CLASS + 1], b[ROBUST_CLASS : ROBUST_CLASS + 1])
+
+    def __call__(self, g: np.ndarray, with_grad: bool = True):
+        x = (g - self.offset) / self.scale
+        h = self.h0 + self.w0 @ x
+        tape = []
+        for layer in self.layers:
+            kind = layer[0]
+            if kind == "linear":
+                tape.append(None)
+                h = layer[1] @ h + layer[2]
+            elif kind == "relu":
+                tape.append(h > 0)
+                h = np.maximum(h, 0)
+            elif kind == "elu":
+                tape.append(h)
+                h = np.where(h > 0, h, layer[1] * np.expm1(np.minimum(h, 0)))
+            else:
+                beta, thr = layer[1], layer[2]
+                tape.append(h)
+                h = np.where(h * beta > thr, h, np.log1p(np.exp(np.minimum(beta * h, thr))) / beta)
+        s = float(h[0])
+        if not with_grad:
+            return s, None
+        gh = np.ones(1)
+        for layer, t in zip(reversed(self.layers), reversed(tape)):
+            kind = layer[0]
+            if kind == "linear":
+                gh = layer[1].T @ gh
+            elif kind == "relu":
+                gh = gh * t
+            elif kind == "elu":
+                gh = gh * np.where(t > 0, 1.0, layer[1] * np.exp(np.minimum(t, 0)))
+            else:
+                beta, thr = layer[1], layer[2]
+                gh = gh * np.where(t * beta > thr, 1.0, 1.0 / (1.0 + np.exp(-np.minimum(beta * t, thr))))
+        return s, (self.w0.T @ gh) / self.scale
 
 
 def wrap(g: np.ndarray) -> np.ndarray:
@@ -119,23 +202,25 @@ class Planner:
             F = model.feature_dim
             self._h0 = self.features @ fc0.weight[:, :F].T + fc0.bias
             self._w_pose = fc0.weight[:, F:].detach()
+        self._head = _NumpyHead(model, self._h0, self._w_pose)
+        lo, hi = obj.bounds
+        self.workspace_radius = float(np.max(np.linalg.norm(np.stack(np.meshgrid(*zip(lo, hi), indexing="ij"), -1).reshape(-1, 3), axis=1)))
+        self.workspace_radius += self.config.workspace_margin
         self.evaluations = 0
+        self._last = None  # (g, x1, d) of the latest objective evaluation
 
     # --- pieces of the objective ----------------------------------------------------------------
     def logit(self, g, with_grad: bool = True, features=None):
-        """x1(g) and its gradient (6,) w.r.t. g (the network sees wrapped angles)."""
+        """x1(g) and its gradient (6,) w.r.t. g (the network sees wrapped angles). With `features`,
+        through the torch head on them (the paper's way: see bench plan)."""
+        if features is None:
+            return self._head(wrap(g), with_grad)
         import torch
-
-        from .model import ROBUST_CLASS
 
         dtype = self.features.dtype
         x = torch.tensor(wrap(g)[None], dtype=dtype, requires_grad=with_grad)
         with torch.set_grad_enabled(with_grad):
-            if features is None:
-                h = self._h0 + self.model.normalise_pose(x) @ self._w_pose.T
-                s = self.model.fc[1:](h)[0, ROBUST_CLASS]
-            else:  # the whole head on given features (the paper's way; see bench plan)
-                s = self.model.score(features, x)[0]
+            s = self.model.score(features, x)[0]
         if not with_grad:
             return float(s), None
         (grad,) = torch.autograd.grad(s, x)
@@ -160,17 +245,33 @@ class Planner:
         grad[3:] = E.T @ (gw + np.cross(gv, t_obj))
         return float(d[0]), grad
 
+    def workspace(self, g):
+        """The workspace penalty and its gradient (6,) w.r.t. g: w * max(0, |p| - R)^2 with p the
+        palm origin in the object frame and R the object's bounding radius plus the margin."""
+        c = self.config
+        p = self.pose_object(g)[:3, 3]
+        r = float(np.linalg.norm(p))
+        excess = r - self.workspace_radius
+        grad = np.zeros(6)
+        if excess <= 0 or c.workspace_weight == 0:
+            return 0.0, grad
+        grad[:3] = 2 * c.workspace_weight * excess * (self.C_inv[:3, :3].T @ (p / r))
+        return c.workspace_weight * excess**2, grad
+
     def objective(self, g):
         """(-f(g), -grad f(g)): the function the minimisers see."""
         self.evaluations += 1
         s, gs = self.logit(g)
+        wp, gw = self.workspace(g)
         if not self.config.barrier:
-            return -s, -gs
+            self._last = (np.array(g, dtype=np.float64), s, float("nan"))
+            return -(s - wp), -(gs - gw)
         d, gd = self.distance(g)
+        self._last = (np.array(g, dtype=np.float64), s, d)
         a, e = self.config.alpha, self.config.eps
         den = max(e + d, 1e-12)  # inside the object (d < -eps) the barrier is capped, not flipped
-        f = s - a / den
-        gf = gs + a / den**2 * gd
+        f = s - a / den - wp
+        gf = gs + a / den**2 * gd - gw
         return -f, -gf
 
     # --- optimisation ---------------------------------------------------------------------------
@@ -190,20 +291,37 @@ class Planner:
         traj = []
 
         def record(g):
-            traj.append((wrap(g), self.logit(g, with_grad=False)[0], self.distance(g)[0] if c.barrier else float("nan")))
+            last = self._last
+            if last is not None and np.array_equal(last[0], g):  # the optimiser's latest evaluation
+                traj.append((wrap(g), last[1], last[2]))
+            else:
+                traj.append((wrap(g), self.logit(g, with_grad=False)[0], self.distance(g)[0] if c.barrier else float("nan")))
 
         record(g0)
         if c.method == "gradient":
-            g, it, ok = g0.copy(), 0, False
+            # steepest ascent on the raw g (the paper's comparison), the step halved until the
+            # objective does not get worse (the barrier's gradient varies by orders of magnitude)
+            g, it, ok, lr = g0.copy(), 0, False, c.lr
+            f, grad = self.objective(g)
             for it in range(1, c.max_iter + 1):
-                _, grad = self.objective(g)
-                g = g - c.lr * grad
-                record(g)
                 if np.linalg.norm(grad) < c.gtol:
                     ok = True
                     break
+                for _ in range(40):
+                    g_new = g - lr * grad
+                    f_new, grad_new = self.objective(g_new)
+                    if f_new <= f:
+                        break
+                    lr *= 0.5
+                else:
+                    ok = True  # no step improves: stationary up to rounding
+                    break
+                g, f, grad = g_new, f_new, grad_new
+                record(g)
         else:
-            opts = {"maxiter": c.max_iter, "gtol": c.gtol} if c.method == "BFGS" else {"maxiter": c.max_iter, "gtol": c.gtol}
+            opts = {"maxiter": c.max_iter, "gtol": c.gtol}
+            if c.method == "BFGS":
+                opts["hess_inv0"] = np.diag([c.step_translation] * 3 + [c.step_rotation] * 3)
             r = minimize(self.objective, g0, jac=True, method=c.method, callback=record, options=opts)
             g, it, ok = r.x, int(r.nit), bool(r.success)
         g = wrap(g)

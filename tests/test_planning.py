@@ -88,3 +88,30 @@ def test_cached_first_layer_gives_the_network_logit(planner):
         s_full, grad_full = planner.logit(g, features=planner.features)
         assert abs(s_fast - s_full) < 1e-9
         np.testing.assert_allclose(grad_fast, grad_full, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("activation", ["elu", "softplus"])
+def test_numpy_head_equals_the_torch_head_for_every_activation(planner, activation):
+    torch.manual_seed(1)
+    model = MixinCNN(ModelConfig.from_camera(planner.camera, activation=activation, dropout=0.2)).double()
+    p = Planner(model, planner.hand, planner.obj, planner.depth[0, 0].numpy(), planner.camera)
+    for g in start_g(p, seed=5):
+        s, grad = p.logit(g)
+        s_t, grad_t = p.logit(g, features=p.features)
+        assert abs(s - s_t) < 1e-9
+        np.testing.assert_allclose(grad, grad_t, rtol=1e-7, atol=1e-12)
+
+
+def test_workspace_penalty_and_its_gradient(planner):
+    g = start_g(planner)[0]
+    assert planner.workspace(g)[0] == 0.0  # qualified starts are inside it
+    far = g.copy()
+    far[:3] += np.array([0.2, -0.1, 0.3])
+    w, grad = planner.workspace(far)
+    assert w > 0
+    fd = central(lambda x: planner.workspace(x)[0], far, 1e-6)
+    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-6)
+    f, _ = planner.objective(far)
+    s, d = planner.logit(far)[0], planner.distance(far)[0]
+    a, e = planner.config.alpha, planner.config.eps
+    assert abs(-f - (s - a / (e + d) - w)) < 1e-9
