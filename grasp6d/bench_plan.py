@@ -1,6 +1,7 @@
 """`grasp6d bench plan`: the time of one BFGS run to convergence on one core (target <= 50 ms with
 the image features cached) and of 64 starts (target <= 1 s), side by side with the same
-optimisation re-running the whole network at every step, as the paper's did."""
+optimisation re-running the whole network at every step, as the paper's did, and the 64 starts as
+one vectorised batch (`Planner.plan_batch`)."""
 
 from __future__ import annotations
 
@@ -63,6 +64,8 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         runs = [Planner.plan(pl, g) for g in starts]
         total = time.perf_counter() - t0
+        if name == "cached_features":
+            runs_cached = runs
         res[name] = {
             "one_run_ms": 1000 * float(np.median([r.seconds for r in runs])),
             "starts": len(runs),
@@ -70,11 +73,19 @@ def main(argv=None) -> int:
             "iterations_median": float(np.median([r.iterations for r in runs])),
             "evaluations_median": float(np.median([r.evaluations for r in runs])),
         }
-    c, f = res["cached_features"], res["full_network"]
+    t0 = time.perf_counter()
+    batch = planner.plan_batch(starts)
+    total = time.perf_counter() - t0
+    res["batched"] = {"all_starts_s": total, "starts": len(batch), "iterations_median": float(np.median([r.iterations for r in batch])),
+                      "evaluations_median": float(np.median([r.evaluations for r in batch])),
+                      "objective_vs_one_by_one": float(np.median([b.objective - r.objective for b, r in zip(batch, runs_cached)]))}
+    c, f, b = res["cached_features"], res["full_network"], res["batched"]
     print(f"planning benchmark, one core, {note}, fixture object {a.object!r}")
     print(f"{'':22}{'one BFGS run (median)':>24}{f'{a.starts} starts':>14}{'iterations':>12}")
     print(f"{'cached image features':<22}{c['one_run_ms']:>21.1f} ms{c['all_starts_s']:>12.2f} s{c['iterations_median']:>12.0f}")
     print(f"{'whole network per step':<22}{f['one_run_ms']:>21.1f} ms{f['all_starts_s']:>12.2f} s{f['iterations_median']:>12.0f}")
+    print(f"{'all starts as one batch':<22}{'':>24}{b['all_starts_s']:>12.2f} s{b['iterations_median']:>12.0f}"
+          f"   (objective minus one-by-one's, median: {b['objective_vs_one_by_one']:+.3f})")
     print(f"targets: one run <= 50 ms, 64 starts <= 1 s; speed-up of caching: {f['one_run_ms'] / max(c['one_run_ms'], 1e-9):.1f}x")
     if a.json:
         a.json.write_text(json.dumps(res, indent=2))

@@ -6,12 +6,14 @@ from __future__ import annotations
 import importlib
 import sys
 
-#: command -> (module, help). `bench` has its own sub-commands.
+#: command -> ("module" or "module:function", help); the function (default `main`) takes argv.
+#: `evaluate` and `bench` have their own sub-commands.
 COMMANDS = {
     "demo": ("grasp6d.demo", "the main job: qualified grasps and pictures on the fixture objects"),
     "generate": ("grasp6d.generate", "make (or resume) a dataset: grasps, simulated labels, depth images"),
     "dataset": ("grasp6d.dataset", "dataset info DIR | dataset show DIR --sample I --out FILE.png"),
     "train": ("grasp6d.training", "train the mix-in CNN on a dataset (resumable)"),
+    "export": ("grasp6d.training:export_main", "ship a trained run: float16 weights and a model card with its figures"),
     "plan": ("grasp6d.planning", "plan a grasp for an object by optimising the learned score"),
     "toy": ("grasp6d.toy", "the paper's toy problem (Fig. 7)"),
 }
@@ -55,7 +57,8 @@ def main(argv=None) -> int:
             return 2
         module, rest = BENCHES[rest[0]][0], rest[1:]
     elif cmd in COMMANDS:
-        module = COMMANDS[cmd][0]
+        module, _, func = COMMANDS[cmd][0].partition(":")
+        return int(getattr(importlib.import_module(module), func or "main")(rest) or 0)
     else:
         print(f"grasp6d: unknown command {cmd!r}\n\n{_usage()}", file=sys.stderr)
         return 2

@@ -26,10 +26,13 @@ def fixture_object(name: str):
     return Object.load(paths[name])
 
 MODEL_DIR = FIXTURES / "model"
+#: A small dataset of the fixture objects (made by `grasp6d generate --objects fixtures`), which the
+#: shipped model never saw: its model card states the model's figures on it, and a test checks them.
+DATA_DIR = FIXTURES / "data"
 
 
 def default_model_path() -> Path:
-    """The shipped pretrained model (see fixtures/model/MODEL_CARD.md)."""
+    """The shipped pretrained model (its model card is fixtures/model/model.md)."""
     p = MODEL_DIR / "model.safetensors"
     if not p.is_file():
         raise FileNotFoundError(f"no pretrained model at {p}; pass --model RUN (train one with `grasp6d train`)")

@@ -53,6 +53,8 @@ class PlanConfig:
     step_rotation: float = 1e-3  #: BFGS initial inverse Hessian, rotation (rad^2 per unit objective)
     workspace_margin: float = 0.15  #: m beyond the object's bounding sphere the palm may go freely
     workspace_weight: float = 1e4  #: penalty per m^2 beyond it (1 at 1 cm)
+    batched: bool = True  #: plan_many with BFGS: all starts as one vectorised batch (else scipy, one by one)
+    threads: int | None = 1  #: Rust threads for a batch's distances (1: one core; None: all)
 
     def validate(self) -> None:
         if self.method not in METHODS:
@@ -118,14 +120,19 @@ class _NumpyHead:
         self.layers[-1] = ("linear", W[ROBUST_CLASS : ROBUST_CLASS + 1], b[ROBUST_CLASS : ROBUST_CLASS + 1])
 
     def __call__(self, g: np.ndarray, with_grad: bool = True):
-        x = (g - self.offset) / self.scale
-        h = self.h0 + self.w0 @ x
+        """x1 and its gradient for one g (6,): (float, (6,) or None)."""
+        s, grad = self.batch(np.asarray(g, dtype=np.float64)[None], with_grad)
+        return float(s[0]), (None if grad is None else grad[0])
+
+    def batch(self, G: np.ndarray, with_grad: bool = True):
+        """x1 (n,) and its gradient (n, 6) for G (n, 6)."""
+        h = self.h0[None] + ((G - self.offset) / self.scale) @ self.w0.T
         tape = []
         for layer in self.layers:
             kind = layer[0]
             if kind == "linear":
                 tape.append(None)
-                h = layer[1] @ h + layer[2]
+                h = h @ layer[1].T + layer[2]
             elif kind == "relu":
                 tape.append(h > 0)
                 h = np.maximum(h, 0)
@@ -136,14 +143,14 @@ class _NumpyHead:
                 beta, thr = layer[1], layer[2]
                 tape.append(h)
                 h = np.where(h * beta > thr, h, np.log1p(np.exp(np.minimum(beta * h, thr))) / beta)
-        s = float(h[0])
+        s = h[:, 0].copy()
         if not with_grad:
             return s, None
-        gh = np.ones(1)
+        gh = np.ones((len(G), 1))
         for layer, t in zip(reversed(self.layers), reversed(tape)):
             kind = layer[0]
             if kind == "linear":
-                gh = layer[1].T @ gh
+                gh = gh @ layer[1]
             elif kind == "relu":
                 gh = gh * t
             elif kind == "elu":
@@ -151,7 +158,7 @@ class _NumpyHead:
             else:
                 beta, thr = layer[1], layer[2]
                 gh = gh * np.where(t * beta > thr, 1.0, 1.0 / (1.0 + np.exp(-np.minimum(beta * t, thr))))
-        return s, (self.w0.T @ gh) / self.scale
+        return s, (gh @ self.w0) / self.scale
 
 
 def wrap(g: np.ndarray) -> np.ndarray:
@@ -162,12 +169,15 @@ def wrap(g: np.ndarray) -> np.ndarray:
 
 
 def rpy_jacobian(rpy) -> np.ndarray:
-    """E (3, 3): the spatial angular velocity of R = Rz(y) Ry(p) Rx(r) is E @ d(r, p, y)."""
-    r, p, y = rpy
+    """E (..., 3, 3): the spatial angular velocity of R = Rz(y) Ry(p) Rx(r) is E @ d(r, p, y)."""
+    rpy = np.asarray(rpy, dtype=np.float64)
+    p, y = rpy[..., 1], rpy[..., 2]
     cz, sz, cy, sy = np.cos(y), np.sin(y), np.cos(p), np.sin(p)
-    ex = np.array([cz * cy, sz * cy, -sy])  # Rz Ry e_x
-    ey = np.array([-sz, cz, 0.0])  # Rz e_y
-    return np.stack([ex, ey, [0.0, 0.0, 1.0]], axis=1)
+    E = np.zeros(rpy.shape[:-1] + (3, 3))
+    E[..., 0, 0], E[..., 1, 0], E[..., 2, 0] = cz * cy, sz * cy, -sy  # Rz Ry e_x
+    E[..., 0, 1], E[..., 1, 1] = -sz, cz  # Rz e_y
+    E[..., 2, 2] = 1.0  # e_z
+    return E
 
 
 class Planner:
@@ -334,8 +344,122 @@ class Planner:
             success=ok, trajectory=traj,
         )
 
+    def objective_batch(self, G: np.ndarray):
+        """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), x1 (n,), d (n,)), with one
+        call of the FC stage and one (rayon) distance call for all of them."""
+        c = self.config
+        G = np.asarray(G, dtype=np.float64)
+        W = wrap(G)
+        s, gs = self._head.batch(W)
+        T = self.C_inv[None] @ decode(G)
+        Rc = self.C_inv[:3, :3]
+        p = T[:, :3, 3]
+        r = np.linalg.norm(p, axis=1)
+        excess = np.maximum(r - self.workspace_radius, 0.0)
+        wp = c.workspace_weight * excess**2
+        gw = np.zeros_like(G)
+        gw[:, :3] = (2 * c.workspace_weight * excess / np.maximum(r, 1e-12))[:, None] * (p @ Rc)
+        f, gf = s - wp, gs - gw
+        d = np.full(len(G), np.nan)
+        if c.barrier:
+            dd, gx = hand_distance(self.hand, self.obj, T, threads=c.threads)
+            d = dd.astype(np.float64)
+            gv, gwist = gx[:, :3].astype(np.float64), gx[:, 3:].astype(np.float64)
+            gd = np.empty_like(G)
+            gd[:, :3] = gv @ Rc
+            E = Rc[None] @ rpy_jacobian(G[:, 3:])
+            gd[:, 3:] = np.einsum("nij,ni->nj", E, gwist + np.cross(gv, p))
+            den = np.maximum(c.eps + d, 1e-12)
+            f = f - c.alpha / den
+            gf = gf + (c.alpha / den**2)[:, None] * gd
+        self.evaluations += len(G)
+        return -f, -gf, s, d
+
+    def plan_batch(self, starts) -> list[PlanResult]:
+        """BFGS on many starts at once ((n, 4, 4) or (n, 6)): per start the BFGS update of its
+        own inverse Hessian (from the same scaled start as `plan`), a backtracking (Armijo) line
+        search, all starts' trial points evaluated together. Stops a start at gtol, when no step
+        improves it, or at max_iter. `seconds` of each result is the batch's time / n."""
+        c = self.config
+        G = np.array(starts, dtype=np.float64)  # a copy: updated in place below
+        if G.ndim == 3:
+            G = encode(G)
+        if G.ndim != 2 or G.shape[1] != 6 or not np.all(np.isfinite(G)):
+            raise ValueError(f"starts must be finite (n, 4, 4) poses or (n, 6) g, got shape {G.shape}")
+        n = len(G)
+        t0 = time.perf_counter()
+        self.evaluations = 0
+        G0 = G.copy()
+        H0 = np.diag([c.step_translation] * 3 + [c.step_rotation] * 3)
+        H = np.tile(H0, (n, 1, 1))
+        F, Gr, S, D = self.objective_batch(G)
+        S0 = S.copy()
+        evals = np.ones(n, dtype=int)
+        iters = np.zeros(n, dtype=int)
+        success = np.zeros(n, dtype=bool)
+        active = np.ones(n, dtype=bool)
+        traj = [[(wrap(G[i]), float(S[i]), float(D[i]))] for i in range(n)]
+        for _ in range(c.max_iter):
+            done = active & (np.linalg.norm(Gr, axis=1) < c.gtol)
+            success |= done
+            active &= ~done
+            a = np.flatnonzero(active)
+            if not len(a):
+                break
+            P = -np.einsum("nij,nj->ni", H[a], Gr[a])
+            slope = np.sum(Gr[a] * P, axis=1)
+            bad = slope >= 0  # not a descent direction: restart from the scaled gradient
+            if bad.any():
+                H[a[bad]] = H0
+                P[bad] = -Gr[a[bad]] @ H0
+                slope[bad] = np.sum(Gr[a[bad]] * P[bad], axis=1)
+            step = np.ones(len(a))
+            ok = np.zeros(len(a), dtype=bool)
+            Xn, Fn, Gn, Sn, Dn = G[a].copy(), F[a].copy(), Gr[a].copy(), S[a].copy(), D[a].copy()
+            for _ls in range(30):
+                todo = np.flatnonzero(~ok)
+                if not len(todo):
+                    break
+                X = G[a[todo]] + step[todo, None] * P[todo]
+                f, g, s_, d_ = self.objective_batch(X)
+                evals[a[todo]] += 1
+                acc = f <= F[a[todo]] + 1e-4 * step[todo] * slope[todo]
+                j = todo[acc]
+                Xn[j], Fn[j], Gn[j], Sn[j], Dn[j] = X[acc], f[acc], g[acc], s_[acc], d_[acc]
+                ok[j] = True
+                step[todo[~acc]] *= 0.5
+            stalled = ~ok  # no step improves: stationary up to rounding
+            success[a[stalled]] = True
+            active[a[stalled]] = False
+            j = np.flatnonzero(ok)
+            if len(j):
+                idx = a[j]
+                sv, yv = Xn[j] - G[idx], Gn[j] - Gr[idx]
+                for k, i in enumerate(idx):
+                    ys = float(yv[k] @ sv[k])
+                    if ys > 1e-12:  # curvature condition: the BFGS update keeps H positive definite
+                        rho = 1.0 / ys
+                        V = np.eye(6) - rho * np.outer(sv[k], yv[k])
+                        H[i] = V @ H[i] @ V.T + rho * np.outer(sv[k], sv[k])
+                    traj[i].append((wrap(Xn[j[k]]), float(Sn[j[k]]), float(Dn[j[k]])))
+                G[idx], F[idx], Gr[idx], S[idx], D[idx] = Xn[j], Fn[j], Gn[j], Sn[j], Dn[j]
+                iters[idx] += 1
+        seconds = (time.perf_counter() - t0) / max(n, 1)
+        out = []
+        for i in range(n):
+            g = wrap(G[i])
+            d = float(D[i]) if c.barrier else self.distance(g)[0]
+            out.append(PlanResult(start=wrap(G0[i]), g=g, pose_camera=decode(g), pose_object=self.pose_object(g), score=float(S[i]),
+                                  start_score=float(S0[i]), distance=d, objective=float(-F[i]), iterations=int(iters[i]),
+                                  evaluations=int(evals[i]), seconds=seconds, success=bool(success[i]), trajectory=traj[i]))
+        return out
+
     def plan_many(self, starts) -> list[PlanResult]:
-        """Optimises each start ((n, 4, 4) or (n, 6)); results in the same order."""
+        """Optimises each start ((n, 4, 4) or (n, 6)); results in the same order. BFGS with
+        `config.batched`: one vectorised batch (`plan_batch`); otherwise `plan` for each."""
+        starts = np.asarray(starts, dtype=np.float64)
+        if self.config.method == "BFGS" and self.config.batched and len(starts) > 1:
+            return self.plan_batch(starts)
         return [self.plan(s) for s in starts]
 
     def best(self, results: list[PlanResult]) -> PlanResult:

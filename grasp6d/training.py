@@ -592,7 +592,23 @@ def main(argv=None) -> int:
 # Shipping a trained model: half-precision weights and a model card.
 
 
-def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest: str | Path, name: str = "mixin_cnn") -> dict:
+def fixture_check(model, data: str | Path, threads: int | None = 1) -> dict:
+    """The model's figures on a dataset it never saw (every pair of every object, all unseen):
+    what a shipped model's card states about the fixture data and what a test recomputes."""
+    from .dataset import GraspData
+    from .evaluation import classifier_splits, evaluate_classifier
+
+    d = GraspData(data)
+    splits, mode = classifier_splits(Path(data) / "none", model, d)
+    if threads:
+        torch.set_num_threads(threads)
+    m = evaluate_classifier(model, d, splits, images=0, grasps_per_image=0, progress=False)["unseen"]
+    return {"data": Path(data).name, "config_hash": d.manifest["config_hash"], "objects": m.get("objects"), "pairs": m["n"],
+            "accuracy": m["accuracy"], "roc_auc": m["roc_auc"], "precision": m["precision"], "recall": m["recall"], "mode": mode}
+
+
+def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest: str | Path, name: str = "mixin_cnn",
+                 check_data: str | Path | None = None, notes: str = "") -> dict:
     """Writes ``dest/<name>.safetensors`` (float16 weights, about 4 MB, config and provenance inside),
     ``dest/<name>.json`` and ``dest/<name>.md``, a model card: the data's generation config and
     object set, its grasp and image counts, the training command and settings, the epochs trained,
@@ -615,6 +631,9 @@ def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest
     info = {"epochs": len(history), "train_command": " ".join(["grasp6d", "train", *tc.get("argv", [])[1:]]), "data_manifest_hash": d.manifest["config_hash"],
             "evaluation": {p: {k: m.get(k) for k in ("accuracy", "accuracy_ci95", "precision", "recall", "roc_auc", "ece", "n")} for p, m in ev["parts"].items()}}
     path = save_model(model, dest / f"{name}.safetensors", metadata=info, dtype=torch.float16)
+    if check_data is not None:  # measured on the float16 weights as shipped
+        info["fixture_check"] = fixture_check(load_model(path), check_data)
+        path = save_model(model, path, metadata=info, dtype=torch.float16)
     info_d = d.info()
     cfg = d.manifest["config"]
     gen = ["grasp6d generate", f"--objects {cfg['objects']}", f"--grasps-per-object {cfg.get('grasps_per_object')}",
@@ -649,8 +668,37 @@ def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest
             ci = m.get("accuracy_ci95_objects") or m["accuracy_ci95"]
             card.append(f"| {p} | {m['n']} | {100 * m['accuracy']:.1f} | {100 * ci[0]:.1f}-{100 * ci[1]:.1f} | {100 * m['precision']:.1f} | "
                         f"{100 * m['recall']:.1f} | {m['roc_auc']:.3f} | {m['ece']:.3f} |")
+    fc = info.get("fixture_check")
+    if fc:
+        card += ["", "## On the fixture data (objects it never saw)", "",
+                 f"`{fc['data']}` (config `{fc['config_hash']}`): {fc['objects']} objects, {fc['pairs']} balanced pairs: accuracy "
+                 f"{100 * fc['accuracy']:.1f} %, ROC AUC {fc['roc_auc']:.3f}, precision {100 * fc['precision']:.1f} %, recall "
+                 f"{100 * fc['recall']:.1f} % (float16 weights as shipped; `tests/test_shipped_model.py` recomputes these)."]
+    if notes:
+        card += ["", "## Notes", "", notes.strip()]
     (dest / f"{name}.md").write_text("\n".join(card) + "\n")
     return {"model": str(path), "config": str(path.with_suffix(".json")), "card": str(dest / f"{name}.md")}
+
+
+def export_main(argv=None) -> int:
+    """`grasp6d export`: ship a trained run (see :func:`export_model`)."""
+    ap = argparse.ArgumentParser(prog="grasp6d export", description=export_model.__doc__)
+    ap.add_argument("run", type=Path, help="training run folder")
+    ap.add_argument("--data", type=Path, required=True, help="the dataset it was trained on")
+    ap.add_argument("--evaluation", type=Path, required=True, help="JSON of `grasp6d evaluate classifier --model RUN --data DATA`")
+    ap.add_argument("--out", type=Path, required=True, help="destination folder (e.g. fixtures/model)")
+    ap.add_argument("--name", default="model")
+    ap.add_argument("--check-data", type=Path, help="a dataset the model never saw, measured on the shipped weights (e.g. fixtures/data)")
+    ap.add_argument("--notes", type=Path, help="a Markdown file appended to the card")
+    a = ap.parse_args(argv)
+    try:
+        paths = export_model(a.run, a.data, a.evaluation, a.out, a.name, a.check_data, a.notes.read_text() if a.notes else "")
+    except (ValueError, FileNotFoundError) as e:
+        print(f"grasp6d export: {e}", file=sys.stderr)
+        return 2
+    for k, v in paths.items():
+        print(f"{k}: {v}")
+    return 0
 
 
 # ---------------------------------------------------------------------------------------------

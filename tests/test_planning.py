@@ -8,7 +8,7 @@ import torch
 import grasp6d
 from grasp6d.images import Camera, render_depth
 from grasp6d.model import MixinCNN, ModelConfig
-from grasp6d.planning import PlanConfig, Planner
+from grasp6d.planning import PlanConfig, Planner, wrap
 from grasp6d.poses import encode
 
 
@@ -115,3 +115,25 @@ def test_workspace_penalty_and_its_gradient(planner):
     s, d = planner.logit(far)[0], planner.distance(far)[0]
     a, e = planner.config.alpha, planner.config.eps
     assert abs(-f - (s - a / (e + d) - w)) < 1e-9
+
+
+def test_batched_objective_equals_the_single_one(planner):
+    G = np.array(start_g(planner, seed=6) + [start_g(planner)[0] + np.array([0.3, 0.1, -0.2, 0, 0, 0])])
+    F, Gr, S, D = planner.objective_batch(G)
+    for k, g in enumerate(G):
+        f, grad = planner.objective(g)
+        assert abs(F[k] - f) < 1e-6 * (1 + abs(f))
+        np.testing.assert_allclose(Gr[k], grad, rtol=1e-6, atol=1e-9)
+        assert abs(S[k] - planner.logit(g)[0]) < 1e-9 and abs(D[k] - planner.distance(g)[0]) < 1e-7
+
+
+def test_batched_bfgs_improves_every_start(planner):
+    G = np.array(start_g(planner, seed=7))
+    F0 = planner.objective_batch(G)[0]
+    res = planner.plan_many(G)  # one batch
+    assert len(res) == len(G)
+    for r, f0, g in zip(res, F0, G):
+        assert r.objective >= -f0 - 1e-9 and r.iterations >= 1
+        np.testing.assert_allclose(r.start, wrap(g), atol=1e-12)
+        assert abs(r.objective + planner.objective(r.g)[0]) < 1e-6 * (1 + abs(r.objective))
+        assert len(r.trajectory) == r.iterations + 1

@@ -265,8 +265,11 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     from grasp6d.evaluation import classifier_splits, evaluate_classifier
     from grasp6d.training import export_model
 
-    paths = export_model(cfg.out, data_dir, out, tmp_path / "ship", name="m")
+    check = write_synthetic_dataset(tmp_path / "check", objects=3, grasps_per_object=150, images_per_object=6,
+                                    camera=Camera(width=48, height=48), seed=9)
+    paths = export_model(cfg.out, data_dir, out, tmp_path / "ship", name="m", check_data=check, notes="trained on a toy set")
     card = Path(paths["card"]).read_text()
+    assert "On the fixture data" in card and "trained on a toy set" in card
     assert "grasp6d train" in card and "| image train |" in card and "(88.9)" in card and "Unseen objects:" in card
     shipped = load_model(paths["model"])
     sp, mode = classifier_splits(paths["model"], shipped, data)
@@ -274,6 +277,11 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     again = evaluate_classifier(shipped, data, sp, images=0, grasps_per_image=0)
     for part, m in again.items():
         assert abs(m["accuracy"] - res["parts"][part]["accuracy"]) < 0.01, part  # float16 weights: within 1 point
+    from grasp6d.training import fixture_check
+
+    fc = shipped.info["fixture_check"]
+    assert fc["pairs"] > 0 and fc["objects"] == 3
+    assert fixture_check(shipped, check)["accuracy"] == pytest.approx(fc["accuracy"], abs=1e-9)
 
 
 def test_evaluate_on_other_data_counts_every_object_unseen(trained_run, tmp_path, capsys):
