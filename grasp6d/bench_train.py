@@ -1,6 +1,8 @@
 """`grasp6d bench train`: training throughput of the mix-in CNN (samples per second) on the CPU and,
 where present, the GPU, side by side with a plain PyTorch loop of the same network (nn.Sequential,
-NCHW, Adam, cross-entropy) on the same batches, and the rate of the training data loader.
+NCHW, Adam, cross-entropy) on the same batches, grasp6d's loop on batches of 16 grasps per image
+(`grasp6d train --grasps-per-image 16`: the conv stage runs once per image), and the rate of the
+training data loader.
 
 The two loops alternate step by step on identical batches, so a change in machine load hits both
 alike. grasp6d's loop is the one `grasp6d train` runs (`grasp6d.training.train_step`: the model's
@@ -57,8 +59,10 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
-def compare(batch: int, device: torch.device, steps: int = 3, warmup: int = 1, seed: int = 0) -> dict:
-    """Samples/s of grasp6d's training step and of the plain loop, alternating on the same batches."""
+def compare(batch: int, device: torch.device, steps: int = 3, warmup: int = 1, seed: int = 0, group: int = 16) -> dict:
+    """Samples/s of grasp6d's training step and of the plain loop, alternating on the same batches,
+    and of grasp6d's step on batches of `group` grasps per image (`--grasps-per-image`: batch / group
+    images through the conv stage)."""
     from .model import MixinCNN
     from .training import make_optimizer, train_step
 
@@ -77,13 +81,16 @@ def compare(batch: int, device: torch.device, steps: int = 3, warmup: int = 1, s
         return float(loss.detach())
 
     batches = [tuple(t.to(device) for t in b) for b in make_batches(steps + warmup, batch, seed)]
-    times = {"grasp6d": [], "plain": []}
+    times = {"grasp6d": [], "plain": [], "grasp6d_grouped": []}
+    image = torch.arange(batch, device=device) // group
     for k, (d, p, y) in enumerate(batches):
-        for name in ("grasp6d", "plain") if k % 2 == 0 else ("plain", "grasp6d"):
+        for name in ("grasp6d", "plain", "grasp6d_grouped") if k % 2 == 0 else ("grasp6d_grouped", "plain", "grasp6d"):
             _sync(device)
             t0 = time.perf_counter()
             if name == "grasp6d":
                 train_step(model, opt, d, p, y)
+            elif name == "grasp6d_grouped":
+                train_step(model, opt, d[: (batch + group - 1) // group], p, y, image=image)
             else:
                 plain_step(d, p, y)
             _sync(device)
@@ -93,6 +100,7 @@ def compare(batch: int, device: torch.device, steps: int = 3, warmup: int = 1, s
     for name, ts in times.items():
         res[name] = {"samples_per_second": batch * len(ts) / sum(ts), "median_step_seconds": statistics.median(ts)}
     res["speedup"] = res["grasp6d"]["samples_per_second"] / res["plain"]["samples_per_second"]
+    res["group"] = group
     return res
 
 
@@ -149,7 +157,7 @@ def main(argv=None) -> int:
         res["gpu"] = torch.cuda.get_device_name(0)
     default_threads = torch.get_num_threads()
     print(f"training samples/s, grasp6d's loop vs a plain PyTorch loop of the same network on the same batches ({cores} cores)")
-    print(f"{'device':<14}{'batch':>6}{'grasp6d':>10}{'plain':>10}{'ratio':>7}")
+    print(f"{'device':<14}{'batch':>6}{'grasp6d':>10}{'plain':>10}{'ratio':>7}{'16 grasps/image':>17}")
     for dev, threads in devices:
         if threads:
             torch.set_num_threads(threads)
@@ -159,7 +167,8 @@ def main(argv=None) -> int:
             r["threads"] = threads
             res["training"].append(r)
             label = f"cpu x{threads}" if dev == "cpu" else "cuda"
-            print(f"{label:<14}{b:>6}{r['grasp6d']['samples_per_second']:>10.1f}{r['plain']['samples_per_second']:>10.1f}{r['speedup']:>7.2f}", flush=True)
+            print(f"{label:<14}{b:>6}{r['grasp6d']['samples_per_second']:>10.1f}{r['plain']['samples_per_second']:>10.1f}{r['speedup']:>7.2f}"
+                  f"{r['grasp6d_grouped']['samples_per_second']:>17.1f}", flush=True)
     torch.set_num_threads(default_threads)
     with tempfile.TemporaryDirectory() as tmp:
         root = a.data
