@@ -48,6 +48,7 @@ class PlanConfig:
     method: str = "BFGS"
     max_iter: int = 100
     gtol: float = 1e-4
+    ftol: float = 1e-7  #: plan_batch also stops a start whose objective improved by less than ftol * (1 + |f|) in an iteration
     lr: float = 1e-4  #: gradient ascent's first step (halved when it overshoots; the paper notes that it spends its effort on translation)
     step_translation: float = 1e-5  #: BFGS initial inverse Hessian, translation (m^2 per unit objective)
     step_rotation: float = 1e-3  #: BFGS initial inverse Hessian, rotation (rad^2 per unit objective)
@@ -378,8 +379,8 @@ class Planner:
     def plan_batch(self, starts) -> list[PlanResult]:
         """BFGS on many starts at once ((n, 4, 4) or (n, 6)): per start the BFGS update of its
         own inverse Hessian (from the same scaled start as `plan`), a backtracking (Armijo) line
-        search, all starts' trial points evaluated together. Stops a start at gtol, when no step
-        improves it, or at max_iter. `seconds` of each result is the batch's time / n."""
+        search, all starts' trial points evaluated together. Stops a start at gtol, when an
+        iteration improves it by less than ftol (relative), when no step improves it, or at max_iter. `seconds` of each result is the batch's time / n."""
         c = self.config
         G = np.array(starts, dtype=np.float64)  # a copy: updated in place below
         if G.ndim == 3:
@@ -442,8 +443,11 @@ class Planner:
                         V = np.eye(6) - rho * np.outer(sv[k], yv[k])
                         H[i] = V @ H[i] @ V.T + rho * np.outer(sv[k], sv[k])
                     traj[i].append((wrap(Xn[j[k]]), float(Sn[j[k]]), float(Dn[j[k]])))
+                small = F[idx] - Fn[j] < c.ftol * (1 + np.abs(F[idx]))
                 G[idx], F[idx], Gr[idx], S[idx], D[idx] = Xn[j], Fn[j], Gn[j], Sn[j], Dn[j]
                 iters[idx] += 1
+                success[idx[small]] = True
+                active[idx[small]] = False
         seconds = (time.perf_counter() - t0) / max(n, 1)
         out = []
         for i in range(n):
