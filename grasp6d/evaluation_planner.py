@@ -97,8 +97,12 @@ def uniform_random_poses(obj, n: int, rng: np.random.Generator, hand) -> np.ndar
     return P
 
 
-def evaluate_planner(model, objects, problems: int = 100, seed: int = 0, random_starts: int = 16, figures: Path | None = None, progress: bool = True) -> dict:
-    """Runs the whole study; returns the figures (fractions and timings)."""
+def evaluate_planner(model, objects, problems: int = 100, seed: int = 0, random_starts: int = 16, figures: Path | None = None, progress: bool = True,
+                     config=None) -> dict:
+    """Runs the whole study; returns the figures (fractions and timings). `config`: the PlanConfig
+    of every optimisation (default: PlanConfig())."""
+    import dataclasses
+
     from tqdm import tqdm
 
     from .hand import Hand
@@ -110,17 +114,18 @@ def evaluate_planner(model, objects, problems: int = 100, seed: int = 0, random_
     hand = Hand.default()
     camera = Camera.from_dict(model.config.camera)
     t0 = time.perf_counter()
+    config = config or PlanConfig()
     probs = make_problems(hand, objects, problems, seed)
     rows = {"start": [], "bfgs": [], "bfgs_no_barrier": [], "pipeline": []}
     seconds = []
     for j, pr in enumerate(tqdm(probs, desc="planning", disable=not progress)):
         obj = objects[pr.object_index]
         depth = render_depth(obj, pr.rotation[None], camera=camera)[0]
-        pl = Planner(model, hand, obj, depth, camera, rotation=pr.rotation, config=PlanConfig())
+        pl = Planner(model, hand, obj, depth, camera, rotation=pr.rotation, config=config)
         g0 = encode(pl.C @ pr.start)
         r = pl.plan(g0)
         seconds.append(r.seconds)
-        pl_nb = Planner(model, hand, obj, depth, camera, rotation=pr.rotation, config=PlanConfig(barrier=False))
+        pl_nb = Planner(model, hand, obj, depth, camera, rotation=pr.rotation, config=dataclasses.replace(config, barrier=False))
         r_nb = pl_nb.plan(g0)
         starts = sample_qualified(hand, obj, random_starts, seed=seed + 1000 + j)
         best = pl.best(pl.plan_many(encode(pl.C @ starts)))
@@ -130,7 +135,8 @@ def evaluate_planner(model, objects, problems: int = 100, seed: int = 0, random_
         rows["pipeline"].append(best.pose_object)
         if figures is not None and j < 6:
             plan_figure(pl, r, Path(figures) / f"problem-{j:03d}.png")
-    res = {"problems": len(probs), "objects": len(objects), "seconds_per_bfgs_run": float(np.mean(seconds)) if seconds else None}
+    res = {"problems": len(probs), "objects": len(objects), "seconds_per_bfgs_run": float(np.mean(seconds)) if seconds else None,
+           "config": dataclasses.asdict(config)}
     for name, poses in rows.items():
         by_obj: dict[int, list[int]] = {}
         for k, pr in enumerate(probs):
@@ -165,6 +171,7 @@ def print_table(res: dict) -> None:
 def main(argv=None) -> int:
     from .data import default_model_path
     from .model import load_model
+    from .planning import PlanConfig
     from .sources import discover
 
     ap = argparse.ArgumentParser(prog="grasp6d evaluate planner", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -174,12 +181,14 @@ def main(argv=None) -> int:
     ap.add_argument("--random-starts", type=int, default=16, help="starts of the full pipeline per problem")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--figures", type=Path, help="folder for before/after pictures (Fig. 8)")
+    ap.add_argument("--alpha", type=float, default=PlanConfig.alpha, help="barrier height (default %(default)s m)")
+    ap.add_argument("--eps", type=float, default=PlanConfig.eps, help="barrier offset (default %(default)s m; alpha/eps is the penalty at contact)")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
     try:
         model = load_model(a.model or default_model_path())
         objects = [r.load() for r in discover(a.objects)]
-        res = evaluate_planner(model, objects, a.problems, a.seed, a.random_starts, a.figures)
+        res = evaluate_planner(model, objects, a.problems, a.seed, a.random_starts, a.figures, config=PlanConfig(alpha=a.alpha, eps=a.eps))
     except (ValueError, FileNotFoundError) as e:
         print(f"grasp6d evaluate planner: {e}", file=sys.stderr)
         return 2

@@ -552,6 +552,8 @@ def main(argv=None) -> int:
     ap.add_argument("--orientation-seed", type=int, help="render the object in a random orientation from this seed (default: as in the file)")
     ap.add_argument("--method", choices=METHODS, default="BFGS")
     ap.add_argument("--no-barrier", action="store_true")
+    ap.add_argument("--alpha", type=float, default=PlanConfig.alpha, help="barrier height (default %(default)s m)")
+    ap.add_argument("--eps", type=float, default=PlanConfig.eps, help="barrier offset (default %(default)s m; alpha/eps is the penalty at contact)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, required=True, help="result JSON")
     ap.add_argument("--picture", type=Path, help="PNG of the hand before and after, and the score")
@@ -570,7 +572,7 @@ def main(argv=None) -> int:
         else:
             camera = Camera.from_dict(model.config.camera) if getattr(model.config, "camera", None) else Camera()
             depth = render_depth(obj, R[None], camera=camera)[0]
-        planner = Planner(model, hand, obj, depth, camera, rotation=R, config=PlanConfig(method=a.method, barrier=not a.no_barrier))
+        planner = Planner(model, hand, obj, depth, camera, rotation=R, config=PlanConfig(method=a.method, barrier=not a.no_barrier, alpha=a.alpha, eps=a.eps))
         if a.start is not None:
             results = [planner.plan(_start_from_json(a.start, planner))]
         else:
