@@ -90,11 +90,12 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Writes a text file so that it is either the old or the new one, never half."""
+def write_atomic(path: Path, data: str | bytes) -> None:
+    """Writes a file (text or bytes) so that it is either the old or the new one, never half, and
+    the rename is on disk before returning (manifests, checkpoints, metrics)."""
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as f:
-        f.write(text)
+    with open(tmp, "wb") as f:
+        f.write(data.encode() if isinstance(data, str) else data)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)

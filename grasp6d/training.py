@@ -48,6 +48,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from .generate import write_atomic
+
 CHECKPOINT = "checkpoint.pt"
 SPLITS = "splits.json"
 TRAIN_CONFIG = "train_config.json"
@@ -239,24 +241,11 @@ def predict(model, loader, device) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(probs), np.concatenate(labels)
 
 
-def _atomic_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def _atomic_text(path: Path, text: str) -> None:
-    _atomic_bytes(path, text.encode())
-
-
 def save_checkpoint(path: Path, state: dict) -> None:
     """torch.save of plain tensors, numbers, strings, lists and dicts (loadable weights-only), atomic."""
     buf = io.BytesIO()
     torch.save(state, buf)
-    _atomic_bytes(path, buf.getvalue())
+    write_atomic(path, buf.getvalue())
 
 
 def load_checkpoint(path: Path) -> dict:
@@ -268,7 +257,7 @@ def load_checkpoint(path: Path) -> dict:
 
 def write_metrics(run: Path, history: list[dict]) -> None:
     """metrics.jsonl and metrics.csv, rewritten from the history (idempotent across resumes)."""
-    _atomic_text(run / "metrics.jsonl", "".join(json.dumps(r) + "\n" for r in history))
+    write_atomic(run / "metrics.jsonl", "".join(json.dumps(r) + "\n" for r in history))
     keys: list[str] = []
     for r in history:
         keys += [k for k in r if k not in keys]
@@ -277,7 +266,7 @@ def write_metrics(run: Path, history: list[dict]) -> None:
     w.writeheader()
     for r in history:
         w.writerow(r)
-    _atomic_text(run / "metrics.csv", buf.getvalue())
+    write_atomic(run / "metrics.csv", buf.getvalue())
 
 
 class _Tensorboard:
@@ -363,8 +352,8 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
         if (run / SPLITS).exists() or (run / "metrics.jsonl").exists():
             raise ValueError(f"{run} holds files of a run without its checkpoint; use an empty --out")
         splits = make_splits(data, seed=cfg.split_seed, min_robust=cfg.min_robust)
-        _atomic_text(run / SPLITS, splits.to_json())
-    _atomic_text(run / TRAIN_CONFIG, json.dumps({**cfg.to_dict(), "data_hash": data_hash, "argv": sys.argv}, indent=1))
+        write_atomic(run / SPLITS, splits.to_json())
+    write_atomic(run / TRAIN_CONFIG, json.dumps({**cfg.to_dict(), "data_hash": data_hash, "argv": sys.argv}, indent=1))
 
     ds = GraspDataset(data, splits, "train", cfg.encoding)
     if len(ds) == 0:
@@ -773,7 +762,7 @@ def write_synthetic_dataset(out: str | Path, objects: int = 10, grasps_per_objec
     manifest = {"format": FORMAT, "code_version": __version__, "config": config, "config_hash": chash, "units": objects,
                 "done": objects, "objects": entries, "skipped": [], "labels": totals,
                 "grasps": objects * grasps_per_object, "images": objects * images_per_object}
-    _atomic_text(out / MANIFEST, json.dumps(manifest, indent=1))
+    write_atomic(out / MANIFEST, json.dumps(manifest, indent=1))
     return out
 
 

@@ -45,6 +45,24 @@ def test_it_reproduces_its_card_on_the_fixture_data(model):
     assert got["roc_auc"] > 0.6  # better than chance on objects it never saw
 
 
+def test_planning_from_a_failed_start_raises_the_score_and_ends_clear(model):
+    from grasp6d.images import render_depth
+    from grasp6d.planning import Planner, robust_after_shakes
+    from grasp6d.poses import encode
+
+    hand, obj = grasp6d.Hand.default(), grasp6d.data.fixture_object("cylinder")
+    P = grasp6d.sample_qualified(hand, obj, 40, seed=3)
+    labels = robust_after_shakes(hand, obj, P, seed=0)["label"]
+    failed = [p for p, lab in zip(P, labels) if lab == "failed"][:3]
+    assert failed, labels
+    camera = Camera.from_dict(model.config.camera)
+    pl = Planner(model, hand, obj, render_depth(obj, np.eye(3)[None], camera=camera)[0], camera)
+    for start in failed:
+        r = pl.plan(encode(pl.C @ start))
+        assert r.score > r.start_score, (r.start_score, r.score)
+        assert r.distance >= -1e-4, r.distance
+
+
 def test_planned_grasps_are_robust_more_often_than_their_starts(model):
     from grasp6d.evaluation_planner import make_problems
     from grasp6d.images import render_depth
