@@ -202,6 +202,7 @@ class Planner:
             raise ValueError(f"depth must be one (H, W) image, got shape {depth.shape}")
         self.depth = torch.from_numpy(depth)[None, None]
         R = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
+        self.rotation = R  # the object's orientation in the image's world frame
         self.C = object_in_camera(R[None], camera)[0]  # object frame in the camera frame
         self.C_inv = np.linalg.inv(self.C)
         self.model.eval()
@@ -507,14 +508,21 @@ def _start_from_json(path, planner: Planner) -> np.ndarray:
 
 
 def plan_figure(planner: Planner, result: PlanResult, path) -> "Path":
-    """Hand before and after on the object, and the score along the optimisation."""
-    from .viz import _plt, draw_grasp, save_figure
+    """The depth image with the planned hand's outline on it, the hand before and after on the
+    object, and the score along the optimisation."""
+    from .viz import _plt, draw_grasp, draw_grasp_on_depth, save_figure
 
     plt = _plt()
-    fig = plt.figure(figsize=(12, 4), dpi=100)
+    fig = plt.figure(figsize=(16, 4), dpi=100)
+    world = np.eye(4)
+    world[:3, :3] = planner.rotation
+    ax = fig.add_subplot(1, 4, 1)
+    depth, bg = planner.depth[0, 0].numpy(), planner.camera.background
+    draw_grasp_on_depth(ax, depth, planner.camera, planner.hand, world @ planner.pose_object(result.start), bg, "depth image: start (grey), planned (red)", color="0.5")
+    draw_grasp_on_depth(ax, depth, planner.camera, planner.hand, world @ result.pose_object, color="red", image=False)
     for k, (P, title) in enumerate([(planner.pose_object(result.start), f"start: x1 = {result.start_score:.2f}"), (result.pose_object, f"planned: x1 = {result.score:.2f}, d = {1000 * result.distance:.1f} mm")]):
-        draw_grasp(fig.add_subplot(1, 3, k + 1, projection="3d"), planner.hand, planner.obj, P, title=title)
-    ax = fig.add_subplot(1, 3, 3)
+        draw_grasp(fig.add_subplot(1, 4, k + 2, projection="3d"), planner.hand, planner.obj, P, title=title)
+    ax = fig.add_subplot(1, 4, 4)
     s = [t[1] for t in result.trajectory]
     ax.plot(s, marker=".", label="robust logit x1")
     if planner.config.barrier:

@@ -94,12 +94,14 @@ def grasps_figure(hand, obj, poses, path, depth=None, background=None, titles=No
     return save_figure(fig, path)
 
 
-def draw_grasp_on_depth(ax, depth, camera, hand, grasp_world, background=None, title=None) -> None:
+def draw_grasp_on_depth(ax, depth, camera, hand, grasp_world, background=None, title=None, color="red", image: bool = True) -> None:
     """A depth image with the hand's box outlines (at `grasp_world`, the hand pose in the world
-    frame of the image) projected onto it."""
+    frame of the image) projected onto it (`image=False`: only the outlines, on an axis that
+    already shows the image)."""
     from .images import project
 
-    draw_depth(ax, depth, title, background)
+    if image:
+        draw_depth(ax, depth, title, background)
     poses, half, _ = hand.boxes(pose=grasp_world)
     s = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
     edges = [(a, b) for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
@@ -107,7 +109,7 @@ def draw_grasp_on_depth(ax, depth, camera, hand, grasp_world, background=None, t
         c = (T[:3, :3] @ (s * h).T).T + T[:3, 3]
         uv = project(camera, c)
         for a, b in edges:
-            ax.plot(uv[[a, b], 0], uv[[a, b], 1], color="red", lw=0.6)
+            ax.plot(uv[[a, b], 0], uv[[a, b], 1], color=color, lw=0.6)
     H, W = depth.shape
     ax.set_xlim(-0.5, W - 0.5)
     ax.set_ylim(H - 0.5, -0.5)
