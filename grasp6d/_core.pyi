@@ -92,52 +92,21 @@ def hand_intersects(
 ) -> npt.NDArray[np.bool_]: ...
 
 # --- depth ---
-# Camera keyword arguments shared by the functions below are those of grasp6d.images.Camera:
-# width, height (pixels), distance (m), projection ("perspective" | "orthographic"), fov (rad),
-# window (m), near, far (m). Conventions: grasp6d.images / rust/core/src/depth.rs.
+# `camera` below is a dict as grasp6d.images.Camera.to_dict() gives it: width, height (pixels),
+# distance (m), projection ("perspective" | "orthographic"), fov (rad), window (m), near, far (m).
+# Conventions: grasp6d.images / rust/core/src/depth.rs.
 def camera_defaults() -> dict[str, int | float | str]: ...
 def render_depth(
     obj: ObjectShape,
     transforms: npt.NDArray[np.float64],
+    camera: dict[str, int | float | str],
     *,
-    width: int,
-    height: int,
-    distance: float,
-    projection: str,
-    fov: float,
-    window: float,
-    near: float,
-    far: float,
     threads: Optional[int] = None,
     traversal: str = "tiles",
 ) -> npt.NDArray[np.float32]: ...
-def camera_pose(
-    *, width: int, height: int, distance: float, projection: str, fov: float, window: float, near: float, far: float
-) -> npt.NDArray[np.float64]: ...
-def project_points(
-    points: npt.NDArray[np.float64],
-    *,
-    width: int,
-    height: int,
-    distance: float,
-    projection: str,
-    fov: float,
-    window: float,
-    near: float,
-    far: float,
-) -> npt.NDArray[np.float64]: ...
-def camera_fits(
-    radius: float,
-    *,
-    width: int,
-    height: int,
-    distance: float,
-    projection: str,
-    fov: float,
-    window: float,
-    near: float,
-    far: float,
-) -> bool: ...
+def camera_pose(camera: dict[str, int | float | str]) -> npt.NDArray[np.float64]: ...
+def project_points(points: npt.NDArray[np.float64], camera: dict[str, int | float | str]) -> npt.NDArray[np.float64]: ...
+def camera_fits(radius: float, camera: dict[str, int | float | str]) -> bool: ...
 # --- end depth ---
 
 # --- simulation ---

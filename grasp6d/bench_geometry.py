@@ -135,7 +135,7 @@ def bench_depth(obj, camera, n_images: int, seed: int, min_time: float) -> dict:
     fns = {
         "ours_1_thread": lambda: render_depth(obj, R, camera, threads=1),
         # parry's own single-ray query per pixel, for reference (same images, no tiles)
-        "parry_rays_1_thread": lambda: _core.render_depth(obj.shape, T, threads=1, traversal="rays", **camera.to_dict()),
+        "parry_rays_1_thread": lambda: _core.render_depth(obj.shape, T, camera.to_dict(), threads=1, traversal="rays"),
         "ours_all_cores": lambda: render_depth(obj, R, camera),
     }
     try:

@@ -70,16 +70,13 @@ class Camera:
             object.__setattr__(self, name, float(v))
         if self.projection not in PROJECTIONS:
             raise ValueError(f"camera: projection must be one of {PROJECTIONS}, got {self.projection!r}")
-        _core.camera_pose(**self._kwargs())  # the core validates the rest, naming what is wrong
+        _core.camera_pose(self.to_dict())  # the core validates the rest, naming what is wrong
 
     @classmethod
     def orthographic(cls, **changes) -> "Camera":
         """The default orthographic camera (window of about the perspective default's width at
         the centre of mass), with optional changes."""
         return cls(projection="orthographic", **changes)
-
-    def _kwargs(self) -> dict:
-        return dataclasses.asdict(self)
 
     def to_dict(self) -> dict:
         """Plain JSON-able dict of every parameter (to store with a dataset)."""
@@ -119,7 +116,7 @@ class Camera:
         """Whether an object (a grasp6d.Object, using its bounding-sphere radius about the centre of
         mass, or a radius in m) is seen whole in every orientation."""
         r = radius.radius if isinstance(radius, Object) else float(radius)
-        return bool(_core.camera_fits(r, **self._kwargs()))
+        return bool(_core.camera_fits(r, self.to_dict()))
 
 
 def _as_transforms(rotations) -> np.ndarray:
@@ -153,7 +150,7 @@ def render_depth(obj, rotations, camera: Camera = Camera(), threads=None) -> np.
     re-orthonormalised."""
     T = _as_transforms(rotations)
     cam = _as_camera(camera)
-    return _core.render_depth(core_object(obj), T, threads=as_threads(threads), **cam._kwargs())
+    return _core.render_depth(core_object(obj), T, cam.to_dict(), threads=as_threads(threads))
 
 
 def random_rotations(k: int, seed: int) -> np.ndarray:
@@ -178,7 +175,7 @@ def random_rotations(k: int, seed: int) -> np.ndarray:
 def camera_pose(camera: Camera = Camera()) -> np.ndarray:
     """The camera frame's pose in the world (4, 4): x = world +x, y = world -y, z = world -z,
     origin at (0, 0, distance)."""
-    return _core.camera_pose(**_as_camera(camera)._kwargs())
+    return _core.camera_pose(_as_camera(camera).to_dict())
 
 
 def object_in_camera(rotations, camera: Camera = Camera()) -> np.ndarray:
@@ -205,7 +202,7 @@ def project(camera: Camera, points, return_depth: bool = False):
     p = np.ascontiguousarray(p.reshape(1, 3) if single else p, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3:
         raise ValueError(f"points must have shape (n, 3) or (3,), got {np.shape(points)}")
-    q = _core.project_points(p, **_as_camera(camera)._kwargs())
+    q = _core.project_points(p, _as_camera(camera).to_dict())
     uv, z = q[:, :2], q[:, 2]
     if single:
         uv, z = uv[0], z[0]

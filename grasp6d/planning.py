@@ -11,8 +11,13 @@ features are computed once and every step evaluates only the pose stage. Gradien
 autograd; d from the Rust core (a twist in the object frame), brought to g by the chain rule.
 Angles leaving [0, 2 pi) are wrapped back before the network sees them.
 
-Defaults: eps = 1e-4 m and alpha = 0.05 m, so that the penalty is 500 at distance 0 (the paper:
-"about 500, compared to common values of 2 to 4 for x1") and falls to 5 at 1 cm.
+Defaults: eps = 1e-5 m and alpha = 5e-3 m, so that the penalty is 500 at distance 0 (the paper:
+"about 500, compared to common values of 2 to 4 for x1"; it gives no more) and falls to 5 at 1 mm
+and 0.5 at 1 cm. Measured with the shipped model on 2 x 24 perturbed problems from held-out
+procedural objects (robust under 10 shakes, BFGS): alpha 0.05 / eps 1e-4 (5 at 1 cm) 54 %,
+alpha 5e-3 / eps 1e-5 75 % and 88 %, alpha 5e-4 / eps 1e-6 88 % on the second set, alpha 0.5 /
+eps 1e-3 21 %, no barrier 0 % and 4 % (the plans sink into the object): a barrier felt far from
+the surface pushes good grasps away from it.
 
 Two additions to the paper's objective, both documented in PlanConfig: BFGS starts from a scaled
 inverse Hessian (translation and rotation differ in units, and the barrier's gradient of ~500 per
@@ -42,8 +47,8 @@ METHODS = ("BFGS", "L-BFGS-B", "gradient")
 class PlanConfig:
     """Optimisation settings (defaults as above; `barrier=False` drops the collision term)."""
 
-    alpha: float = 0.05
-    eps: float = 1e-4
+    alpha: float = 5e-3
+    eps: float = 1e-5
     barrier: bool = True
     method: str = "BFGS"
     max_iter: int = 100

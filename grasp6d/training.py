@@ -617,7 +617,12 @@ def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest
     tc = json.loads((run / TRAIN_CONFIG).read_text())
     history = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines() if x.strip()]
     dest.mkdir(parents=True, exist_ok=True)
-    info = {"epochs": len(history), "train_command": " ".join(["grasp6d", "train", *tc.get("argv", [])[1:]]), "data_manifest_hash": d.manifest["config_hash"],
+    argv = list(tc.get("argv", [])[1:])
+    if argv[:1] == ["train"]:  # run through the `grasp6d` dispatcher
+        argv = argv[1:]
+    # the folders as placeholders: the command is what matters, not this machine's paths
+    argv = ["DATA" if a == str(tc.get("data")) else "RUN" if a == str(tc.get("out")) else a for a in argv]
+    info = {"epochs": len(history), "train_command": " ".join(["grasp6d", "train", *argv]), "data_manifest_hash": d.manifest["config_hash"],
             "evaluation": {p: {k: m.get(k) for k in ("accuracy", "accuracy_ci95", "precision", "recall", "roc_auc", "ece", "n")} for p, m in ev["parts"].items()}}
     path = save_model(model, dest / f"{name}.safetensors", metadata=info, dtype=torch.float16)
     if check_data is not None:  # measured on the float16 weights as shipped
@@ -625,8 +630,10 @@ def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest
         path = save_model(model, path, metadata=info, dtype=torch.float16)
     info_d = d.info()
     cfg = d.manifest["config"]
-    gen = ["grasp6d generate", f"--objects {cfg['objects']}", f"--grasps-per-object {cfg.get('grasps_per_object')}",
+    gen = ["grasp6d generate", f"--objects {cfg['objects']}", "--out DATA", f"--grasps-per-object {cfg.get('grasps_per_object')}",
            f"--images-per-object {cfg.get('images_per_object')}", f"--seed {cfg.get('seed')}", f"--shakes {cfg.get('shakes')}"]
+    if cfg.get("compression"):
+        gen.append(f"--compression {cfg['compression']}")
     P = ev["paper"]
     acc = lambda p: f"{100 * ev['parts'][p]['accuracy']:.1f}" if ev["parts"][p].get("n") else "n/a"
     last = history[-1] if history else {}

@@ -183,8 +183,8 @@ def test_tiles_and_single_rays_give_the_same_images(torus_object):
     R = random_rotations(8, seed=2)
     for cam in CAMERAS:
         kw = cam.to_dict()
-        a = _core.render_depth(torus_object.shape, R, traversal="tiles", **kw)
-        b = _core.render_depth(torus_object.shape, R, traversal="rays", **kw)
+        a = _core.render_depth(torus_object.shape, R, kw, traversal="tiles")
+        b = _core.render_depth(torus_object.shape, R, kw, traversal="rays")
         diff = np.abs(a - b)
         # rays start at different points in the two (f32 rounding); grazing rays may flip
         assert (diff > TOL).sum() <= 2, diff.max()

@@ -1,6 +1,6 @@
 //! Depth-image bindings: rendering, the camera pose and point projection. Every function takes the
-//! camera as the same keyword arguments (those of `grasp6d.images.Camera`); the conventions are
-//! documented once, in grasp6d-core's `depth` module.
+//! camera as one dict (`grasp6d.images.Camera.to_dict()`); the conventions are documented once, in
+//! grasp6d-core's `depth` module.
 
 use crate::convert::{check_shape, guard, slice};
 use crate::object::PyObjectShape;
@@ -13,41 +13,48 @@ use pyo3::types::PyDict;
 
 type Arr<'py, T, D> = Bound<'py, numpy::PyArray<T, D>>;
 
-/// Builds and validates a camera from the keyword arguments shared by this module's functions.
-#[allow(clippy::too_many_arguments)]
-fn camera(width: usize, height: usize, distance: f64, projection: &str, fov: f64, window: f64, near: f64, far: f64) -> PyResult<Camera> {
-    let projection = match projection {
-        "perspective" => Projection::Perspective { fov },
-        "orthographic" => Projection::Orthographic { window },
-        other => return Err(PyValueError::new_err(format!("camera: projection must be 'perspective' or 'orthographic', got {other:?}"))),
-    };
-    let cam = Camera { width, height, distance, projection, near, far };
-    guard(|| cam.validate())?;
-    Ok(cam)
+/// The camera as `grasp6d.images.Camera.to_dict()` gives it (a dict with width, height,
+/// distance, projection, fov, window, near, far), validated by the core.
+#[derive(FromPyObject)]
+#[pyo3(from_item_all)]
+struct CameraArgs {
+    width: usize,
+    height: usize,
+    distance: f64,
+    projection: String,
+    fov: f64,
+    window: f64,
+    near: f64,
+    far: f64,
+}
+
+impl CameraArgs {
+    fn build(&self) -> PyResult<Camera> {
+        let projection = match self.projection.as_str() {
+            "perspective" => Projection::Perspective { fov: self.fov },
+            "orthographic" => Projection::Orthographic { window: self.window },
+            other => return Err(PyValueError::new_err(format!("camera: projection must be 'perspective' or 'orthographic', got {other:?}"))),
+        };
+        let cam = Camera { width: self.width, height: self.height, distance: self.distance, projection, near: self.near, far: self.far };
+        guard(|| cam.validate())?;
+        Ok(cam)
+    }
 }
 
 /// Renders k depth images (k, H, W) float32 (m) of the object at k rotations (k,3,3) or object
 /// poses in the world (k,4,4), float64. Background pixels read `far`. `traversal`: "tiles"
 /// (coherent tiles of rays, the default) or "rays" (one parry ray query per pixel); same images.
 #[pyfunction]
-#[pyo3(signature = (obj, transforms, *, width, height, distance, projection, fov, window, near, far, threads=None, traversal="tiles"))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (obj, transforms, camera, *, threads=None, traversal="tiles"))]
 fn render_depth<'py>(
     py: Python<'py>,
     obj: &PyObjectShape,
     transforms: PyReadonlyArrayDyn<'py, f64>,
-    width: usize,
-    height: usize,
-    distance: f64,
-    projection: &str,
-    fov: f64,
-    window: f64,
-    near: f64,
-    far: f64,
+    camera: CameraArgs,
     threads: Option<usize>,
     traversal: &str,
 ) -> PyResult<Arr<'py, f32, numpy::Ix3>> {
-    let cam = camera(width, height, distance, projection, fov, window, near, far)?;
+    let cam = camera.build()?;
     let traversal = match traversal {
         "tiles" => Traversal::Tiles,
         "rays" => Traversal::Rays,
@@ -63,46 +70,21 @@ fn render_depth<'py>(
     let m = slice("rotations", &transforms)?;
     let o = obj.inner.clone();
     let img = py.detach(|| guard(|| with_threads(threads, || render_depth_with(&o, m, n, &cam, traversal))?))?;
-    PyArray1::from_vec(py, img).reshape([k, height, width])
+    PyArray1::from_vec(py, img).reshape([k, cam.height, cam.width])
 }
 
 /// The camera frame's pose in the world (4, 4) float64.
 #[pyfunction]
-#[pyo3(signature = (*, width, height, distance, projection, fov, window, near, far))]
-#[allow(clippy::too_many_arguments)]
-fn camera_pose<'py>(
-    py: Python<'py>,
-    width: usize,
-    height: usize,
-    distance: f64,
-    projection: &str,
-    fov: f64,
-    window: f64,
-    near: f64,
-    far: f64,
-) -> PyResult<Arr<'py, f64, numpy::Ix2>> {
-    let cam = camera(width, height, distance, projection, fov, window, near, far)?;
+fn camera_pose<'py>(py: Python<'py>, camera: CameraArgs) -> PyResult<Arr<'py, f64, numpy::Ix2>> {
+    let cam = camera.build()?;
     PyArray1::from_vec(py, cam.pose().to_vec()).reshape([4, 4])
 }
 
 /// Projects world points (n, 3) float64: (n, 3) of (u, v, depth), pixel coordinates with pixel
 /// centres at integers; perspective points at or behind the camera plane get NaN (u, v).
 #[pyfunction]
-#[pyo3(signature = (points, *, width, height, distance, projection, fov, window, near, far))]
-#[allow(clippy::too_many_arguments)]
-fn project_points<'py>(
-    py: Python<'py>,
-    points: PyReadonlyArrayDyn<'py, f64>,
-    width: usize,
-    height: usize,
-    distance: f64,
-    projection: &str,
-    fov: f64,
-    window: f64,
-    near: f64,
-    far: f64,
-) -> PyResult<Arr<'py, f64, numpy::Ix2>> {
-    let cam = camera(width, height, distance, projection, fov, window, near, far)?;
+fn project_points<'py>(py: Python<'py>, points: PyReadonlyArrayDyn<'py, f64>, camera: CameraArgs) -> PyResult<Arr<'py, f64, numpy::Ix2>> {
+    let cam = camera.build()?;
     check_shape("points", points.shape(), &[None, Some(3)])?;
     let p = slice("points", &points)?;
     if let Some(i) = p.iter().position(|x| !x.is_finite()) {
@@ -116,14 +98,11 @@ fn project_points<'py>(
 /// within [near, far]); true for an object's bounding-sphere radius means it fits in every
 /// orientation.
 #[pyfunction]
-#[pyo3(signature = (radius, *, width, height, distance, projection, fov, window, near, far))]
-#[allow(clippy::too_many_arguments)]
-fn camera_fits(radius: f64, width: usize, height: usize, distance: f64, projection: &str, fov: f64, window: f64, near: f64, far: f64) -> PyResult<bool> {
-    let cam = camera(width, height, distance, projection, fov, window, near, far)?;
-    Ok(cam.fits(radius))
+fn camera_fits(radius: f64, camera: CameraArgs) -> PyResult<bool> {
+    Ok(camera.build()?.fits(radius))
 }
 
-/// The core's default camera as the keyword arguments above (the one source of the defaults).
+/// The core's default camera as the dict above (the one source of the defaults).
 #[pyfunction]
 fn camera_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     let (p, o) = (Camera::default(), Camera::orthographic());
