@@ -53,6 +53,9 @@ class PlanConfig:
     method: str = "BFGS"
     max_iter: int = 100
     gtol: float = 1e-4
+    batch_max_iter: int = 30  #: plan_batch's iterations at most (25 already match scipy's one-by-one objectives: bench plan)
+    max_step_translation: float = 0.01  #: plan_batch: longest first trial step, translation (m)
+    max_step_rotation: float = 0.2  #: plan_batch: longest first trial step, rotation (rad)
     ftol: float = 1e-7  #: plan_batch also stops a start whose objective improved by less than ftol * (1 + |f|) in an iteration
     lr: float = 1e-4  #: gradient ascent's first step (halved when it overshoots; the paper notes that it spends its effort on translation)
     step_translation: float = 1e-5  #: BFGS initial inverse Hessian, translation (m^2 per unit objective)
@@ -65,8 +68,8 @@ class PlanConfig:
     def validate(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
-        if not (self.alpha >= 0 and self.eps > 0 and self.max_iter >= 1 and self.lr > 0):
-            raise ValueError("need alpha >= 0, eps > 0, max_iter >= 1, lr > 0")
+        if not (self.alpha >= 0 and self.eps > 0 and self.max_iter >= 1 and self.batch_max_iter >= 1 and self.lr > 0):
+            raise ValueError("need alpha >= 0, eps > 0, max_iter >= 1, batch_max_iter >= 1, lr > 0")
         if not (self.step_translation > 0 and self.step_rotation > 0 and self.workspace_margin > 0 and self.workspace_weight >= 0):
             raise ValueError("need step_translation, step_rotation, workspace_margin > 0 and workspace_weight >= 0")
 
@@ -386,7 +389,8 @@ class Planner:
         """BFGS on many starts at once ((n, 4, 4) or (n, 6)): per start the BFGS update of its
         own inverse Hessian (from the same scaled start as `plan`), a backtracking (Armijo) line
         search, all starts' trial points evaluated together. Stops a start at gtol, when an
-        iteration improves it by less than ftol (relative), when no step improves it, or at max_iter. `seconds` of each result is the batch's time / n."""
+        iteration improves it by less than ftol (relative), when no step improves it, or at
+        batch_max_iter. `seconds` of each result is the batch's time / n."""
         c = self.config
         G = np.array(starts, dtype=np.float64)  # a copy: updated in place below
         if G.ndim == 3:
@@ -406,7 +410,7 @@ class Planner:
         success = np.zeros(n, dtype=bool)
         active = np.ones(n, dtype=bool)
         traj = [[(wrap(G[i]), float(S[i]), float(D[i]))] for i in range(n)]
-        for _ in range(c.max_iter):
+        for _ in range(c.batch_max_iter):
             done = active & (np.linalg.norm(Gr, axis=1) < c.gtol)
             success |= done
             active &= ~done
@@ -420,7 +424,10 @@ class Planner:
                 H[a[bad]] = H0
                 P[bad] = -Gr[a[bad]] @ H0
                 slope[bad] = np.sum(Gr[a[bad]] * P[bad], axis=1)
-            step = np.ones(len(a))
+            # the first trial point at most max_step away (the barrier's curvature near contact
+            # can make the quasi-Newton step far too long, and each halving costs an evaluation)
+            nt, nr = np.linalg.norm(P[:, :3], axis=1), np.linalg.norm(P[:, 3:], axis=1)
+            step = np.minimum(1.0, np.minimum(c.max_step_translation / np.maximum(nt, 1e-300), c.max_step_rotation / np.maximum(nr, 1e-300)))
             ok = np.zeros(len(a), dtype=bool)
             Xn, Fn, Gn, Sn, Dn = G[a].copy(), F[a].copy(), Gr[a].copy(), S[a].copy(), D[a].copy()
             for _ls in range(30):

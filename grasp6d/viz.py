@@ -71,8 +71,13 @@ def draw_depth(ax, depth, title: str | None = None, background: float | None = N
     plt = _plt()
     cmap = plt.get_cmap("viridis_r").copy()
     cmap.set_bad("white")
-    im = ax.imshow(img, cmap=cmap, interpolation="nearest")
-    ax.figure.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="depth (m)")
+    lo, hi = float(np.min(img)), float(np.max(img))
+    if hi - lo < 0.01:  # a flat view (the top of a cylinder): a 1 cm colour range, not float noise
+        lo, hi = (lo + hi) / 2 - 0.005, (lo + hi) / 2 + 0.005
+    im = ax.imshow(img, cmap=cmap, interpolation="nearest", vmin=lo, vmax=hi)
+    cb = ax.figure.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="depth (m)")
+    cb.formatter.set_useOffset(False)
+    cb.update_ticks()
     ax.set_xticks([])
     ax.set_yticks([])
     if title:
