@@ -98,6 +98,15 @@ class PlanResult:
         return d
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (n, 3) arrays (np.cross costs ~60 us per call here)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
 class _NumpyHead:
     """The robust logit x1 and its gradient w.r.t. g through the FC stage, in float64 numpy, with
     the image part of the first layer precomputed (h0). Same function as the torch head."""
@@ -252,47 +261,62 @@ class Planner:
 
     def distance(self, g):
         """d(g) and its gradient (6,) w.r.t. g, from the core's object-frame twist gradient."""
-        T = self.pose_object(g)
-        d, gx = hand_distance(self.hand, self.obj, T, threads=1)
-        gv, gw = gx[0, :3], gx[0, 3:]
-        Rc = self.C_inv[:3, :3]  # camera -> object rotation
-        t_obj = T[:3, 3]
-        grad = np.empty(6)
-        grad[:3] = Rc.T @ gv  # translation in the camera frame: v = Rc dt
-        # rotation: w = Rc E drpy, and the origin stays put: v = -w x t_obj, so
-        # dd = gv.v + gw.w = w.(gw + gv x t_obj)
-        E = Rc @ rpy_jacobian(np.asarray(g)[3:])
-        grad[3:] = E.T @ (gw + np.cross(gv, t_obj))
-        return float(d[0]), grad
+        G = np.asarray(g, dtype=np.float64)[None]
+        d, gd = self._distance_batch(G, self.C_inv[None] @ decode(G))
+        return float(d[0]), gd[0]
 
     def workspace(self, g):
         """The workspace penalty and its gradient (6,) w.r.t. g: w * max(0, |p| - R)^2 with p the
         palm origin in the object frame and R the object's bounding radius plus the margin."""
+        G = np.asarray(g, dtype=np.float64)[None]
+        w, gw = self._workspace_batch(G, self.C_inv[None] @ decode(G))
+        return float(w[0]), gw[0]
+
+    def _distance_batch(self, G: np.ndarray, T: np.ndarray):
+        """d (n,) and its gradient (n, 6) w.r.t. G, T = the hand poses in the object frame. The
+        core's twist gradient (v, w) is brought to g: translation in the camera frame, v = Rc dt;
+        rotation w = Rc E drpy about the hand origin t, so v = -w x t and dd = w.(gw + gv x t)."""
+        d, gx = hand_distance(self.hand, self.obj, T, threads=self.config.threads)
+        gv, gw = gx[:, :3].astype(np.float64), gx[:, 3:].astype(np.float64)
+        Rc = self.C_inv[:3, :3]  # camera -> object rotation
+        grad = np.empty_like(G)
+        grad[:, :3] = gv @ Rc
+        E = Rc[None] @ rpy_jacobian(G[:, 3:])
+        grad[:, 3:] = np.einsum("nij,ni->nj", E, gw + _cross(gv, T[:, :3, 3]))
+        return d.astype(np.float64), grad
+
+    def _workspace_batch(self, G: np.ndarray, T: np.ndarray):
         c = self.config
-        p = self.pose_object(g)[:3, 3]
-        r = float(np.linalg.norm(p))
-        excess = r - self.workspace_radius
-        grad = np.zeros(6)
-        if excess <= 0 or c.workspace_weight == 0:
-            return 0.0, grad
-        grad[:3] = 2 * c.workspace_weight * excess * (self.C_inv[:3, :3].T @ (p / r))
+        p = T[:, :3, 3]
+        r = np.sqrt(np.einsum("ni,ni->n", p, p))
+        excess = np.maximum(r - self.workspace_radius, 0.0)
+        grad = np.zeros_like(G)
+        grad[:, :3] = (2 * c.workspace_weight * excess / np.maximum(r, 1e-12))[:, None] * (p @ self.C_inv[:3, :3])
         return c.workspace_weight * excess**2, grad
 
     def objective(self, g):
         """(-f(g), -grad f(g)): the function the minimisers see."""
-        self.evaluations += 1
-        s, gs = self.logit(g)
-        wp, gw = self.workspace(g)
-        if not self.config.barrier:
-            self._last = (np.array(g, dtype=np.float64), s, float("nan"))
-            return -(s - wp), -(gs - gw)
-        d, gd = self.distance(g)
-        self._last = (np.array(g, dtype=np.float64), s, d)
-        a, e = self.config.alpha, self.config.eps
-        den = max(e + d, 1e-12)  # inside the object (d < -eps) the barrier is capped, not flipped
-        f = s - a / den - wp
-        gf = gs + a / den**2 * gd - gw
-        return -f, -gf
+        F, Gr, S, D = self.objective_batch(np.asarray(g, dtype=np.float64)[None])
+        self._last = (np.array(g, dtype=np.float64), float(S[0]), float(D[0]))
+        return float(F[0]), Gr[0]
+
+    def objective_batch(self, G: np.ndarray):
+        """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), x1 (n,), d (n,)), with one
+        call of the FC stage and one (rayon) distance call for all of them."""
+        c = self.config
+        G = np.asarray(G, dtype=np.float64)
+        s, gs = self._head.batch(wrap(G))
+        T = self.C_inv[None] @ decode(G)
+        wp, gw = self._workspace_batch(G, T)
+        f, gf = s - wp, gs - gw
+        d = np.full(len(G), np.nan)
+        if c.barrier:
+            d, gd = self._distance_batch(G, T)
+            den = np.maximum(c.eps + d, 1e-12)  # inside the object (d < -eps) the barrier is capped, not flipped
+            f = f - c.alpha / den
+            gf = gf + (c.alpha / den**2)[:, None] * gd
+        self.evaluations += len(G)
+        return -f, -gf, s, d
 
     # --- optimisation ---------------------------------------------------------------------------
     def plan(self, start) -> PlanResult:
@@ -353,37 +377,6 @@ class Planner:
             distance=d, objective=f, iterations=it, evaluations=self.evaluations, seconds=time.perf_counter() - t0,
             success=ok, trajectory=traj,
         )
-
-    def objective_batch(self, G: np.ndarray):
-        """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), x1 (n,), d (n,)), with one
-        call of the FC stage and one (rayon) distance call for all of them."""
-        c = self.config
-        G = np.asarray(G, dtype=np.float64)
-        W = wrap(G)
-        s, gs = self._head.batch(W)
-        T = self.C_inv[None] @ decode(G)
-        Rc = self.C_inv[:3, :3]
-        p = T[:, :3, 3]
-        r = np.linalg.norm(p, axis=1)
-        excess = np.maximum(r - self.workspace_radius, 0.0)
-        wp = c.workspace_weight * excess**2
-        gw = np.zeros_like(G)
-        gw[:, :3] = (2 * c.workspace_weight * excess / np.maximum(r, 1e-12))[:, None] * (p @ Rc)
-        f, gf = s - wp, gs - gw
-        d = np.full(len(G), np.nan)
-        if c.barrier:
-            dd, gx = hand_distance(self.hand, self.obj, T, threads=c.threads)
-            d = dd.astype(np.float64)
-            gv, gwist = gx[:, :3].astype(np.float64), gx[:, 3:].astype(np.float64)
-            gd = np.empty_like(G)
-            gd[:, :3] = gv @ Rc
-            E = Rc[None] @ rpy_jacobian(G[:, 3:])
-            gd[:, 3:] = np.einsum("nij,ni->nj", E, gwist + np.cross(gv, p))
-            den = np.maximum(c.eps + d, 1e-12)
-            f = f - c.alpha / den
-            gf = gf + (c.alpha / den**2)[:, None] * gd
-        self.evaluations += len(G)
-        return -f, -gf, s, d
 
     def plan_batch(self, starts) -> list[PlanResult]:
         """BFGS on many starts at once ((n, 4, 4) or (n, 6)): per start the BFGS update of its
