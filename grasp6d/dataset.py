@@ -2,8 +2,8 @@
 
 A training sample (paper IV.A) pairs one depth image of an object with one grasp of the same
 object, the grasp expressed in that image's camera frame and encoded as (x, y, z, roll, pitch,
-yaw) (`grasp6d.poses`). The rules: robust (1) vs failed (0) only, balanced by undersampling failed
-grasps per object; only objects with >= 10 robust grasps; a 90/10 object split (seen / unseen);
+yaw) (`grasp6d.poses`). The rules: robust (1) vs failed (0) only, balanced per object by
+undersampling the larger class; only objects with >= 10 robust grasps; a 90/10 object split (seen / unseen);
 for seen objects a 90/10 image split and a 90/10 grasp split. Everything from one seed, recorded.
 """
 
@@ -184,9 +184,12 @@ def _split(rng: np.random.Generator, idx: np.ndarray, test: float) -> tuple[np.n
 
 
 def _balanced(rng: np.random.Generator, labels: np.ndarray, idx: np.ndarray, robust: int, failed: int) -> list[int]:
+    """The robust and failed grasps among `idx`, the larger class undersampled to the smaller's size."""
     r = idx[labels[idx] == robust]
     f = idx[labels[idx] == failed]
-    f = rng.choice(f, size=min(len(f), len(r)), replace=False) if len(f) else f
+    n = min(len(r), len(f))
+    r = rng.choice(r, size=n, replace=False) if len(r) > n else r
+    f = rng.choice(f, size=n, replace=False) if len(f) > n else f
     return sorted(int(x) for x in np.concatenate([r, f]))
 
 

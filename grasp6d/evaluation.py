@@ -116,17 +116,17 @@ def classifier_splits(model_path: str | Path, model, data) -> tuple[object, str]
         if (folder / "splits.json").is_file():
             return Splits.from_json((folder / "splits.json").read_text()), "training splits"
         return make_splits(data, seed=int(prov.get("split_seed", 0)), min_robust=min_robust), "training splits (recomputed from the split seed)"
+    from .dataset import _balanced
+
     robust, failed = data.label_code(ROBUST), data.label_code(FAILED)
     out = Splits(seed=0, min_robust=min_robust, seen=[], unseen=[])
     for i in range(len(data)):
         labels = data.labels(i)
-        r, f = np.flatnonzero(labels == robust), np.flatnonzero(labels == failed)
-        if len(r) < min_robust:
+        if int((labels == robust).sum()) < min_robust:
             continue
         rng = np.random.default_rng(np.random.SeedSequence([0, 2, i]))
-        f = rng.choice(f, size=min(len(f), len(r)), replace=False) if len(f) else f
         out.unseen.append(i)
-        out.grasp_unseen[i] = sorted(int(x) for x in np.concatenate([r, f]))
+        out.grasp_unseen[i] = _balanced(rng, labels, np.arange(len(labels)), robust, failed)
     return out, "all objects unseen (the model was trained on other data)"
 
 

@@ -1,7 +1,7 @@
 """Training the mix-in CNN (paper IV.A) on a generated dataset: `grasp6d train`.
 
 Data: the paper's rules through :func:`grasp6d.dataset.make_splits` (robust vs failed only,
-balanced by undersampling failed grasps per object, objects with >= 10 robust grasps, 90/10 object,
+balanced per object by undersampling the larger class, objects with >= 10 robust grasps, 90/10 object,
 image and grasp splits), recorded in ``RUN/splits.json`` so that evaluation uses exactly the
 objects, images and grasps training never saw.
 

@@ -40,6 +40,17 @@ def test_synthetic_dataset_reads_like_a_generated_one(data_dir):
     assert depth.shape == (1, 48, 48) and pose.shape == (6,) and label.dtype == torch.int64
 
 
+def test_every_part_is_balanced_per_object(data_dir):
+    data = GraspData(data_dir)
+    s = make_splits(data)
+    robust = data.label_code("robust")
+    for part in ("grasp_train", "grasp_test", "grasp_unseen"):
+        for i, g in getattr(s, part).items():
+            y = data.labels(i)[g] == robust
+            assert len(g) > 0 and 2 * int(y.sum()) == len(g), (part, i)
+    assert set(s.grasp_train[s.seen[0]]).isdisjoint(s.grasp_test[s.seen[0]])
+
+
 def test_epoch_sampler_is_a_pass_over_the_grasps_and_restarts_anywhere(data_dir):
     data = GraspData(data_dir)
     ds = GraspDataset(data, make_splits(data), "train")
