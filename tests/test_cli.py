@@ -34,3 +34,9 @@ def test_geometry_demo_writes_its_pictures(tmp_path):
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in tmp_path.glob("*.png")) == ["box.png", "torus.png"]
     assert "qualified" in r.stdout
+
+
+def test_export_refuses_a_missing_run(tmp_path):
+    r = run("export", str(tmp_path / "no-run"), "--data", str(tmp_path), "--evaluation", str(tmp_path / "e.json"), "--out", str(tmp_path / "m"))
+    assert r.returncode == 2 and "grasp6d export:" in r.stderr
+    assert not (tmp_path / "m").exists()

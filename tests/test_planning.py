@@ -137,3 +137,13 @@ def test_batched_bfgs_improves_every_start(planner):
         np.testing.assert_allclose(r.start, wrap(g), atol=1e-12)
         assert abs(r.objective + planner.objective(r.g)[0]) < 1e-6 * (1 + abs(r.objective))
         assert len(r.trajectory) == r.iterations + 1
+
+
+def test_bad_starts_and_settings_are_refused(planner):
+    with pytest.raises(ValueError, match="finite"):
+        planner.plan_batch(np.full((2, 6), np.nan))
+    with pytest.raises(ValueError, match="shape"):
+        planner.plan_batch(np.zeros((2, 5)))
+    for bad in (dict(step_translation=0.0), dict(workspace_weight=-1.0), dict(batch_max_iter=0), dict(method="Newton")):
+        with pytest.raises(ValueError):
+            PlanConfig(**bad).validate()
