@@ -184,11 +184,13 @@ def main(argv=None) -> int:
     ap.add_argument("--alpha", type=float, default=PlanConfig.alpha, help="barrier height (default %(default)s m)")
     ap.add_argument("--eps", type=float, default=PlanConfig.eps, help="barrier offset (default %(default)s m; alpha/eps is the penalty at contact)")
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
     try:
         model = load_model(a.model or default_model_path())
         objects = [r.load() for r in discover(a.objects)]
-        res = evaluate_planner(model, objects, a.problems, a.seed, a.random_starts, a.figures, config=PlanConfig(alpha=a.alpha, eps=a.eps))
+        res = evaluate_planner(model, objects, a.problems, a.seed, a.random_starts, a.figures, progress=not a.no_progress,
+                               config=PlanConfig(alpha=a.alpha, eps=a.eps))
     except (ValueError, FileNotFoundError) as e:
         print(f"grasp6d evaluate planner: {e}", file=sys.stderr)
         return 2
