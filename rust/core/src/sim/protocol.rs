@@ -257,13 +257,8 @@ impl<'a> Simulator<'a> {
         let mut stop: Option<Stop> = None;
         let mut dists = w.contact_distances();
         while steps < close_steps {
-            let contacts = w.phalanx_contacts(&dists, p.contact_distance);
-            w.control(p, &contacts);
-            w.step();
-            steps += 1;
-            dists = w.contact_distances();
-            if let Some((k, r)) = self.check(&w, &dists, steps, &mut out) {
-                stop = Some(Stop::Invalid(k, r));
+            if let Some(invalid) = self.advance(&mut w, &mut dists, &mut steps, &mut out) {
+                stop = Some(invalid);
                 break;
             }
             if replay.is_some() && steps % p.record_every == 0 {
@@ -335,13 +330,8 @@ impl<'a> Simulator<'a> {
                     let (t0, t1) = ((s - 1) as f32 * p.dt, s as f32 * p.dt);
                     let vel = |t: f32| *d * (0.5 * omega * (omega * t).sin());
                     w.field = -(vel(t1) - vel(t0)) / p.dt;
-                    let contacts = w.phalanx_contacts(&dists, p.contact_distance);
-                    w.control(p, &contacts);
-                    w.step();
-                    steps += 1;
-                    dists = w.contact_distances();
-                    if let Some((k, r)) = self.check(&w, &dists, steps, &mut out) {
-                        stop = Some(Stop::Invalid(k, r));
+                    if let Some(invalid) = self.advance(&mut w, &mut dists, &mut steps, &mut out) {
+                        stop = Some(invalid);
                         break 'shakes;
                     }
                     palm_now = *d * (0.5 * (1.0 - (omega * t1).cos()));
@@ -388,6 +378,18 @@ impl<'a> Simulator<'a> {
             }
         }
         out
+    }
+
+    /// One control tick from the current contacts, one physics step, the new contact distances
+    /// and the blow-up checks: Some(invalid stop) when the state is not to be trusted.
+    fn advance(&self, w: &mut GraspWorld, dists: &mut Vec<Option<f32>>, steps: &mut u32, out: &mut GraspOutcome) -> Option<Stop> {
+        let p = &self.params;
+        let contacts = w.phalanx_contacts(dists, p.contact_distance);
+        w.control(p, &contacts);
+        w.step();
+        *steps += 1;
+        *dists = w.contact_distances();
+        self.check(w, dists, *steps, out).map(|(k, r)| Stop::Invalid(k, r))
     }
 
     /// The blow-up checks after a step; Some(reason) when the state is not to be trusted.
