@@ -183,7 +183,7 @@ def _split(rng: np.random.Generator, idx: np.ndarray, test: float) -> tuple[np.n
     return np.sort(idx[n_test:]), np.sort(idx[:n_test])
 
 
-def _balanced(rng: np.random.Generator, labels: np.ndarray, idx: np.ndarray, robust: int, failed: int) -> list[int]:
+def balance(rng: np.random.Generator, labels: np.ndarray, idx: np.ndarray, robust: int, failed: int) -> list[int]:
     """The robust and failed grasps among `idx`, the larger class undersampled to the smaller's size."""
     r = idx[labels[idx] == robust]
     f = idx[labels[idx] == failed]
@@ -206,11 +206,11 @@ def make_splits(data: GraspData, seed: int = 0, min_robust: int = 10, object_tes
         itr, ite = _split(r, np.arange(len(data.rotations(i))), image_test)
         gtr, gte = _split(r, np.flatnonzero((labels == robust) | (labels == failed)), grasp_test)
         s.image_train[i], s.image_test[i] = itr.tolist(), ite.tolist()
-        s.grasp_train[i], s.grasp_test[i] = _balanced(r, labels, gtr, robust, failed), _balanced(r, labels, gte, robust, failed)
+        s.grasp_train[i], s.grasp_test[i] = balance(r, labels, gtr, robust, failed), balance(r, labels, gte, robust, failed)
     for i in s.unseen:
         r = np.random.default_rng(np.random.SeedSequence([seed, 2, i]))
         labels = data.labels(i)
-        s.grasp_unseen[i] = _balanced(r, labels, np.arange(len(labels)), robust, failed)
+        s.grasp_unseen[i] = balance(r, labels, np.arange(len(labels)), robust, failed)
     return s
 
 
@@ -272,24 +272,10 @@ class GraspDataset(_TorchDataset):
         return self.__getitems__([k])[0]
 
     def __getitems__(self, ks):
-        """A batch of samples (the DataLoader calls this with a whole batch of indices): images
-        are read with one HDF5 call per object and poses are encoded together."""
-        import torch
-
-        from .poses import encode
-
-        loc = np.array([self.locate(int(k)) for k in ks], dtype=np.int64).reshape(-1, 3)
-        depth = np.empty((len(loc), 1) + self.data.camera.shape, dtype=np.float32)
-        pose = np.empty((len(loc), ENCODING_DIMS[self.encoding]), dtype=np.float32)
-        label = np.empty(len(loc), dtype=np.int64)
-        for i in np.unique(loc[:, 0]):
-            sel = np.flatnonzero(loc[:, 0] == i)
-            img, gr = loc[sel, 1], loc[sel, 2]
-            depth[sel, 0] = self.data.depths(int(i), img)
-            pose[sel] = encode(self.data.object_in_camera(int(i))[img] @ self.data.poses(int(i))[gr], self.encoding)
-            label[sel] = self.data.labels(int(i))[gr] == self.robust
-        d, p, y = torch.from_numpy(depth), torch.from_numpy(pose), torch.from_numpy(label)
-        return [(d[j], p[j], y[j]) for j in range(len(loc))]
+        """A batch of samples (the DataLoader calls this with a whole batch of indices), read
+        through `batch`: images with one HDF5 call per object, poses encoded together."""
+        d, image, p, y = self.batch(ks)
+        return [(d[image[j]], p[j], y[j]) for j in range(len(y))]
 
     def batch(self, ks):
         """A batch with each distinct image once: (depth (m, 1, H, W), image (B,) row of each

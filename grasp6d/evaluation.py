@@ -103,20 +103,23 @@ def binary_metrics(p: np.ndarray, y: np.ndarray, groups: np.ndarray | None = Non
     }
 
 
-def classifier_splits(model_path: str | Path, model, data) -> tuple[object, str]:
+def classifier_splits(model_path: str | Path | None, model, data) -> tuple[object, str]:
     """(Splits, mode) for evaluating `model` on `data`: the run's recorded splits when the data is the
-    training data ("training splits"), else every eligible object unseen ("all objects unseen")."""
+    training data ("training splits"; read from the run folder of `model_path`, else recomputed
+    from the split seed), else every eligible object unseen ("all objects unseen")."""
     from .dataset import FAILED, ROBUST, Splits, make_splits
 
     prov = model.config.provenance or {}
-    p = Path(model_path)
-    folder = p if p.is_dir() else p.parent
+    folder = None
+    if model_path is not None:
+        p = Path(model_path)
+        folder = p if p.is_dir() else p.parent
     min_robust = int(prov.get("min_robust", 10))
     if prov.get("data_hash") == data.manifest["config_hash"]:
-        if (folder / "splits.json").is_file():
+        if folder is not None and (folder / "splits.json").is_file():
             return Splits.from_json((folder / "splits.json").read_text()), "training splits"
         return make_splits(data, seed=int(prov.get("split_seed", 0)), min_robust=min_robust), "training splits (recomputed from the split seed)"
-    from .dataset import _balanced
+    from .dataset import balance
 
     robust, failed = data.label_code(ROBUST), data.label_code(FAILED)
     out = Splits(seed=0, min_robust=min_robust, seen=[], unseen=[])
@@ -126,7 +129,7 @@ def classifier_splits(model_path: str | Path, model, data) -> tuple[object, str]
             continue
         rng = np.random.default_rng(np.random.SeedSequence([0, 2, i]))
         out.unseen.append(i)
-        out.grasp_unseen[i] = _balanced(rng, labels, np.arange(len(labels)), robust, failed)
+        out.grasp_unseen[i] = balance(rng, labels, np.arange(len(labels)), robust, failed)
     return out, "all objects unseen (the model was trained on other data)"
 
 

@@ -65,6 +65,10 @@ class PlanConfig:
     batched: bool = True  #: plan_many with BFGS: all starts as one vectorised batch (else scipy, one by one)
     threads: int | None = 1  #: Rust threads for a batch's distances (1: one core; None: all)
 
+    def inverse_hessian0(self) -> np.ndarray:
+        """BFGS's initial inverse Hessian (6, 6): step_translation and step_rotation on the diagonal."""
+        return np.diag([self.step_translation] * 3 + [self.step_rotation] * 3)
+
     def validate(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
@@ -108,18 +112,23 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class _NumpyHead:
-    """The robust logit x1 and its gradient w.r.t. g through the FC stage, in float64 numpy, with
-    the image part of the first layer precomputed (h0). Same function as the torch head."""
+    """The robust logit x1 and its gradient w.r.t. g through the FC stage, in float64 numpy. The
+    first FC layer acts on [features, pose]: its image part (h0) is constant per image and is
+    computed once here, so each evaluation multiplies only the pose columns (w0). Same function
+    as the torch head."""
 
-    def __init__(self, model, h0, w_pose):
+    def __init__(self, model, features):
+        import torch
         import torch.nn as nn
 
         from .model import ROBUST_CLASS
 
+        fc0, F = model.fc[0], model.feature_dim
+        with torch.no_grad():
+            self.h0 = (features @ fc0.weight[:, :F].T + fc0.bias)[0].double().numpy()
+            self.w0 = fc0.weight[:, F:].double().numpy()
         self.offset = model.pose_offset.double().numpy()
         self.scale = model.pose_scale.double().numpy()
-        self.h0 = h0[0].double().numpy()
-        self.w0 = w_pose.double().numpy()
         self.layers = []  # ("linear", W, b) | ("relu",) | ("elu",) | ("softplus", beta, threshold)
         for m in list(model.fc)[1:]:
             if isinstance(m, nn.Linear):
@@ -225,16 +234,10 @@ class Planner:
         self.model.eval()
         with torch.no_grad():
             self.features = model.features(self.depth).detach()  # once per image
-            # The first FC layer acts on [features, pose]: its image part is constant per image,
-            # so each step only multiplies the pose columns (same logit, ~20x less work).
-            fc0 = model.fc[0]
-            F = model.feature_dim
-            self._h0 = self.features @ fc0.weight[:, :F].T + fc0.bias
-            self._w_pose = fc0.weight[:, F:].detach()
-        self._head = _NumpyHead(model, self._h0, self._w_pose)
+        self._head = _NumpyHead(model, self.features)
+        # the farthest corner of the object's bounding box from its centre of mass, plus the margin
         lo, hi = obj.bounds
-        self.workspace_radius = float(np.max(np.linalg.norm(np.stack(np.meshgrid(*zip(lo, hi), indexing="ij"), -1).reshape(-1, 3), axis=1)))
-        self.workspace_radius += self.config.workspace_margin
+        self.workspace_radius = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi)))) + self.config.workspace_margin
         self.evaluations = 0
         self._last = None  # (g, x1, d) of the latest objective evaluation
 
@@ -365,7 +368,7 @@ class Planner:
         else:
             opts = {"maxiter": c.max_iter, "gtol": c.gtol}
             if c.method == "BFGS":
-                opts["hess_inv0"] = np.diag([c.step_translation] * 3 + [c.step_rotation] * 3)
+                opts["hess_inv0"] = c.inverse_hessian0()
             r = minimize(self.objective, g0, jac=True, method=c.method, callback=record, options=opts)
             g, it, ok = r.x, int(r.nit), bool(r.success)
         g = wrap(g)
@@ -394,7 +397,7 @@ class Planner:
         t0 = time.perf_counter()
         self.evaluations = 0
         G0 = G.copy()
-        H0 = np.diag([c.step_translation] * 3 + [c.step_rotation] * 3)
+        H0 = c.inverse_hessian0()
         H = np.tile(H0, (n, 1, 1))
         F, Gr, S, D = self.objective_batch(G)
         S0 = S.copy()
@@ -523,9 +526,10 @@ def plan_figure(planner: Planner, result: PlanResult, path) -> "Path":
     world[:3, :3] = planner.rotation
     ax = fig.add_subplot(1, 4, 1)
     depth, bg = planner.depth[0, 0].numpy(), planner.camera.background
-    draw_grasp_on_depth(ax, depth, planner.camera, planner.hand, world @ planner.pose_object(result.start), bg, "depth image: start (grey), planned (red)", color="0.5")
+    start = planner.pose_object(result.start)
+    draw_grasp_on_depth(ax, depth, planner.camera, planner.hand, world @ start, bg, "depth image: start (grey), planned (red)", color="0.5")
     draw_grasp_on_depth(ax, depth, planner.camera, planner.hand, world @ result.pose_object, color="red", image=False)
-    for k, (P, title) in enumerate([(planner.pose_object(result.start), f"start: x1 = {result.start_score:.2f}"), (result.pose_object, f"planned: x1 = {result.score:.2f}, d = {1000 * result.distance:.1f} mm")]):
+    for k, (P, title) in enumerate([(start, f"start: x1 = {result.start_score:.2f}"), (result.pose_object, f"planned: x1 = {result.score:.2f}, d = {1000 * result.distance:.1f} mm")]):
         draw_grasp(fig.add_subplot(1, 4, k + 2, projection="3d"), planner.hand, planner.obj, P, title=title)
     ax = fig.add_subplot(1, 4, 4)
     s = [t[1] for t in result.trajectory]

@@ -31,6 +31,7 @@ Outputs in RUN: ``model.safetensors`` (+ ``model.json``; the latest epoch), ``ch
 from __future__ import annotations
 
 import argparse
+import copy
 import csv
 import dataclasses
 import hashlib
@@ -588,7 +589,7 @@ def fixture_check(model, data: str | Path, threads: int | None = 1) -> dict:
     from .evaluation import classifier_splits, evaluate_classifier
 
     d = GraspData(data)
-    splits, mode = classifier_splits(Path(data) / "none", model, d)
+    splits, mode = classifier_splits(None, model, d)
     if threads:
         torch.set_num_threads(threads)
     m = evaluate_classifier(model, d, splits, images=0, grasps_per_image=0, progress=False)["unseen"]
@@ -624,10 +625,11 @@ def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest
     argv = ["DATA" if a == str(tc.get("data")) else "RUN" if a == str(tc.get("out")) else a for a in argv]
     info = {"epochs": len(history), "train_command": " ".join(["grasp6d", "train", *argv]), "data_manifest_hash": d.manifest["config_hash"],
             "evaluation": {p: {k: m.get(k) for k in ("accuracy", "accuracy_ci95", "precision", "recall", "roc_auc", "ece", "n")} for p, m in ev["parts"].items()}}
+    if check_data is not None:  # measured on the weights as shipped: rounded to float16 (load_model casts back)
+        shipped = copy.deepcopy(model)
+        shipped.load_state_dict({k: v.half().float() for k, v in model.state_dict().items()})
+        info["fixture_check"] = fixture_check(shipped, check_data)
     path = save_model(model, dest / f"{name}.safetensors", metadata=info, dtype=torch.float16)
-    if check_data is not None:  # measured on the float16 weights as shipped
-        info["fixture_check"] = fixture_check(load_model(path), check_data)
-        path = save_model(model, path, metadata=info, dtype=torch.float16)
     info_d = d.info()
     cfg = d.manifest["config"]
     gen = ["grasp6d generate", f"--objects {cfg['objects']}", "--out DATA", f"--grasps-per-object {cfg.get('grasps_per_object')}",

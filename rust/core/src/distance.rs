@@ -198,25 +198,25 @@ fn obb_aabb_gap(b: &Box64, a: &Aabb) -> f64 {
     let (amin, amax) = (v64(a.mins), v64(a.maxs));
     let ac = scale(add(amin, amax), 0.5);
     let ah = scale(sub(amax, amin), 0.5);
+    let dc = sub(b.c, ac);
+    // projection radii on a unit axis u: the AABB's sum_i |u_i| ah_i, the box's sum_j |u.axis_j| h_j
+    let aabb_radius = |u: V3| u[0].abs() * ah[0] + u[1].abs() * ah[1] + u[2].abs() * ah[2];
+    let box_radius = |u: V3| (0..3).map(|j| dot(u, b.axes[j]).abs() * b.h[j]).sum::<f64>();
     let mut gap = 0.0f64;
     for k in 0..3 {
-        // world axis k: the box's projection radius is sum_j |axis_j[k]| h_j
+        // world axis k
         let r = (0..3).map(|j| b.axes[j][k].abs() * b.h[j]).sum::<f64>();
-        gap = gap.max((b.c[k] - ac[k]).abs() - r - ah[k]);
-        // box axis k: the AABB's projection radius is sum_i |axis_k[i]| ah_i
+        gap = gap.max(dc[k].abs() - r - ah[k]);
+        // box axis k
         let ax = b.axes[k];
-        let r = ax[0].abs() * ah[0] + ax[1].abs() * ah[1] + ax[2].abs() * ah[2];
-        gap = gap.max(dot(sub(b.c, ac), ax).abs() - b.h[k] - r);
+        gap = gap.max(dot(dc, ax).abs() - b.h[k] - aabb_radius(ax));
     }
     // the axis joining the centres: tight when the box is far in an oblique direction, where
     // the 6 face normals alone bound the distance by as little as 1/sqrt(3) of it
-    let dc = sub(b.c, ac);
     let len = dot(dc, dc).sqrt();
     if len > 0.0 {
         let u = scale(dc, 1.0 / len);
-        let rb = (0..3).map(|j| dot(u, b.axes[j]).abs() * b.h[j]).sum::<f64>();
-        let ra = u[0].abs() * ah[0] + u[1].abs() * ah[1] + u[2].abs() * ah[2];
-        gap = gap.max(len - rb - ra);
+        gap = gap.max(len - box_radius(u) - aabb_radius(u));
     }
     gap.max(0.0)
 }
