@@ -44,7 +44,8 @@ def _parse_params(items) -> dict:
         if "=" not in it:
             raise SystemExit(f"--param wants name=value, got {it!r}")
         k, v = it.split("=", 1)
-        out[k] = None if v.lower() == "none" else (int(v) if v.lstrip("-").isdigit() else float(v))
+        words = {"none": None, "true": True, "false": False}
+        out[k] = words[v.lower()] if v.lower() in words else (int(v) if v.lstrip("-").isdigit() else float(v))
     return out
 
 

@@ -49,7 +49,7 @@ class GenerateConfig:
     shakes: int = 10
     camera: dict = field(default_factory=dict)  #: grasp6d.images.Camera fields (defaults if empty)
     sampling: dict = field(default_factory=dict)  #: extra keyword arguments of sample_qualified
-    simulation: dict = field(default_factory=dict)  #: extra keyword arguments of simulate
+    simulation: dict = field(default_factory=dict)  #: extra keyword arguments of simulate (the manifest records them all, defaults resolved)
     compression: str | None = None  #: None, "lzf" or "gzip" (images and poses)
 
     def to_dict(self) -> dict:
@@ -57,6 +57,13 @@ class GenerateConfig:
         from .images import Camera
 
         d["camera"] = Camera(**self.camera).to_dict()  # the full camera, defaults resolved
+        # and every simulation parameter: a dataset made under other simulation defaults has
+        # another hash, so a resume never mixes labels of two physics settings
+        from .hand import Hand
+        from .simulation import default_params
+
+        sim = {k: v for k, v in default_params(Hand.default()).items() if k not in ("shakes", "record_every")}
+        d["simulation"] = {**sim, **self.simulation}
         return d
 
     def hash(self) -> str:

@@ -139,10 +139,17 @@ def _cache_parts(shape: _core.ObjectShape, decomposition: dict | None, cache_dir
     tmp.replace(path)
 
 
+#: The simulation parameters that are switches (True/False); every other one is a number.
+BOOL_PARAMS = ("simplified_friction",)
+
+
 def _check_params(params: dict) -> dict:
     out = {}
     for k, v in params.items():
-        if isinstance(v, (bool, np.bool_)):
+        is_bool = isinstance(v, (bool, np.bool_))
+        if k in BOOL_PARAMS and not is_bool:
+            raise ValueError(f"simulation parameter {k} must be True or False, got {v!r}")
+        if k not in BOOL_PARAMS and is_bool:
             raise ValueError(f"simulation parameter {k} must be a number, got {v!r}")
         if isinstance(v, np.generic):
             v = v.item()

@@ -150,6 +150,7 @@ def test_parameters(hand, cylinder):
         ({"no_such_knob": 1.0}, "unknown simulation parameter"),
         ({"shake_amplitude": float("nan")}, "shake_amplitude"),
         ({"friction": True}, "friction"),
+        ({"simplified_friction": 1}, "True or False"),
     ],
 )
 def test_bad_parameters_are_refused(hand, cylinder, kwargs, match):

@@ -25,6 +25,7 @@ macro_rules! sim_fields {
         $m!(contact_frequency, f32);
         $m!(contact_damping_ratio, f32);
         $m!(friction, f32);
+        $m!(simplified_friction, bool);
         $m!(object_density, f64);
         $m!(object_mass, Option<f64>);
         $m!(grip_force, f64);
@@ -107,6 +108,7 @@ trait Clean {
 enum PyObjectValue {
     F(f64),
     I(u64),
+    B(bool),
     None,
 }
 
@@ -130,6 +132,11 @@ impl Clean for u32 {
         PyObjectValue::I(self as u64)
     }
 }
+impl Clean for bool {
+    fn clean(self) -> PyObjectValue {
+        PyObjectValue::B(self)
+    }
+}
 impl Clean for Option<f64> {
     fn clean(self) -> PyObjectValue {
         self.map_or(PyObjectValue::None, PyObjectValue::F)
@@ -140,6 +147,7 @@ fn put_value(d: &Bound<'_, PyDict>, k: &str, v: PyObjectValue) -> PyResult<()> {
     match v {
         PyObjectValue::F(x) => d.set_item(k, x),
         PyObjectValue::I(x) => d.set_item(k, x),
+        PyObjectValue::B(x) => d.set_item(k, x),
         PyObjectValue::None => d.set_item(k, d.py().None()),
     }
 }

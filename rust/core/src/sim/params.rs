@@ -7,14 +7,25 @@ use crate::hand::HandModel;
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimParams {
     // --- physics ---
-    /// Physics time step (s). Default 1/240 (HAND.md: 1/240 to 1/500 for a ~0.2 m hand).
+    /// Physics time step (s), also the control tick of the fingers. Default 1/120.
+    ///
+    /// The solver settings (`dt`, `solver_iterations`, `pgs_iterations`,
+    /// `stabilization_iterations`, `contact_frequency`, `simplified_friction`) were chosen by
+    /// label agreement with a converged run (1/240 s, 16 substeps x 4 PGS iterations x 1
+    /// stabilization, 200 Hz contacts, Coulomb friction) on 1000 qualified grasps of the five
+    /// test objects (`cargo test -- --ignored convergence_study`, sample seed 6), against
+    /// their cost. Marginal grasps are chaotic, so no setting agrees fully: 8 x 3 x 1 at 1/240
+    /// agrees at 93 %. The defaults (1/120 s, 3 x 2 x 1, 100 Hz, simplified friction) agree at
+    /// 81 % (robust 45.2 % against the reference's 56.3 %) and label about 100 grasps per
+    /// core-second there; the previous defaults (1/240 s, 4 x 2 x 1, 200 Hz, Coulomb) agreed
+    /// at 84 % (robust 47.3 %) at 42 per core-second; closer settings: 1/240 s, 4 x 2 x 1,
+    /// 200 Hz, simplified: 87 % (53.1 %) at 43; 1/120 s, 5 x 2 x 1, 100 Hz, simplified: 86 %
+    /// (52.2 %) at 71; 1/120 s, 4 x 2 x 1, 100 Hz, simplified: 83 % (48.4 %) at 86. Fewer
+    /// substeps let held objects jitter, spin and creep, so robust grasps turn loose or failed
+    /// (1/240 s, 2 x 2 x 1: 80 %, robust 43.8 %).
     pub dt: f32,
     /// Solver substeps per step (rapier's `num_solver_iterations`: each one rebuilds and solves
-    /// the constraints). Default 4: with `pgs_iterations` 2, 83 to 90 % of the labels of
-    /// qualified grasps on the fixture objects agree with a run at 16 x 4, which itself agrees
-    /// with 8 x 3 at 88 % (marginal grasps are chaotic); 3 x 2 agrees at 79 to 85 %, 2 x 2 at
-    /// 71 to 76 %: fewer iterations let held objects jitter, spin and creep, so robust grasps
-    /// turn loose or failed (`cargo test -- --ignored convergence_study` measures it).
+    /// the constraints). Default 3.
     pub solver_iterations: usize,
     /// Projected Gauss-Seidel iterations inside each substep. Default 2.
     pub pgs_iterations: usize,
@@ -22,11 +33,18 @@ pub struct SimParams {
     /// position correction to the velocity pass. Default 1 (rapier's).
     pub stabilization_iterations: usize,
     /// Contact stiffness as a natural frequency (Hz) and damping ratio of rapier's soft
-    /// contacts. Defaults 200 Hz and 1: a 30 N grip sinks a phalanx about 0.3 mm into the
-    /// object (rapier's 30 Hz, 10 let it sink 3 to 5 mm; Klamp't's contacts, 2e6 N/m and
-    /// 1000 N s/m, are about 700 Hz and 1 for a 0.1 kg body).
+    /// contacts. Defaults 100 Hz and 1: a 30 N grip sinks a phalanx about 1 mm (median over the
+    /// grasps) into the object. At this step stiffer contacts converge worse and softer ones
+    /// sink deeper (3 x 2 x 1, Coulomb, sample seed 5: 200 Hz 77 % agreement, 100 Hz 80 %, 50
+    /// Hz 80 % but 2.8 % of grasps invalid by penetrations over 1 cm). (Klamp't's contacts, 2e6
+    /// N/m and 1000 N s/m, are about 700 Hz and 1 for a 0.1 kg body.)
     pub contact_frequency: f32,
     pub contact_damping_ratio: f32,
+    /// rapier's simplified friction (one Coulomb friction constraint per contact manifold, at
+    /// its centre, plus a twist constraint about the normal) instead of one friction
+    /// constraint per contact point. Default true: it holds spinning objects better with few
+    /// iterations (1/240 s, 4 x 2 x 1: 87 % agreement against 84 % per point).
+    pub simplified_friction: bool,
     /// Coulomb friction coefficient between hand and object. Default: the hand file's (1.0, as
     /// in Klamp't).
     pub friction: f32,
@@ -104,13 +122,14 @@ impl SimParams {
     pub fn for_hand(hand: &HandModel) -> Self {
         let p = &hand.params;
         SimParams {
-            dt: 1.0 / 240.0,
-            solver_iterations: 4,
+            dt: 1.0 / 120.0,
+            solver_iterations: 3,
             pgs_iterations: 2,
             stabilization_iterations: 1,
-            contact_frequency: 200.0,
+            contact_frequency: 100.0,
             contact_damping_ratio: 1.0,
             friction: p.contact.friction as f32,
+            simplified_friction: true,
             object_density: 500.0,
             object_mass: None,
             grip_force: p.grip_force_n.default,

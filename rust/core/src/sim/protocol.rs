@@ -31,8 +31,9 @@ use crate::collision::hand_intersects;
 use crate::hand::{HandModel, NUM_FINGERS};
 use crate::rng::Rng;
 use rapier3d::math::{Pose, Vector};
-use rapier3d::parry::query::PointQuery;
-use rapier3d::parry::shape::ConvexPolyhedron;
+use rapier3d::parry::query::details::local_point_projection_on_support_map;
+use rapier3d::parry::query::gjk::VoronoiSimplex;
+use rapier3d::parry::shape::SupportMap;
 use rayon::prelude::*;
 use super::cputime::thread_seconds;
 
@@ -155,6 +156,33 @@ pub struct Replay {
     /// [frame][link] poses.
     pub links: Vec<Vec<Pose>>,
     pub object: Vec<Pose>,
+}
+
+/// The convex hull of a set of points, as its support function.
+struct PointCloud<'a>(&'a [Vector]);
+
+impl SupportMap for PointCloud<'_> {
+    fn local_support_point(&self, dir: Vector) -> Vector {
+        let mut best = self.0[0];
+        let mut top = best.dot(dir);
+        for &q in &self.0[1..] {
+            let d = q.dot(dir);
+            if d > top {
+                (best, top) = (q, d);
+            }
+        }
+        best
+    }
+}
+
+/// Distance (m) from `x` to the convex hull of `points` (0 inside), by GJK.
+pub(super) fn hull_distance(points: &[Vector], x: Vector) -> f32 {
+    let proj = local_point_projection_on_support_map(&PointCloud(points), &mut VoronoiSimplex::new(), x, true);
+    if proj.is_inside {
+        0.0
+    } else {
+        (x - proj.point).length()
+    }
 }
 
 /// Everything a batch shares: the rig, the object's dynamics shapes, the parameters.
@@ -318,8 +346,13 @@ impl<'a> Simulator<'a> {
         let mut palm_now = Vector::ZERO;
         if stop.is_none() {
             let com0 = w.bodies[w.object].center_of_mass();
-            let region = ConvexPolyhedron::from_convex_hull(&w.hand_box_corners());
-            let inside0 = region.as_ref().is_some_and(|r| r.distance_to_local_point(com0, true) <= p.region_margin);
+            // The hand region is the convex hull of the box corners, queried through their
+            // support function (no hull is built). The distance to a set grows at most as fast
+            // as the point moves, so the query is needed only once the centre of mass has moved
+            // farther than region_margin - d0 (most held objects never do).
+            let corners = w.hand_box_corners();
+            let d0 = hull_distance(&corners, com0);
+            let inside0 = d0 <= p.region_margin;
             let n = p.steps(p.shake_duration);
             let period = n as f32 * p.dt;
             let omega = std::f32::consts::TAU / period;
@@ -342,7 +375,7 @@ impl<'a> Simulator<'a> {
                     let slip = (com - com0).length();
                     out.shake_slip = out.shake_slip.max(slip);
                     let slipped = slip > p.slip_distance;
-                    let left = inside0 && region.as_ref().is_some_and(|r| r.distance_to_local_point(com, true) > p.region_margin);
+                    let left = inside0 && slip > p.region_margin - d0 && hull_distance(&corners, com) > p.region_margin;
                     if slipped || left {
                         out.left_region = left;
                         stop = Some(Stop::Loose);

@@ -348,30 +348,48 @@ fn bad_parameters_and_open_intersection_are_refused() {
     assert!(r[0].invalid_reason.as_deref().unwrap().contains("intersects"));
 }
 
-/// Label agreement of cheaper solver settings with a converged reference (8 substeps x 3 PGS
-/// iterations), on 60 qualified grasps per object. Run with `--ignored --nocapture`; env
-/// SIM_ITS="16:4,8:3,4:2,2:2" picks the settings (substeps:pgs[:stabilization]), the first
-/// being the reference.
+/// Label agreement of cheaper solver settings with a converged reference, on `SIM_GRASPS`
+/// (default 200) qualified grasps per test object (sampled with seed `SIM_SEED`, default 5), with their label counts, speed and
+/// penetrations. Run with `--ignored --nocapture`. `SIM_ITS` lists the settings as
+/// "substeps:pgs:stabilization@rate/contact_hz" (rate in Hz), the first being the reference;
+/// the default compares the reference (1/240 s, 16 x 4 x 1, 200 Hz contacts) with the
+/// defaults, the previous defaults and two more (`SimParams::dt` quotes the figures).
+/// `SIM_DUMP=path` writes each setting's labels there.
 #[test]
 #[ignore]
 fn convergence_study() {
     let hand = HandModel::robotiq();
     let env = |k: &str| std::env::var(k).ok();
     let p = SimParams::for_hand(&hand);
-    let its: Vec<(usize, usize, usize)> = env("SIM_ITS")
-        .unwrap_or("16:4,8:3,4:2,3:2,2:2".into())
+    let its: Vec<(usize, usize, usize, f32, f32, bool)> = env("SIM_ITS")
+        .unwrap_or("16:4:1@240/200c,3:2:1@120/100s,4:2:1@240/200c,4:2:1@240/200s,5:2:1@120/100s,4:2:1@120/100s".into())
         .split(',')
         .map(|x| {
-            let mut k = x.split(':').map(|y| y.parse().unwrap());
-            (k.next().unwrap(), k.next().unwrap_or(1), k.next().unwrap_or(1))
+            let parse = || -> Option<(usize, usize, usize, f32, f32, bool)> {
+                let (x, cf) = x.split_once('/')?;
+                let (its, rate) = x.split_once('@')?;
+                let k: Vec<usize> = its.split(':').map(|y| y.parse().ok()).collect::<Option<_>>()?;
+                (k.len() == 3).then_some(())?;
+                let simplified = cf.ends_with('s');
+                let cf = cf.strip_suffix(['s', 'c'])?;
+                Some((k[0], k[1], k[2], rate.parse().ok()?, cf.parse().ok()?, simplified))
+            };
+            parse().unwrap_or_else(|| panic!("SIM_ITS entry {x:?}: want substeps:pgs:stabilization@rate/contact_hz then c (Coulomb) or s (simplified friction)"))
         })
         .collect();
+    let spec = |c: &(usize, usize, usize, f32, f32, bool)| format!("{}x{}x{}@{}/{}{}", c.0, c.1, c.2, c.3, c.4, if c.5 { "s" } else { "c" });
     let mut all = vec![Vec::new(); its.len()];
     for (name, o) in fixture_objects() {
-        let s = sample_qualified(&hand, &o, 60, 5, &SamplingParams::default()).unwrap();
+        let n = env("SIM_GRASPS").map_or(200, |x| x.parse().unwrap());
+        let seed = env("SIM_SEED").map_or(5, |x| x.parse().unwrap());
+        let s = sample_qualified(&hand, &o, n, seed, &SamplingParams::default()).unwrap();
         let mut line = format!("{name}:");
-        for (k, &(it, pgs, stab)) in its.iter().enumerate() {
+        for (k, c) in its.iter().enumerate() {
+            let &(it, pgs, stab, rate, cf, simplified) = c;
             let mut q = p.clone();
+            q.dt = 1.0 / rate;
+            q.contact_frequency = cf;
+            q.simplified_friction = simplified;
             q.solver_iterations = it;
             q.pgs_iterations = pgs;
             q.stabilization_iterations = stab;
@@ -385,7 +403,8 @@ fn convergence_study() {
             let mut pens: Vec<f32> = a.iter().map(|r| r.max_penetration).collect();
             pens.sort_by(|x, y| x.partial_cmp(y).unwrap());
             line += &format!(
-                " {it}x{pgs}x{stab} {counts:?} {:.0}/cpu-s {:.0}us/step pen median {:.1} max {:.1} mm;",
+                " {} {counts:?} {:.0}/cpu-s {:.0}us/step pen median {:.1} max {:.1} mm;",
+                spec(c),
                 a.len() as f64 / cpu,
                 cpu * 1e6 / steps as f64,
                 pens[pens.len() / 2] * 1e3,
@@ -395,8 +414,44 @@ fn convergence_study() {
         }
         println!("{line}");
     }
+    if let Some(path) = env("SIM_DUMP") {
+        // one line per setting: its spec and the label codes, for comparisons across runs
+        let text: String = its.iter().zip(&all).map(|(c, l)| format!("{} {}\n", spec(c), l.iter().map(|x| (*x as u8).to_string()).collect::<String>())).collect();
+        std::fs::write(path, text).unwrap();
+    }
     for k in 1..its.len() {
         let agree = all[0].iter().zip(&all[k]).filter(|(a, b)| a == b).count();
-        println!("label agreement {:?} vs {:?}: {:.2}", its[0], its[k], agree as f64 / all[0].len() as f64);
+        println!("label agreement {} vs {}: {:.3}", spec(&its[0]), spec(&its[k]), agree as f64 / all[0].len() as f64);
     }
+}
+
+
+#[test]
+fn hull_distance_matches_the_built_hull() {
+    // the hand region's distance through the corners' support function equals parry's distance
+    // to their convex hull, inside (0) and out, on the open hand's boxes, within 0.1 mm (both
+    // are GJK, each to its own tolerance)
+    use rapier3d::parry::query::PointQuery;
+    use rapier3d::parry::shape::ConvexPolyhedron;
+    let hand = HandModel::robotiq();
+    let corners: Vec<Vector> = hand
+        .open_boxes()
+        .iter()
+        .flat_map(|b| {
+            let h = b.cuboid.half_extents;
+            (0..8).map(move |i| b.pose * Vector::new(if i & 1 == 0 { -h.x } else { h.x }, if i & 2 == 0 { -h.y } else { h.y }, if i & 4 == 0 { -h.z } else { h.z }))
+        })
+        .collect();
+    let hull = ConvexPolyhedron::from_convex_hull(&corners).unwrap();
+    let mut rng = crate::rng::Rng::for_item(4, 0, 0);
+    let (mut inside, mut worst) = (0, 0.0f32);
+    for _ in 0..2000 {
+        let x = Vector::new(rng.range(-0.2, 0.2) as f32, rng.range(-0.2, 0.2) as f32, rng.range(-0.1, 0.35) as f32);
+        let (a, b) = (protocol::hull_distance(&corners, x), hull.distance_to_local_point(x, true));
+        inside += (b == 0.0) as usize;
+        assert_eq!(a == 0.0, b == 0.0, "inside agree at {x:?}: {a} vs {b}");
+        worst = worst.max((a - b).abs());
+    }
+    println!("2000 points, {inside} inside; largest difference {worst:e} m");
+    assert!(inside > 100 && worst < 1e-4, "{inside} inside, difference {worst}");
 }

@@ -267,7 +267,7 @@ impl HandRig {
         // no CCD: the fastest finger point moves about 1 mm per step, and CCD against the
         // fixed palm costs a shape cast per pair and step
         ip.max_ccd_substeps = 0;
-        ip.friction_model = FrictionModel::Coulomb;
+        ip.friction_model = if p.simplified_friction { FrictionModel::Simplified } else { FrictionModel::Coulomb };
         // friction also in the position-correction pass: otherwise each correction pushes the
         // pressed object sideways without friction, and it creeps out of a static grip
         ip.friction_in_bias_pass = true;
