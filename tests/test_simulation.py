@@ -136,10 +136,14 @@ def test_decomposition_is_cached_and_saved(hand, tmp_path):
 
 def test_parameters(hand, cylinder):
     d = default_params()
-    assert d["dt"] == pytest.approx(1 / 240) and d["grip_force"] == 30.0 and d["friction"] == 1.0 and d["shakes"] == 10
+    assert d["dt"] == pytest.approx(1 / 120) and d["grip_force"] == 30.0 and d["friction"] == 1.0 and d["shakes"] == 10
+    assert d["simplified_friction"] is True
     r = simulate(hand, cylinder, wrap_pose(), shakes=0, grip_force=60.0, object_density=800.0)
     assert r.names == ["robust"] and r.shakes_survived[0] == 0
     assert r.params["grip_force"] == 60.0
+    # the previous defaults (per-point Coulomb friction at 1/240 s) still run and still wrap
+    r = simulate(hand, cylinder, wrap_pose(), shakes=2, dt=1 / 240, solver_iterations=4, contact_frequency=200.0, simplified_friction=False)
+    assert r.names == ["robust"] and r.params["simplified_friction"] is False
 
 
 @pytest.mark.parametrize(
