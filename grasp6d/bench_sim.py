@@ -38,17 +38,6 @@ def _objects(names):
     return out
 
 
-def _parse_params(items) -> dict:
-    out = {}
-    for it in items or []:
-        if "=" not in it:
-            raise SystemExit(f"--param wants name=value, got {it!r}")
-        k, v = it.split("=", 1)
-        words = {"none": None, "true": True, "false": False}
-        out[k] = words[v.lower()] if v.lower() in words else (int(v) if v.lstrip("-").isdigit() else float(v))
-    return out
-
-
 def run(objects=DEFAULT_OBJECTS, grasps: int = 200, seed: int = 0, threads: int | None = None, params: dict | None = None) -> dict:
     """Samples `grasps` qualified candidates per object, simulates them all, returns the figures."""
     import grasp6d
@@ -145,7 +134,13 @@ def main(argv=None) -> int:
     ap.add_argument("--param", action="append", metavar="NAME=VALUE", help="a simulation parameter override, e.g. solver_iterations=2 (repeatable)")
     ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
     a = ap.parse_args(argv)
-    r = run(a.objects, a.grasps, a.seed, a.threads, _parse_params(a.param))
+    from grasp6d.simulation import parse_overrides
+
+    try:
+        r = run(a.objects, a.grasps, a.seed, a.threads, parse_overrides(a.param))
+    except ValueError as e:
+        print(f"grasp6d bench sim: {e}", file=sys.stderr)
+        return 2
     print(report(r))
     if a.json:
         with open(a.json, "w") as fh:

@@ -76,6 +76,9 @@ class GenerateConfig:
                 raise ValueError(f"{name} must be a non-negative integer, got {v!r}")
         if self.compression not in (None, "lzf", "gzip"):
             raise ValueError(f"compression must be None, 'lzf' or 'gzip', got {self.compression!r}")
+        from .simulation import check_overrides
+
+        check_overrides(self.simulation)
 
 
 def unit_seed(seed: int, unit: int, stream: str) -> int:
@@ -376,13 +379,17 @@ def main(argv=None) -> int:
     ap.add_argument("--executor", choices=("local", "ray"), default="local")
     ap.add_argument("--ray-address", help="ray.init(address=...) (default: start Ray locally)")
     ap.add_argument("--compression", choices=("lzf", "gzip"), help="compress images and poses")
+    ap.add_argument("--sim", action="append", metavar="NAME=VALUE",
+                    help="a simulation parameter override (repeatable), e.g. dt=0.0041667 simplified_friction=false; see grasp6d.simulation.default_params()")
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
-    cfg = GenerateConfig(
-        objects=a.objects, scale=a.scale, grasps_per_object=a.grasps_per_object, images_per_object=a.images_per_object,
-        seed=a.seed, shakes=a.shakes, compression=a.compression,
-    )
+    from .simulation import parse_overrides
+
     try:
+        cfg = GenerateConfig(
+            objects=a.objects, scale=a.scale, grasps_per_object=a.grasps_per_object, images_per_object=a.images_per_object,
+            seed=a.seed, shakes=a.shakes, compression=a.compression, simulation=parse_overrides(a.sim),
+        )
         m = generate(cfg, a.out, workers=a.workers, executor=a.executor, progress=not a.no_progress, ray_address=a.ray_address)
     except (ValueError, FileNotFoundError) as e:
         print(f"grasp6d generate: {e}", file=sys.stderr)

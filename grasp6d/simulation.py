@@ -157,6 +157,35 @@ def _check_params(params: dict) -> dict:
     return out
 
 
+def parse_overrides(items) -> dict:
+    """Parameter overrides from command-line `NAME=VALUE` strings (numbers, true/false, none):
+    the `--param` of `grasp6d bench sim` and `--sim` of `grasp6d generate`. Names and values are
+    checked by `simulate`."""
+    words = {"none": None, "true": True, "false": False}
+    out = {}
+    for it in items or []:
+        if "=" not in it:
+            raise ValueError(f"a simulation parameter wants NAME=VALUE, got {it!r}")
+        k, v = it.split("=", 1)
+        try:
+            out[k] = words[v.lower()] if v.lower() in words else (int(v) if v.lstrip("-").isdigit() else float(v))
+        except ValueError:
+            raise ValueError(f"simulation parameter {k}: {v!r} is not a number, true, false or none") from None
+    return out
+
+
+def check_overrides(params: dict, hand=None) -> None:
+    """Raises ValueError naming the first unknown or out-of-range simulation parameter in
+    `params` (the checks `simulate` makes), without simulating anything."""
+    from .hand import Hand
+
+    if "shakes" in params or "record_every" in params:
+        raise ValueError("shakes (and record_every) are arguments of their own, not simulation overrides")
+    cube = _core.ObjectShape(np.array([[x, y, z] for x in (0, 0.01) for y in (0, 0.01) for z in (0, 0.01)], dtype=np.float64),
+                             np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], dtype=np.int64))
+    _core.simulate(_hand(hand if hand is not None else Hand.default()), cube, np.zeros((0, 4, 4)), 0, params=_check_params(params), decomposition=None, threads=1)
+
+
 def simulate(
     hand,
     obj,

@@ -73,6 +73,29 @@ def test_rerun_is_a_no_op_and_other_configs_are_refused(small_dataset):
         generate(GenerateConfig(objects="procedural:3", **{**SMALL, "seed": 8}), small_dataset, progress=False)
 
 
+def test_simulation_settings_are_recorded_and_checked(small_dataset, tmp_path):
+    from grasp6d.generate import main
+
+    # the manifest records every simulation parameter, so other settings are another dataset
+    m = json.loads((small_dataset / "manifest.json").read_text())
+    assert m["config"]["simulation"]["dt"] == pytest.approx(1 / 120) and m["config"]["simulation"]["simplified_friction"] is True
+    with pytest.raises(ValueError, match="another configuration"):
+        generate(GenerateConfig(objects="procedural:3", **SMALL, simulation={"simplified_friction": False}), small_dataset, progress=False)
+    # bad overrides are refused before anything is written
+    for bad, why in [(["dt=0.5"], "dt"), (["no_such=1"], "unknown"), (["shakes=3"], "shakes"), (["dt=abc"], "not a number")]:
+        with pytest.raises(ValueError, match=why):
+            from grasp6d.simulation import check_overrides, parse_overrides
+
+            check_overrides(parse_overrides(bad))
+        assert main(["--objects", "procedural:1", "--out", str(tmp_path / "bad"), "--sim", bad[0], "--no-progress"]) == 2
+        assert not (tmp_path / "bad").exists()
+    out = tmp_path / "old"
+    assert main(["--objects", "procedural:1", "--out", str(out), "--grasps-per-object", "4", "--images-per-object", "1", "--shakes", "1",
+                 "--sim", "dt=0.0041666667", "--sim", "simplified_friction=false", "--no-progress"]) == 0
+    sim = json.loads((out / "manifest.json").read_text())["config"]["simulation"]
+    assert sim["dt"] == pytest.approx(1 / 240) and sim["simplified_friction"] is False
+
+
 def test_killed_run_resumes_to_the_same_dataset(small_dataset, tmp_path):
     cmd = [sys.executable, "-m", "grasp6d.cli", "generate", "--objects", "procedural:3", "--out", str(tmp_path), "--workers", "1", "--no-progress"]
     cmd += ["--grasps-per-object", str(SMALL["grasps_per_object"]), "--images-per-object", str(SMALL["images_per_object"])]

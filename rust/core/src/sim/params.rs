@@ -16,13 +16,13 @@ pub struct SimParams {
     /// test objects (`cargo test -- --ignored convergence_study`, sample seed 6), against
     /// their cost. Marginal grasps are chaotic, so no setting agrees fully: 8 x 3 x 1 at 1/240
     /// agrees at 93 %. The defaults (1/120 s, 3 x 2 x 1, 100 Hz, simplified friction) agree at
-    /// 81 % (robust 45.2 % against the reference's 56.3 %) and label about 100 grasps per
-    /// core-second there; the previous defaults (1/240 s, 4 x 2 x 1, 200 Hz, Coulomb) agreed
-    /// at 84 % (robust 47.3 %) at 42 per core-second; closer settings: 1/240 s, 4 x 2 x 1,
-    /// 200 Hz, simplified: 87 % (53.1 %) at 43; 1/120 s, 5 x 2 x 1, 100 Hz, simplified: 86 %
-    /// (52.2 %) at 71; 1/120 s, 4 x 2 x 1, 100 Hz, simplified: 83 % (48.4 %) at 86. Fewer
-    /// substeps let held objects jitter, spin and creep, so robust grasps turn loose or failed
-    /// (1/240 s, 2 x 2 x 1: 80 %, robust 43.8 %).
+    /// 81 % (robust 45.2 % against the reference's 56.3 %) and label 104 grasps per core-second
+    /// there; the previous defaults (1/240 s, 4 x 2 x 1, 200 Hz, Coulomb) agreed at 84 %
+    /// (robust 47.3 %) at 46 per core-second; closer settings: 1/240 s, 4 x 2 x 1, 200 Hz,
+    /// simplified: 87 % (53.1 %) at 44; 1/120 s, 5 x 2 x 1, 100 Hz, simplified: 86 % (52.2 %)
+    /// at 73; 1/120 s, 4 x 2 x 1, 100 Hz, simplified: 83 % (48.4 %) at 86. Fewer substeps let
+    /// held objects jitter, spin and creep, so robust grasps turn loose or failed.
+    /// `docs/results/sim_convergence.txt` holds the runs.
     pub dt: f32,
     /// Solver substeps per step (rapier's `num_solver_iterations`: each one rebuilds and solves
     /// the constraints). Default 3.
