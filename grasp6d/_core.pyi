@@ -128,7 +128,7 @@ def simulate(
     obj: ObjectShape,
     poses: npt.NDArray[np.float64],
     seed: int,
-    params: Optional[dict[str, float | int | None]] = None,
+    params: Optional[dict[str, float | int | bool | None]] = None,
     decomposition: Optional[dict[str, float | int]] = None,
     threads: Optional[int] = None,
 ) -> dict[str, npt.NDArray[np.generic] | list[str]]: ...
@@ -138,10 +138,10 @@ def sim_replay(
     pose: npt.NDArray[np.float64],
     seed: int,
     index: int = 0,
-    params: Optional[dict[str, float | int | None]] = None,
+    params: Optional[dict[str, float | int | bool | None]] = None,
     decomposition: Optional[dict[str, float | int]] = None,
 ) -> dict[str, object]: ...
-def sim_default_params(hand: Hand) -> dict[str, float | int | None]: ...
+def sim_default_params(hand: Hand) -> dict[str, float | int | bool | None]: ...
 def sim_decomposition_defaults() -> dict[str, float | int]: ...
 def sim_convex_parts(obj: ObjectShape, decomposition: Optional[dict[str, float | int]] = None) -> list[npt.NDArray[np.float64]]: ...
 def sim_set_convex_parts(
