@@ -181,9 +181,7 @@ def check_overrides(params: dict, hand=None) -> None:
 
     if "shakes" in params or "record_every" in params:
         raise ValueError("shakes (and record_every) are arguments of their own, not simulation overrides")
-    cube = _core.ObjectShape(np.array([[x, y, z] for x in (0, 0.01) for y in (0, 0.01) for z in (0, 0.01)], dtype=np.float64),
-                             np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], dtype=np.int64))
-    _core.simulate(_hand(hand if hand is not None else Hand.default()), cube, np.zeros((0, 4, 4)), 0, params=_check_params(params), decomposition=None, threads=1)
+    _core.sim_check_params(_hand(hand if hand is not None else Hand.default()), _check_params(params))
 
 
 def simulate(

@@ -166,6 +166,13 @@ fn sim_default_params<'py>(py: Python<'py>, hand: &PyHand) -> PyResult<Bound<'py
     Ok(d)
 }
 
+/// Checks simulation parameters (names, types, ranges) as `simulate` does, simulating nothing.
+#[pyfunction]
+#[pyo3(signature = (hand, params=None))]
+fn sim_check_params(hand: &PyHand, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+    params_from(&hand.inner, params).map(|_| ())
+}
+
 /// The convex decomposition's default parameters, as a dict.
 #[pyfunction]
 fn sim_decomposition_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -332,6 +339,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim_replay, m)?)?;
     m.add_function(wrap_pyfunction!(sim_default_params, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_check_params, m)?)?;
     m.add_function(wrap_pyfunction!(sim_decomposition_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(sim_convex_parts, m)?)?;
     m.add_function(wrap_pyfunction!(sim_set_convex_parts, m)?)?;

@@ -437,10 +437,7 @@ fn hull_distance_matches_the_built_hull() {
     let corners: Vec<Vector> = hand
         .open_boxes()
         .iter()
-        .flat_map(|b| {
-            let h = b.cuboid.half_extents;
-            (0..8).map(move |i| b.pose * Vector::new(if i & 1 == 0 { -h.x } else { h.x }, if i & 2 == 0 { -h.y } else { h.y }, if i & 4 == 0 { -h.z } else { h.z }))
-        })
+        .flat_map(|b| world::cuboid_corners(b.cuboid.half_extents).map(|c| b.pose * c))
         .collect();
     let hull = ConvexPolyhedron::from_convex_hull(&corners).unwrap();
     let mut rng = crate::rng::Rng::for_item(4, 0, 0);

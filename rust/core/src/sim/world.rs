@@ -103,6 +103,12 @@ pub struct HandRig {
     pub friction: f32,
 }
 
+/// The 8 corners of a box of half extents `h` about its centre (bit i of the index: the sign
+/// along axis i).
+pub fn cuboid_corners(h: Vector) -> [Vector; 8] {
+    std::array::from_fn(|i| Vector::new(if i & 1 == 0 { -h.x } else { h.x }, if i & 2 == 0 { -h.y } else { h.y }, if i & 4 == 0 { -h.z } else { h.z }))
+}
+
 fn hinge_alignment(axis: Vector) -> Rotation {
     Rotation::from_rotation_arc(Vector::X, axis.normalize())
 }
@@ -494,11 +500,7 @@ impl<'r> GraspWorld<'r> {
         let mut pts = Vec::with_capacity(self.rig.boxes.len() * 8);
         for b in &self.rig.boxes {
             let pose = palm_inv * self.pose(b.body) * b.pose;
-            let h = b.half_extents;
-            for i in 0..8 {
-                let c = Vector::new(if i & 1 == 0 { -h.x } else { h.x }, if i & 2 == 0 { -h.y } else { h.y }, if i & 4 == 0 { -h.z } else { h.z });
-                pts.push(pose * c);
-            }
+            pts.extend(cuboid_corners(b.half_extents).map(|c| pose * c));
         }
         pts
     }
