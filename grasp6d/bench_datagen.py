@@ -54,7 +54,9 @@ def main(argv=None) -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         out = a.out or Path(tmp) / "ds"
-        cfg = GenerateConfig(objects=a.objects, grasps_per_object=a.grasps_per_object, images_per_object=a.images_per_object)
+        cfg = GenerateConfig(
+            objects=a.objects, grasps_per_object=a.grasps_per_object, images_per_object=a.images_per_object
+        )
         t0 = time.perf_counter()
         m = generate(cfg, out, workers=a.workers, progress=False)
         wall = time.perf_counter() - t0
@@ -72,10 +74,18 @@ def main(argv=None) -> int:
             "robust_yield": m["labels"].get("robust", 0) / total,
             "read": {w: read_rate(out, a.read_seconds, workers=w) for w in sorted({0, a.workers})},
         }
-    print(f"generation: {res['objects']} objects, {total} grasps, {m['images']} images in {wall:.1f} s with {a.workers} workers")
-    print(f"  {res['grasps_per_second']:.1f} labelled grasps/s end to end; worker time: " + ", ".join(f"{k} {v:.1f} s" for k, v in secs.items()))
+    print(
+        f"generation: {res['objects']} objects, {total} grasps, {m['images']} images in {wall:.1f} s with {a.workers} workers"
+    )
+    print(
+        f"  {res['grasps_per_second']:.1f} labelled grasps/s end to end; worker time: "
+        + ", ".join(f"{k} {v:.1f} s" for k, v in secs.items())
+    )
     print(f"  {res['images_per_second_of_render_time']:.0f} images per second of rendering time")
-    print("  labels:  " + "  ".join(f"{k} {100 * res['fractions'].get(k, 0):.1f} % (paper {100 * v:.1f} %)" for k, v in PAPER.items()))
+    print(
+        "  labels:  "
+        + "  ".join(f"{k} {100 * res['fractions'].get(k, 0):.1f} % (paper {100 * v:.1f} %)" for k, v in PAPER.items())
+    )
     print(f"  yield: {100 * res['robust_yield']:.2f} % robust per simulated grasp")
     for w, r in res["read"].items():
         print(f"dataset reads: {r['samples_per_second']:.0f} random samples/s ({w} loader workers; target >= 10000)")

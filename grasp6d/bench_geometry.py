@@ -226,8 +226,10 @@ def bench_queries(obj, n_poses: int, n_qualified: int, seed: int, min_time: floa
 def _print_report(r: dict) -> None:
     d, q = r["depth"], r["queries"]
     print(f"object: {r['object']} ({r['triangles']} triangles, radius {r['radius_m']:.3f} m); {r['cores']} cores")
-    print(f"depth images {d['image_size'][1]}x{d['image_size'][0]} ({d['images']} rotations, "
-          f"{100 * d['foreground_fraction']:.1f}% object pixels), images/s:")
+    print(
+        f"depth images {d['image_size'][1]}x{d['image_size'][0]} ({d['images']} rotations, "
+        f"{100 * d['foreground_fraction']:.1f}% object pixels), images/s:"
+    )
     has_o3d = "open3d_1_thread" in d
     print(f"  {'':12s}{'ours':>12s}" + (f"{'Open3D':>12s}{'ours/Open3D':>14s}" if has_o3d else ""))
     for label, key in (("1 thread", "1_thread"), ("all cores", "all_cores")):
@@ -235,20 +237,28 @@ def _print_report(r: dict) -> None:
         if has_o3d:
             line += f"{d['open3d_' + key]:12.0f}{d['ratio_' + key]:14.2f}"
         print(line)
-    print(f"  ours: coherent tiles of rays through the mesh's parry BVH; parry's single-ray "
-          f"TriMesh::cast_local_ray per pixel, 1 thread: {d['parry_rays_1_thread']:.0f} images/s")
+    print(
+        f"  ours: coherent tiles of rays through the mesh's parry BVH; parry's single-ray "
+        f"TriMesh::cast_local_ray per pixel, 1 thread: {d['parry_rays_1_thread']:.0f} images/s"
+    )
     if has_o3d:
-        print(f"  Open3D {d['open3d_version']} (Embree), same rays, timed on cast_rays alone; |ours - Open3D|: "
-              f"max {d['max_abs_difference_m']:.2e} m, median over object pixels {d['median_abs_difference_over_object_m']:.1e} m, "
-              f"{d['pixels_differing_over_1e-4_m']} of {d['images'] * d['image_size'][0] * d['image_size'][1]} pixels "
-              f"differ by > 1e-4 m (grazing rays at silhouettes)")
+        print(
+            f"  Open3D {d['open3d_version']} (Embree), same rays, timed on cast_rays alone; |ours - Open3D|: "
+            f"max {d['max_abs_difference_m']:.2e} m, median over object pixels {d['median_abs_difference_over_object_m']:.1e} m, "
+            f"{d['pixels_differing_over_1e-4_m']} of {d['images'] * d['image_size'][0] * d['image_size'][1]} pixels "
+            f"differ by > 1e-4 m (grazing rays at silhouettes)"
+        )
     else:
         print(f"  Open3D: {d['open3d']}")
-    print(f"hand queries ({q['poses']} random poses, {100 * q['intersecting_fraction']:.0f}% intersecting), per second:")
+    print(
+        f"hand queries ({q['poses']} random poses, {100 * q['intersecting_fraction']:.0f}% intersecting), per second:"
+    )
     print(f"  {'':12s}{'intersection':>14s}{'distance':>12s}{'qualified':>12s}")
     for label, key in (("1 thread", "1_thread"), ("all cores", "all_cores")):
-        print(f"  {label:12s}{q['intersection_tests_per_s_' + key]:14.0f}{q['distance_queries_per_s_' + key]:12.0f}"
-              f"{q['qualified_poses_per_s_' + key]:12.0f}")
+        print(
+            f"  {label:12s}{q['intersection_tests_per_s_' + key]:14.0f}{q['distance_queries_per_s_' + key]:12.0f}"
+            f"{q['qualified_poses_per_s_' + key]:12.0f}"
+        )
 
 
 def main(argv=None) -> int:
@@ -259,8 +269,15 @@ def main(argv=None) -> int:
     ap.add_argument("--images", type=int, default=256, help="depth images per timed batch (default 256)")
     ap.add_argument("--size", type=int, default=None, help="image width = height in pixels (default: the camera's)")
     ap.add_argument("--orthographic", action="store_true", help="use the orthographic default camera")
-    ap.add_argument("--poses", type=int, default=20000, help="most hand poses per timed intersection/distance batch (default 20000)")
-    ap.add_argument("--qualified", type=int, default=500, help="qualified poses asked of each timed sample_qualified call (default 500)")
+    ap.add_argument(
+        "--poses", type=int, default=20000, help="most hand poses per timed intersection/distance batch (default 20000)"
+    )
+    ap.add_argument(
+        "--qualified",
+        type=int,
+        default=500,
+        help="qualified poses asked of each timed sample_qualified call (default 500)",
+    )
     ap.add_argument("--min-time", type=float, default=1.0, help="seconds each figure is measured for, at least")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", type=Path, help="write the figures to this JSON file")

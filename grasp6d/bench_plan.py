@@ -76,17 +76,29 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     batch = planner.plan_batch(starts)
     total = time.perf_counter() - t0
-    res["batched"] = {"all_starts_s": total, "starts": len(batch), "iterations_median": float(np.median([r.iterations for r in batch])),
-                      "evaluations_median": float(np.median([r.evaluations for r in batch])),
-                      "objective_vs_one_by_one": float(np.median([b.objective - r.objective for b, r in zip(batch, runs_cached)]))}
+    res["batched"] = {
+        "all_starts_s": total,
+        "starts": len(batch),
+        "iterations_median": float(np.median([r.iterations for r in batch])),
+        "evaluations_median": float(np.median([r.evaluations for r in batch])),
+        "objective_vs_one_by_one": float(np.median([b.objective - r.objective for b, r in zip(batch, runs_cached)])),
+    }
     c, f, b = res["cached_features"], res["full_network"], res["batched"]
     print(f"planning benchmark, one core, {note}, fixture object {a.object!r}")
     print(f"{'':22}{'one BFGS run (median)':>24}{f'{a.starts} starts':>14}{'iterations':>12}")
-    print(f"{'cached image features':<22}{c['one_run_ms']:>21.1f} ms{c['all_starts_s']:>12.2f} s{c['iterations_median']:>12.0f}")
-    print(f"{'whole network per step':<22}{f['one_run_ms']:>21.1f} ms{f['all_starts_s']:>12.2f} s{f['iterations_median']:>12.0f}")
-    print(f"{'all starts as one batch':<22}{'':>24}{b['all_starts_s']:>12.2f} s{b['iterations_median']:>12.0f}"
-          f"   (objective minus one-by-one's, median: {b['objective_vs_one_by_one']:+.3f})")
-    print(f"targets: one run <= 50 ms, 64 starts <= 1 s; speed-up of caching: {f['one_run_ms'] / max(c['one_run_ms'], 1e-9):.1f}x")
+    print(
+        f"{'cached image features':<22}{c['one_run_ms']:>21.1f} ms{c['all_starts_s']:>12.2f} s{c['iterations_median']:>12.0f}"
+    )
+    print(
+        f"{'whole network per step':<22}{f['one_run_ms']:>21.1f} ms{f['all_starts_s']:>12.2f} s{f['iterations_median']:>12.0f}"
+    )
+    print(
+        f"{'all starts as one batch':<22}{'':>24}{b['all_starts_s']:>12.2f} s{b['iterations_median']:>12.0f}"
+        f"   (objective minus one-by-one's, median: {b['objective_vs_one_by_one']:+.3f})"
+    )
+    print(
+        f"targets: one run <= 50 ms, 64 starts <= 1 s; speed-up of caching: {f['one_run_ms'] / max(c['one_run_ms'], 1e-9):.1f}x"
+    )
     if a.json:
         a.json.write_text(json.dumps(res, indent=2))
     return 0

@@ -38,7 +38,9 @@ def _objects(names):
     return out
 
 
-def run(objects=DEFAULT_OBJECTS, grasps: int = 200, seed: int = 0, threads: int | None = None, params: dict | None = None) -> dict:
+def run(
+    objects=DEFAULT_OBJECTS, grasps: int = 200, seed: int = 0, threads: int | None = None, params: dict | None = None
+) -> dict:
     """Samples `grasps` qualified candidates per object, simulates them all, returns the figures."""
     import grasp6d
     from grasp6d import _core
@@ -120,18 +122,29 @@ def report(r: dict) -> str:
     tot = sum(s.values()) or 1.0
     lines.append("time split: " + ", ".join(f"{k} {v:.2f} s ({100 * v / tot:.0f} %)" for k, v in s.items()))
     f, pf = r["fractions"], r["paper_fractions"]
-    lines.append("labels:      " + "  ".join(f"{k} {100 * f[k]:5.1f} %" for k in ("robust", "loose", "failed", "invalid")))
+    lines.append(
+        "labels:      " + "  ".join(f"{k} {100 * f[k]:5.1f} %" for k in ("robust", "loose", "failed", "invalid"))
+    )
     lines.append("paper:       " + "  ".join(f"{k} {100 * pf[k]:5.1f} %" for k in ("robust", "loose", "failed")))
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="grasp6d bench sim", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--objects", nargs="+", default=list(DEFAULT_OBJECTS), help="fixture object names (fixtures/objects/NAME.ply)")
+    ap.add_argument(
+        "--objects", nargs="+", default=list(DEFAULT_OBJECTS), help="fixture object names (fixtures/objects/NAME.ply)"
+    )
     ap.add_argument("--grasps", type=int, default=200, help="qualified candidates sampled and simulated per object")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--threads", type=int, default=None, help="threads (default: every core; the labels do not depend on it)")
-    ap.add_argument("--param", action="append", metavar="NAME=VALUE", help="a simulation parameter override, e.g. solver_iterations=2 (repeatable)")
+    ap.add_argument(
+        "--threads", type=int, default=None, help="threads (default: every core; the labels do not depend on it)"
+    )
+    ap.add_argument(
+        "--param",
+        action="append",
+        metavar="NAME=VALUE",
+        help="a simulation parameter override, e.g. solver_iterations=2 (repeatable)",
+    )
     ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
     a = ap.parse_args(argv)
     from grasp6d.simulation import parse_overrides

@@ -29,14 +29,27 @@ from torch import nn
 def plain_network(pose_dim: int = 6) -> tuple[nn.Module, nn.Module]:
     """The paper's network written out in plain PyTorch (conv stage, FC stage), no normalisation."""
     conv = nn.Sequential(
-        nn.Conv2d(1, 50, 5), nn.ReLU(), nn.MaxPool2d(2), nn.Conv2d(50, 50, 5), nn.ReLU(), nn.MaxPool2d(2),
-        nn.Conv2d(50, 50, 4), nn.ReLU(), nn.MaxPool2d(2), nn.Conv2d(50, 50, 2), nn.ReLU(), nn.MaxPool2d(2), nn.Flatten(),
+        nn.Conv2d(1, 50, 5),
+        nn.ReLU(),
+        nn.MaxPool2d(2),
+        nn.Conv2d(50, 50, 5),
+        nn.ReLU(),
+        nn.MaxPool2d(2),
+        nn.Conv2d(50, 50, 4),
+        nn.ReLU(),
+        nn.MaxPool2d(2),
+        nn.Conv2d(50, 50, 2),
+        nn.ReLU(),
+        nn.MaxPool2d(2),
+        nn.Flatten(),
     )
     fc = nn.Sequential(nn.Linear(1800 + pose_dim, 1000), nn.ReLU(), nn.Linear(1000, 100), nn.ReLU(), nn.Linear(100, 2))
     return conv, fc
 
 
-def make_batches(n: int, batch: int, seed: int = 0, camera=None) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
+def make_batches(
+    n: int, batch: int, seed: int = 0, camera=None
+) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
     """n synthetic batches shaped like training batches: depth in the camera's range, poses near the
     object, balanced labels (the throughput does not depend on the values)."""
     from .images import Camera
@@ -114,8 +127,14 @@ def loader_rate(root: Path, workers: int, batch: int = 64, seconds: float = 5.0)
     if len(ds) == 0:
         return {"workers": workers, "samples_per_second": 0.0, "note": "no training samples"}
     sampler = EpochSampler(ds, seed=0, epoch=0, length=10**6)
-    dl = torch.utils.data.DataLoader(ds, batch_size=batch, sampler=sampler, num_workers=workers,
-                                     worker_init_fn=_worker_init if workers else None, generator=torch.Generator())
+    dl = torch.utils.data.DataLoader(
+        ds,
+        batch_size=batch,
+        sampler=sampler,
+        num_workers=workers,
+        worker_init_fn=_worker_init if workers else None,
+        generator=torch.Generator(),
+    )
     n, t0 = 0, None
     for k, (d, p, y) in enumerate(dl):
         if k == 2:  # skip the start-up (worker processes, file opening)
@@ -132,12 +151,16 @@ def _ints(text: str) -> list[int]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="grasp6d bench train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="grasp6d bench train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--batches", type=_ints, default=[64, 128, 256], help="batch sizes (default 64,128,256)")
     ap.add_argument("--steps", type=int, default=3, help="timed steps per batch size and loop on the CPU (GPU: 10x)")
     ap.add_argument("--warmup", type=int, default=1)
     ap.add_argument("--threads", type=_ints, help="torch thread counts to measure on the CPU (default: all cores)")
-    ap.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto", help="auto: the CPU, and the GPU when present")
+    ap.add_argument(
+        "--device", choices=("auto", "cpu", "cuda"), default="auto", help="auto: the CPU, and the GPU when present"
+    )
     ap.add_argument("--data", type=Path, help="dataset for the loader rate (default: a small synthetic one, 128x128)")
     ap.add_argument("--loader-workers", type=_ints, default=[0, 1, 2])
     ap.add_argument("--loader-seconds", type=float, default=5.0)
@@ -156,7 +179,9 @@ def main(argv=None) -> int:
         devices.append(("cuda", None))
         res["gpu"] = torch.cuda.get_device_name(0)
     default_threads = torch.get_num_threads()
-    print(f"training samples/s, grasp6d's loop vs a plain PyTorch loop of the same network on the same batches ({cores} cores)")
+    print(
+        f"training samples/s, grasp6d's loop vs a plain PyTorch loop of the same network on the same batches ({cores} cores)"
+    )
     print(f"{'device':<14}{'batch':>6}{'grasp6d':>10}{'plain':>10}{'ratio':>7}{'16 grasps/image':>17}")
     for dev, threads in devices:
         if threads:
@@ -167,15 +192,20 @@ def main(argv=None) -> int:
             r["threads"] = threads
             res["training"].append(r)
             label = f"cpu x{threads}" if dev == "cpu" else "cuda"
-            print(f"{label:<14}{b:>6}{r['grasp6d']['samples_per_second']:>10.1f}{r['plain']['samples_per_second']:>10.1f}{r['speedup']:>7.2f}"
-                  f"{r['grasp6d_grouped']['samples_per_second']:>17.1f}", flush=True)
+            print(
+                f"{label:<14}{b:>6}{r['grasp6d']['samples_per_second']:>10.1f}{r['plain']['samples_per_second']:>10.1f}{r['speedup']:>7.2f}"
+                f"{r['grasp6d_grouped']['samples_per_second']:>17.1f}",
+                flush=True,
+            )
     torch.set_num_threads(default_threads)
     with tempfile.TemporaryDirectory() as tmp:
         root = a.data
         if root is None:
             from .training import write_synthetic_dataset
 
-            root = write_synthetic_dataset(Path(tmp) / "syn", objects=4, grasps_per_object=200, images_per_object=16, seed=0)
+            root = write_synthetic_dataset(
+                Path(tmp) / "syn", objects=4, grasps_per_object=200, images_per_object=16, seed=0
+            )
         print(f"data loader ({'synthetic 128x128' if a.data is None else root}), samples/s:")
         for w in a.loader_workers:
             r = loader_rate(root, w, seconds=a.loader_seconds)

@@ -25,6 +25,7 @@ def fixture_object(name: str):
         raise ValueError(f"no fixture object {name!r}; available: {sorted(paths)}")
     return Object.load(paths[name])
 
+
 MODEL_DIR = FIXTURES / "model"
 #: A small dataset of the fixture objects (made by `grasp6d generate --objects fixtures`), which the
 #: shipped model never saw: its model card states the model's figures on it, and a test checks them.

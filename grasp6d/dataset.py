@@ -97,7 +97,9 @@ class GraspData:
         if ds.compression is None and ds.chunks == (1,) + ds.shape[1:] and ds.dtype == np.float32:
             # one raw chunk per image: h5py's fancy indexing is ~20x slower than this
             for k, j in enumerate(images):
-                out[k] = np.frombuffer(ds.id.read_direct_chunk((int(j), 0, 0))[1], dtype=np.float32).reshape(ds.shape[1:])
+                out[k] = np.frombuffer(ds.id.read_direct_chunk((int(j), 0, 0))[1], dtype=np.float32).reshape(
+                    ds.shape[1:]
+                )
         else:
             for k, j in enumerate(images):
                 ds.read_direct(out, np.s_[int(j)], np.s_[k])
@@ -116,7 +118,9 @@ class GraspData:
         """The object of shard i as a grasp6d.Object (object frame)."""
         from .objects import Object
 
-        return Object.from_arrays(self.array(i, "object/vertices"), self.array(i, "object/faces"), name=self.objects[i]["name"])
+        return Object.from_arrays(
+            self.array(i, "object/vertices"), self.array(i, "object/faces"), name=self.objects[i]["name"]
+        )
 
     def info(self) -> dict:
         """Objects, shards, label counts and fractions, size on disk."""
@@ -193,7 +197,14 @@ def balance(rng: np.random.Generator, labels: np.ndarray, idx: np.ndarray, robus
     return sorted(int(x) for x in np.concatenate([r, f]))
 
 
-def make_splits(data: GraspData, seed: int = 0, min_robust: int = 10, object_test: float = 0.1, image_test: float = 0.1, grasp_test: float = 0.1) -> Splits:
+def make_splits(
+    data: GraspData,
+    seed: int = 0,
+    min_robust: int = 10,
+    object_test: float = 0.1,
+    image_test: float = 0.1,
+    grasp_test: float = 0.1,
+) -> Splits:
     """The paper's splits, deterministic from `seed`."""
     robust, failed = data.label_code(ROBUST), data.label_code(FAILED)
     keep = [i for i in range(len(data)) if int((data.labels(i) == robust).sum()) >= min_robust]
@@ -206,7 +217,10 @@ def make_splits(data: GraspData, seed: int = 0, min_robust: int = 10, object_tes
         itr, ite = _split(r, np.arange(len(data.rotations(i))), image_test)
         gtr, gte = _split(r, np.flatnonzero((labels == robust) | (labels == failed)), grasp_test)
         s.image_train[i], s.image_test[i] = itr.tolist(), ite.tolist()
-        s.grasp_train[i], s.grasp_test[i] = balance(r, labels, gtr, robust, failed), balance(r, labels, gte, robust, failed)
+        s.grasp_train[i], s.grasp_test[i] = (
+            balance(r, labels, gtr, robust, failed),
+            balance(r, labels, gte, robust, failed),
+        )
     for i in s.unseen:
         r = np.random.default_rng(np.random.SeedSequence([seed, 2, i]))
         labels = data.labels(i)
@@ -251,7 +265,10 @@ class GraspDataset(_TorchDataset):
         objs, images, grasps = PARTS[part]
         self.robust = self.data.label_code(ROBUST)
         self.objects = list(getattr(splits, objs))
-        self.images = [np.asarray(getattr(splits, images)[i] if images else np.arange(len(self.data.rotations(i))), dtype=np.int64) for i in self.objects]
+        self.images = [
+            np.asarray(getattr(splits, images)[i] if images else np.arange(len(self.data.rotations(i))), dtype=np.int64)
+            for i in self.objects
+        ]
         self.grasps = [np.asarray(getattr(splits, grasps)[i], dtype=np.int64) for i in self.objects]
         sizes = np.array([len(a) * len(b) for a, b in zip(self.images, self.grasps)], dtype=np.int64)
         self.offsets = np.concatenate([[0], np.cumsum(sizes)])
@@ -299,7 +316,12 @@ class GraspDataset(_TorchDataset):
             img, gr = loc[sel, 1], loc[sel, 2]
             pose[sel] = encode(self.data.object_in_camera(int(i))[img] @ self.data.poses(int(i))[gr], self.encoding)
             label[sel] = self.data.labels(int(i))[gr] == self.robust
-        return torch.from_numpy(depth), torch.from_numpy(image.reshape(-1).astype(np.int64)), torch.from_numpy(pose), torch.from_numpy(label)
+        return (
+            torch.from_numpy(depth),
+            torch.from_numpy(image.reshape(-1).astype(np.int64)),
+            torch.from_numpy(pose),
+            torch.from_numpy(label),
+        )
 
 
 class ImageBatches(_TorchDataset):
@@ -332,7 +354,9 @@ def info_main(argv=None) -> int:
         print(f"grasp6d dataset info: {e}", file=sys.stderr)
         return 2
     print(f"dataset {info['root']} (config {info['config_hash']}, grasp6d {info['code_version']})")
-    print(f"  objects {info['objects']} of {info['units']} ({info['skipped']} skipped), shards {info['shards']}, {info['bytes'] / 1e6:.1f} MB")
+    print(
+        f"  objects {info['objects']} of {info['units']} ({info['skipped']} skipped), shards {info['shards']}, {info['bytes'] / 1e6:.1f} MB"
+    )
     print(f"  grasps {info['grasps']}, images {info['images']}")
     for k, v in info["labels"].items():
         print(f"  {k:<8} {v:>10}  {100 * info['fractions'][k]:5.1f} %")
@@ -342,7 +366,10 @@ def info_main(argv=None) -> int:
 
 
 def show_main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="grasp6d dataset show", description="Draw one sample: its depth image with the grasp on it, beside hand and object.")
+    ap = argparse.ArgumentParser(
+        prog="grasp6d dataset show",
+        description="Draw one sample: its depth image with the grasp on it, beside hand and object.",
+    )
     ap.add_argument("root", type=Path)
     ap.add_argument("--sample", type=int, default=0, help="index into the training part (seed 0 splits)")
     ap.add_argument("--part", default="train", choices=sorted(PARTS))
@@ -354,11 +381,16 @@ def show_main(argv=None) -> int:
     data = GraspData(a.root)
     ds = GraspDataset(data, make_splits(data, min_robust=a.min_robust), a.part)
     if not 0 <= a.sample < len(ds):
-        print(f"grasp6d dataset show: sample {a.sample} is outside the {a.part!r} part ({len(ds)} samples)", file=sys.stderr)
+        print(
+            f"grasp6d dataset show: sample {a.sample} is outside the {a.part!r} part ({len(ds)} samples)",
+            file=sys.stderr,
+        )
         return 2
     i, image, grasp = ds.locate(a.sample)
     path = sample_figure(data, i, image, grasp, a.out)
-    print(f"object {data.objects[i]['name']}, image {image}, grasp {grasp} ({data.label_names[data.labels(i)[grasp]]}) -> {path}")
+    print(
+        f"object {data.objects[i]['name']}, image {image}, grasp {grasp} ({data.label_names[data.labels(i)[grasp]]}) -> {path}"
+    )
     return 0
 
 

@@ -57,7 +57,9 @@ def run(out: Path, objects: list[Path], grasps: int = 200, pictures: int = 5, se
             pass
         idx = pick_diverse(poses, pictures)
         titles = [f"qualified grasp {i}" for i in idx]
-        png = grasps_figure(hand, obj, poses[idx], out / f"{obj.name}.png", depth=depth, background=background, titles=titles)
+        png = grasps_figure(
+            hand, obj, poses[idx], out / f"{obj.name}.png", depth=depth, background=background, titles=titles
+        )
         rows.append(
             {
                 "object": obj.name,
@@ -72,7 +74,9 @@ def run(out: Path, objects: list[Path], grasps: int = 200, pictures: int = 5, se
     return rows
 
 
-def run_planning(out: Path, objects: list[Path], model_path, starts: int = 8, seed: int = 0, simulate: bool = True) -> list[dict]:
+def run_planning(
+    out: Path, objects: list[Path], model_path, starts: int = 8, seed: int = 0, simulate: bool = True
+) -> list[dict]:
     """Plans, simulates and draws one grasp per object with the learned model."""
     from .images import Camera, render_depth
     from .model import load_model
@@ -91,10 +95,17 @@ def run_planning(out: Path, objects: list[Path], model_path, starts: int = 8, se
         poses, _ = sample_qualified_with_stats(hand, obj, starts, seed=seed)
         results = planner.plan_many(encode(planner.C @ poses))
         best = planner.best(results)
-        row = {"object": obj.name, "start_score": round(best.start_score, 2), "score": round(best.score, 2),
-               "distance_mm": round(1000 * best.distance, 1), "seconds": round(sum(r.seconds for r in results), 3)}
+        row = {
+            "object": obj.name,
+            "start_score": round(best.start_score, 2),
+            "score": round(best.score, 2),
+            "distance_mm": round(1000 * best.distance, 1),
+            "seconds": round(sum(r.seconds for r in results), 3),
+        }
         if simulate:
-            sim = robust_after_shakes(hand, obj, np.stack([planner.pose_object(best.start), best.pose_object]), seed=seed)
+            sim = robust_after_shakes(
+                hand, obj, np.stack([planner.pose_object(best.start), best.pose_object]), seed=seed
+            )
             row["start_label"], row["planned_label"] = sim["label"]
         row["picture"] = str(plan_figure(planner, best, out / f"{obj.name}-plan.png"))
         rows.append(row)
@@ -109,16 +120,24 @@ def _print_table(rows: list[dict], cols: list[str]) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="grasp6d demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", type=Path, default=Path("grasp6d-demo"), help="folder for the pictures (default: %(default)s)")
+    ap = argparse.ArgumentParser(
+        prog="grasp6d demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--out", type=Path, default=Path("grasp6d-demo"), help="folder for the pictures (default: %(default)s)"
+    )
     ap.add_argument("--objects", type=Path, nargs="*", help="mesh files (default: the fixture objects)")
-    ap.add_argument("--grasps", type=int, default=200, help="qualified grasps sampled per object (default: %(default)s)")
+    ap.add_argument(
+        "--grasps", type=int, default=200, help="qualified grasps sampled per object (default: %(default)s)"
+    )
     ap.add_argument("--pictures", type=int, default=5, help="grasps drawn per object (default: %(default)s)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", type=Path, help="also write the summary as JSON here")
     ap.add_argument("--model", type=Path, help="model file (default: the shipped pretrained model, if any)")
     ap.add_argument("--starts", type=int, default=8, help="planning starts per object (default: %(default)s)")
-    ap.add_argument("--geometry-only", action="store_true", help="skip planning: qualified grasps and depth images only")
+    ap.add_argument(
+        "--geometry-only", action="store_true", help="skip planning: qualified grasps and depth images only"
+    )
     a = ap.parse_args(argv)
     objects = a.objects or fixture_object_paths()
     from .data import default_model_path

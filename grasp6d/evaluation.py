@@ -64,8 +64,13 @@ def calibration_bins(p: np.ndarray, y: np.ndarray, bins: int = 10) -> dict:
     mean_p = np.bincount(k, weights=p, minlength=bins) / np.maximum(count, 1)
     rate = np.bincount(k, weights=y, minlength=bins) / np.maximum(count, 1)
     ece = float((count * np.abs(rate - mean_p)).sum() / max(count.sum(), 1))
-    return {"edges": np.linspace(0, 1, bins + 1).tolist(), "count": count.tolist(), "mean_predicted": mean_p.tolist(),
-            "observed": rate.tolist(), "ece": ece}
+    return {
+        "edges": np.linspace(0, 1, bins + 1).tolist(),
+        "count": count.tolist(),
+        "mean_predicted": mean_p.tolist(),
+        "observed": rate.tolist(),
+        "ece": ece,
+    }
 
 
 def _bootstrap_ci(correct: np.ndarray, groups: np.ndarray, seed: int, boot: int) -> list[float]:
@@ -76,8 +81,14 @@ def _bootstrap_ci(correct: np.ndarray, groups: np.ndarray, seed: int, boot: int)
     return [float(x) for x in np.quantile(per_c[draws].sum(1) / per_n[draws].sum(1), [0.025, 0.975])]
 
 
-def binary_metrics(p: np.ndarray, y: np.ndarray, groups: np.ndarray | None = None, objects: np.ndarray | None = None,
-                   seed: int = 0, boot: int = 500) -> dict:
+def binary_metrics(
+    p: np.ndarray,
+    y: np.ndarray,
+    groups: np.ndarray | None = None,
+    objects: np.ndarray | None = None,
+    seed: int = 0,
+    boot: int = 500,
+) -> dict:
     """Accuracy (threshold 0.5), precision and recall of the robust class, ROC AUC, calibration, and
     95 % bootstrap intervals of the accuracy over `groups` (images: the sampling noise of this
     evaluation) and over `objects` (the spread from object to object; with >= 2 objects)."""
@@ -93,13 +104,20 @@ def binary_metrics(p: np.ndarray, y: np.ndarray, groups: np.ndarray | None = Non
     n_obj = 0 if objects is None else len(np.unique(objects))
     cal = calibration_bins(p, y)
     return {
-        "n": n, "groups": int(len(np.unique(groups))), "objects": n_obj, "robust_fraction": float(y.mean()),
-        "accuracy": float(correct.mean()), "accuracy_ci95": _bootstrap_ci(correct, groups, seed, boot),
+        "n": n,
+        "groups": int(len(np.unique(groups))),
+        "objects": n_obj,
+        "robust_fraction": float(y.mean()),
+        "accuracy": float(correct.mean()),
+        "accuracy_ci95": _bootstrap_ci(correct, groups, seed, boot),
         "accuracy_ci95_objects": _bootstrap_ci(correct, np.asarray(objects), seed, boot) if n_obj >= 2 else None,
         "precision": tp / (tp + fp) if tp + fp else float("nan"),
         "recall": tp / (tp + fn) if tp + fn else float("nan"),
-        "roc_auc": roc_auc(p, y), "ece": cal["ece"], "mean_predicted": float(p.mean()),
-        "confusion": {"tp": tp, "fp": fp, "fn": fn, "tn": tn}, "calibration": cal,
+        "roc_auc": roc_auc(p, y),
+        "ece": cal["ece"],
+        "mean_predicted": float(p.mean()),
+        "confusion": {"tp": tp, "fp": fp, "fn": fn, "tn": tn},
+        "calibration": cal,
     }
 
 
@@ -118,7 +136,9 @@ def classifier_splits(model_path: str | Path | None, model, data) -> tuple[objec
     if prov.get("data_hash") == data.manifest["config_hash"]:
         if folder is not None and (folder / "splits.json").is_file():
             return Splits.from_json((folder / "splits.json").read_text()), "training splits"
-        return make_splits(data, seed=int(prov.get("split_seed", 0)), min_robust=min_robust), "training splits (recomputed from the split seed)"
+        return make_splits(
+            data, seed=int(prov.get("split_seed", 0)), min_robust=min_robust
+        ), "training splits (recomputed from the split seed)"
     from .dataset import balance
 
     robust, failed = data.label_code(ROBUST), data.label_code(FAILED)
@@ -149,8 +169,18 @@ def part_pairs(data, splits, part: str) -> tuple[list[tuple[int, int]], dict[int
     return pairs, gr
 
 
-def predict_part(model, data, splits, part: str, images: int = 500, grasps_per_image: int = 200, batch: int = 64,
-                 seed: int = 0, device: str = "cpu", progress=None) -> dict:
+def predict_part(
+    model,
+    data,
+    splits,
+    part: str,
+    images: int = 500,
+    grasps_per_image: int = 200,
+    batch: int = 64,
+    seed: int = 0,
+    device: str = "cpu",
+    progress=None,
+) -> dict:
     """P(robust), labels and image ids of the drawn pairs of one part (see the module docstring)."""
     import torch
 
@@ -183,12 +213,26 @@ def predict_part(model, data, splits, part: str, images: int = 500, grasps_per_i
             if progress is not None:
                 progress(len(chunk))
     cat = lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt)
-    return {"p": cat(probs, np.float32), "y": cat(labels, np.int64), "group": cat(groups, np.int64), "object": cat(objects, np.int64),
-            "images": len(pairs)}
+    return {
+        "p": cat(probs, np.float32),
+        "y": cat(labels, np.int64),
+        "group": cat(groups, np.int64),
+        "object": cat(objects, np.int64),
+        "images": len(pairs),
+    }
 
 
-def evaluate_classifier(model, data, splits, images: int = 500, grasps_per_image: int = 200, batch: int = 64, seed: int = 0,
-                        device: str = "cpu", progress: bool = False) -> dict:
+def evaluate_classifier(
+    model,
+    data,
+    splits,
+    images: int = 500,
+    grasps_per_image: int = 200,
+    batch: int = 64,
+    seed: int = 0,
+    device: str = "cpu",
+    progress: bool = False,
+) -> dict:
     """Table I and the unseen-object accuracy for `model` on `data` with `splits`: {part: metrics}."""
     bar = None
     if progress:
@@ -199,7 +243,9 @@ def evaluate_classifier(model, data, splits, images: int = 500, grasps_per_image
     out = {}
     try:
         for part in CLASSIFIER_PARTS:
-            r = predict_part(model, data, splits, part, images, grasps_per_image, batch, seed, device, bar.update if bar else None)
+            r = predict_part(
+                model, data, splits, part, images, grasps_per_image, batch, seed, device, bar.update if bar else None
+            )
             m = binary_metrics(r["p"], r["y"], r["group"], r["object"], seed=seed)
             m["images"] = r["images"]
             m["paper_accuracy"] = PAPER_CLASSIFIER[part] / 100
@@ -217,12 +263,15 @@ def _pct(m: dict) -> str:
 def table_i_text(parts: dict, mode: str = "") -> str:
     """The 2x2 table and the unseen line, this model beside the paper (the paper in brackets)."""
     P = PAPER_CLASSIFIER
-    lines = [f"Table I: correct predictions on seen objects, % (paper in brackets){'  [' + mode + ']' if mode else ''}",
-             f"{'':<24}{'grasp train':>18}{'grasp test':>18}",
-             f"{'image train':<24}{_pct(parts['train']):>11} ({P['train']}){_pct(parts['image_train/grasp_test']):>11} ({P['image_train/grasp_test']})",
-             f"{'image test':<24}{_pct(parts['image_test/grasp_train']):>11} ({P['image_test/grasp_train']}){_pct(parts['image_test/grasp_test']):>11} ({P['image_test/grasp_test']})",
-             f"unseen objects: {_pct(parts['unseen']).strip()} % (paper {P['unseen']} %)", "",
-             f"{'part':<24}{'pairs':>8}{'images':>7}{'objects':>8}{'accuracy (95% CI)':>22}{'precision':>10}{'recall':>8}{'AUC':>7}{'ECE':>7}"]
+    lines = [
+        f"Table I: correct predictions on seen objects, % (paper in brackets){'  [' + mode + ']' if mode else ''}",
+        f"{'':<24}{'grasp train':>18}{'grasp test':>18}",
+        f"{'image train':<24}{_pct(parts['train']):>11} ({P['train']}){_pct(parts['image_train/grasp_test']):>11} ({P['image_train/grasp_test']})",
+        f"{'image test':<24}{_pct(parts['image_test/grasp_train']):>11} ({P['image_test/grasp_train']}){_pct(parts['image_test/grasp_test']):>11} ({P['image_test/grasp_test']})",
+        f"unseen objects: {_pct(parts['unseen']).strip()} % (paper {P['unseen']} %)",
+        "",
+        f"{'part':<24}{'pairs':>8}{'images':>7}{'objects':>8}{'accuracy (95% CI)':>22}{'precision':>10}{'recall':>8}{'AUC':>7}{'ECE':>7}",
+    ]
     for part in CLASSIFIER_PARTS:
         m = parts[part]
         if not m.get("n"):
@@ -230,8 +279,10 @@ def table_i_text(parts: dict, mode: str = "") -> str:
             continue
         obj = m["accuracy_ci95_objects"] is not None and m["objects"] >= 5
         lo, hi = m["accuracy_ci95_objects"] if obj else m["accuracy_ci95"]
-        lines.append(f"{part:<24}{m['n']:>8}{m['images']:>7}{m['objects']:>8}{100 * m['accuracy']:>9.1f} ({100 * lo:.1f}-{100 * hi:.1f}){'o' if obj else 'i'}"
-                     f"{100 * m['precision']:>9.1f}{100 * m['recall']:>8.1f}{m['roc_auc']:>7.3f}{m['ece']:>7.3f}")
+        lines.append(
+            f"{part:<24}{m['n']:>8}{m['images']:>7}{m['objects']:>8}{100 * m['accuracy']:>9.1f} ({100 * lo:.1f}-{100 * hi:.1f}){'o' if obj else 'i'}"
+            f"{100 * m['precision']:>9.1f}{100 * m['recall']:>8.1f}{m['roc_auc']:>7.3f}{m['ece']:>7.3f}"
+        )
     lines.append("95 % intervals: bootstrap over objects (o, parts with >= 5 objects) or over the drawn images (i)")
     return "\n".join(lines)
 
@@ -255,7 +306,13 @@ def calibration_figure(parts: dict, path: str | Path, title: str = "") -> Path:
         cnt = np.array(c["count"])
         ok = cnt >= 10  # bins with at least 10 pairs
         centers = (np.array(c["edges"][:-1]) + np.array(c["edges"][1:])) / 2
-        ax.plot(np.array(c["mean_predicted"])[ok], np.array(c["observed"])[ok], marker="o", ms=4, label=f"{part} (ECE {c['ece']:.3f})")
+        ax.plot(
+            np.array(c["mean_predicted"])[ok],
+            np.array(c["observed"])[ok],
+            marker="o",
+            ms=4,
+            label=f"{part} (ECE {c['ece']:.3f})",
+        )
         hx.plot(centers, cnt / cnt.sum(), drawstyle="steps-mid")
     ax.set_ylabel("observed fraction robust")
     ax.set_xlim(0, 1)
@@ -272,7 +329,9 @@ def calibration_figure(parts: dict, path: str | Path, title: str = "") -> Path:
 
 def classifier_main(argv=None) -> int:
     """`grasp6d evaluate classifier`."""
-    ap = argparse.ArgumentParser(prog="grasp6d evaluate classifier", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="grasp6d evaluate classifier", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--model", required=True, type=Path, help="a run folder of `grasp6d train` or a .safetensors model")
     ap.add_argument("--data", required=True, type=Path, help="dataset folder")
     ap.add_argument("--json", type=Path, help="write the results as JSON")
@@ -300,12 +359,16 @@ def classifier_main(argv=None) -> int:
         if len(data) == 0:
             raise ValueError(f"dataset {a.data} has no objects")
         if (data.camera.height, data.camera.width) != (model.config.image_height, model.config.image_width):
-            raise ValueError(f"the model takes {model.config.image_height}x{model.config.image_width} images; {a.data} has "
-                             f"{data.camera.height}x{data.camera.width}")
+            raise ValueError(
+                f"the model takes {model.config.image_height}x{model.config.image_width} images; {a.data} has "
+                f"{data.camera.height}x{data.camera.width}"
+            )
         if model.config.camera and model.config.camera != data.camera.to_dict():
             print(f"warning: {a.data} was rendered with another camera than the model's training data", file=sys.stderr)
         splits, mode = classifier_splits(a.model, model, data)
-        parts = evaluate_classifier(model, data, splits, a.images, a.grasps_per_image, a.batch, a.seed, a.device, progress=not a.no_progress)
+        parts = evaluate_classifier(
+            model, data, splits, a.images, a.grasps_per_image, a.batch, a.seed, a.device, progress=not a.no_progress
+        )
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"grasp6d evaluate classifier: {e}", file=sys.stderr)
         return 2
@@ -317,9 +380,18 @@ def classifier_main(argv=None) -> int:
     calibration_figure(parts, fig, title=f"{path.parent.name}/{path.name} on {a.data.name}")
     print(f"calibration figure -> {fig}")
     if a.json:
-        res = {"model": str(path), "data": str(a.data), "data_hash": data.manifest["config_hash"], "mode": mode,
-               "images_per_part": a.images, "grasps_per_image": a.grasps_per_image, "seed": a.seed,
-               "paper": PAPER_CLASSIFIER, "parts": parts, "figure": str(fig)}
+        res = {
+            "model": str(path),
+            "data": str(a.data),
+            "data_hash": data.manifest["config_hash"],
+            "mode": mode,
+            "images_per_part": a.images,
+            "grasps_per_image": a.grasps_per_image,
+            "seed": a.seed,
+            "paper": PAPER_CLASSIFIER,
+            "parts": parts,
+            "figure": str(fig),
+        }
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps(res, indent=1))
     return 0

@@ -97,8 +97,16 @@ def uniform_random_poses(obj, n: int, rng: np.random.Generator, hand) -> np.ndar
     return P
 
 
-def evaluate_planner(model, objects, problems: int = 100, seed: int = 0, random_starts: int = 16, figures: Path | None = None, progress: bool = True,
-                     config=None) -> dict:
+def evaluate_planner(
+    model,
+    objects,
+    problems: int = 100,
+    seed: int = 0,
+    random_starts: int = 16,
+    figures: Path | None = None,
+    progress: bool = True,
+    config=None,
+) -> dict:
     """Runs the whole study; returns the figures (fractions and timings). `config`: the PlanConfig
     of every optimisation (default: PlanConfig())."""
     import dataclasses
@@ -125,7 +133,9 @@ def evaluate_planner(model, objects, problems: int = 100, seed: int = 0, random_
         g0 = encode(pl.C @ pr.start)
         r = pl.plan(g0)
         seconds.append(r.seconds)
-        pl_nb = Planner(model, hand, obj, depth, camera, rotation=pr.rotation, config=dataclasses.replace(config, barrier=False))
+        pl_nb = Planner(
+            model, hand, obj, depth, camera, rotation=pr.rotation, config=dataclasses.replace(config, barrier=False)
+        )
         r_nb = pl_nb.plan(g0)
         starts = sample_qualified(hand, obj, random_starts, seed=seed + 1000 + j)
         best = pl.best(pl.plan_many(encode(pl.C @ starts)))
@@ -135,8 +145,12 @@ def evaluate_planner(model, objects, problems: int = 100, seed: int = 0, random_
         rows["pipeline"].append(best.pose_object)
         if figures is not None and j < 6:
             plan_figure(pl, r, Path(figures) / f"problem-{j:03d}.png")
-    res = {"problems": len(probs), "objects": len(objects), "seconds_per_bfgs_run": float(np.mean(seconds)) if seconds else None,
-           "config": dataclasses.asdict(config)}
+    res = {
+        "problems": len(probs),
+        "objects": len(objects),
+        "seconds_per_bfgs_run": float(np.mean(seconds)) if seconds else None,
+        "config": dataclasses.asdict(config),
+    }
     for name, poses in rows.items():
         by_obj: dict[int, list[int]] = {}
         for k, pr in enumerate(probs):
@@ -146,7 +160,10 @@ def evaluate_planner(model, objects, problems: int = 100, seed: int = 0, random_
         for i, ks in by_obj.items():
             sim = robust_after_shakes(hand, objects[i], np.array([poses[k] for k in ks]), seed=seed)
             r1[ks], r10[ks] = sim["robust_1"], sim["robust_all"]
-        res[name] = {"robust_1": float(r1.mean()) if len(r1) else 0.0, "robust_10": float(r10.mean()) if len(r10) else 0.0}
+        res[name] = {
+            "robust_1": float(r1.mean()) if len(r1) else 0.0,
+            "robust_10": float(r10.mean()) if len(r10) else 0.0,
+        }
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0xBA5E]))
     hits = []
     for obj in objects:
@@ -160,10 +177,17 @@ def evaluate_planner(model, objects, problems: int = 100, seed: int = 0, random_
 def print_table(res: dict) -> None:
     print(f"planning study: {res['problems']} problems on {res['objects']} unseen objects")
     print(f"{'':28}{'robust, 1 shake':>18}{'robust, 10 shakes':>20}")
-    for name, label in [("start", "start poses"), ("bfgs", "BFGS (ours)"), ("bfgs_no_barrier", "BFGS without barrier"), ("pipeline", "random starts, best kept")]:
+    for name, label in [
+        ("start", "start poses"),
+        ("bfgs", "BFGS (ours)"),
+        ("bfgs_no_barrier", "BFGS without barrier"),
+        ("pipeline", "random starts, best kept"),
+    ]:
         print(f"{label:<28}{100 * res[name]['robust_1']:>17.1f}%{100 * res[name]['robust_10']:>19.1f}%")
     print(f"{'BFGS (paper)':<28}{100 * PAPER['bfgs_robust_1']:>17.1f}%{100 * PAPER['bfgs_robust_10']:>19.1f}%")
-    print(f"uniform random poses: {100 * res['uniform_random']:.1f} % robust (paper: {100 * PAPER['uniform_random']:.0f} %)")
+    print(
+        f"uniform random poses: {100 * res['uniform_random']:.1f} % robust (paper: {100 * PAPER['uniform_random']:.0f} %)"
+    )
     if res.get("seconds_per_bfgs_run") is not None:
         print(f"one BFGS run: {1000 * res['seconds_per_bfgs_run']:.0f} ms on average")
 
@@ -174,7 +198,9 @@ def main(argv=None) -> int:
     from .planning import PlanConfig
     from .sources import discover
 
-    ap = argparse.ArgumentParser(prog="grasp6d evaluate planner", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="grasp6d evaluate planner", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--model", type=Path, help="model file or run (default: the shipped model)")
     ap.add_argument("--objects", required=True, help="object source of UNSEEN objects (see grasp6d generate --objects)")
     ap.add_argument("--problems", type=int, default=100)
@@ -182,15 +208,28 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--figures", type=Path, help="folder for before/after pictures (Fig. 8)")
     ap.add_argument("--alpha", type=float, default=PlanConfig.alpha, help="barrier height (default %(default)s m)")
-    ap.add_argument("--eps", type=float, default=PlanConfig.eps, help="barrier offset (default %(default)s m; alpha/eps is the penalty at contact)")
+    ap.add_argument(
+        "--eps",
+        type=float,
+        default=PlanConfig.eps,
+        help="barrier offset (default %(default)s m; alpha/eps is the penalty at contact)",
+    )
     ap.add_argument("--json", type=Path)
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
     try:
         model = load_model(a.model or default_model_path())
         objects = [r.load() for r in discover(a.objects)]
-        res = evaluate_planner(model, objects, a.problems, a.seed, a.random_starts, a.figures, progress=not a.no_progress,
-                               config=PlanConfig(alpha=a.alpha, eps=a.eps))
+        res = evaluate_planner(
+            model,
+            objects,
+            a.problems,
+            a.seed,
+            a.random_starts,
+            a.figures,
+            progress=not a.no_progress,
+            config=PlanConfig(alpha=a.alpha, eps=a.eps),
+        )
     except (ValueError, FileNotFoundError) as e:
         print(f"grasp6d evaluate planner: {e}", file=sys.stderr)
         return 2

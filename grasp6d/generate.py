@@ -49,7 +49,9 @@ class GenerateConfig:
     shakes: int = 10
     camera: dict = field(default_factory=dict)  #: grasp6d.images.Camera fields (defaults if empty)
     sampling: dict = field(default_factory=dict)  #: extra keyword arguments of sample_qualified
-    simulation: dict = field(default_factory=dict)  #: extra keyword arguments of simulate (the manifest records them all, defaults resolved)
+    simulation: dict = field(
+        default_factory=dict
+    )  #: extra keyword arguments of simulate (the manifest records them all, defaults resolved)
     compression: str | None = None  #: None, "lzf" or "gzip" (images and poses)
 
     def to_dict(self) -> dict:
@@ -83,7 +85,12 @@ class GenerateConfig:
 
 def unit_seed(seed: int, unit: int, stream: str) -> int:
     """A 63-bit seed for one use (`stream`) within one work unit."""
-    words = [int(seed) & 0xFFFFFFFF, int(seed) >> 32, int(unit), int.from_bytes(stream.encode()[:8].ljust(8, b"\0"), "little") & 0xFFFFFFFF]
+    words = [
+        int(seed) & 0xFFFFFFFF,
+        int(seed) >> 32,
+        int(unit),
+        int.from_bytes(stream.encode()[:8].ljust(8, b"\0"), "little") & 0xFFFFFFFF,
+    ]
     return int(np.random.SeedSequence(words).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
@@ -177,11 +184,16 @@ def run_unit(cfg_dict: dict, unit: int, ref_dict: dict, out: str, threads: int |
         obj = ref.load()
     except Exception as e:  # a broken mesh is skipped with its reason, never crashing the run
         reason = f"{type(e).__name__}: {e}"
-        write_atomic(shard_dir / (final.stem + ".skip.json"), json.dumps({"unit": unit, "name": ref.name, "reason": reason, "config_hash": chash}))
+        write_atomic(
+            shard_dir / (final.stem + ".skip.json"),
+            json.dumps({"unit": unit, "name": ref.name, "reason": reason, "config_hash": chash}),
+        )
         return {"unit": unit, "name": ref.name, "skipped": reason}
     hand = Hand.default()
     t1 = time.perf_counter()
-    poses, stats = sample_qualified_with_stats(hand, obj, cfg.grasps_per_object, seed=unit_seed(cfg.seed, unit, "sample"), threads=threads, **cfg.sampling)
+    poses, stats = sample_qualified_with_stats(
+        hand, obj, cfg.grasps_per_object, seed=unit_seed(cfg.seed, unit, "sample"), threads=threads, **cfg.sampling
+    )
     t2 = time.perf_counter()
     arrays, names, cpu_sim = _label_grasps(hand, obj, poses, cfg, unit_seed(cfg.seed, unit, "simulate"), threads)
     t3 = time.perf_counter()
@@ -281,7 +293,14 @@ def pending_units(out: Path, cfg: GenerateConfig, refs) -> list[int]:
     return todo
 
 
-def generate(cfg: GenerateConfig, out: Path, workers: int | None = None, executor: str = "local", progress: bool = True, ray_address: str | None = None) -> dict:
+def generate(
+    cfg: GenerateConfig,
+    out: Path,
+    workers: int | None = None,
+    executor: str = "local",
+    progress: bool = True,
+    ray_address: str | None = None,
+) -> dict:
     """Generates (or resumes) the dataset of `cfg` in `out`; returns the manifest."""
     from .sources import discover
 
@@ -326,7 +345,9 @@ def generate(cfg: GenerateConfig, out: Path, workers: int | None = None, executo
         build_manifest(out, cfg, refs)
         if bar is not None:
             bar.update(1)
-            bar.set_postfix({**counts, "grasps/s": f"{grasps / max(time.perf_counter() - t0, 1e-9):.0f}"}, refresh=False)
+            bar.set_postfix(
+                {**counts, "grasps/s": f"{grasps / max(time.perf_counter() - t0, 1e-9):.0f}"}, refresh=False
+            )
 
     try:
         if executor == "ray":
@@ -367,11 +388,21 @@ def _run_ray(cfg_dict, todo, refs, out: Path, done, address: str | None) -> None
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="grasp6d generate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--objects", required=True, help="procedural:N[:SEED], fixtures, a mesh file, or a folder (PSB, URDF objects, meshes)")
-    ap.add_argument("--out", required=True, type=Path, help="dataset folder (created; rerun the same command to resume)")
+    ap = argparse.ArgumentParser(
+        prog="grasp6d generate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--objects",
+        required=True,
+        help="procedural:N[:SEED], fixtures, a mesh file, or a folder (PSB, URDF objects, meshes)",
+    )
+    ap.add_argument(
+        "--out", required=True, type=Path, help="dataset folder (created; rerun the same command to resume)"
+    )
     ap.add_argument("--grasps-per-object", type=int, default=1000)
-    ap.add_argument("--images-per-object", type=int, default=100, help="depth images per object (paper: 1000; default %(default)s)")
+    ap.add_argument(
+        "--images-per-object", type=int, default=100, help="depth images per object (paper: 1000; default %(default)s)"
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--shakes", type=int, default=10)
     ap.add_argument("--scale", type=float, help="object scale (default 0.3 for a PSB folder, else 1)")
@@ -379,22 +410,36 @@ def main(argv=None) -> int:
     ap.add_argument("--executor", choices=("local", "ray"), default="local")
     ap.add_argument("--ray-address", help="ray.init(address=...) (default: start Ray locally)")
     ap.add_argument("--compression", choices=("lzf", "gzip"), help="compress images and poses")
-    ap.add_argument("--sim", action="append", metavar="NAME=VALUE",
-                    help="a simulation parameter override (repeatable), e.g. dt=0.0041667 simplified_friction=false; see grasp6d.simulation.default_params()")
+    ap.add_argument(
+        "--sim",
+        action="append",
+        metavar="NAME=VALUE",
+        help="a simulation parameter override (repeatable), e.g. dt=0.0041667 simplified_friction=false; see grasp6d.simulation.default_params()",
+    )
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
     from .simulation import parse_overrides
 
     try:
         cfg = GenerateConfig(
-            objects=a.objects, scale=a.scale, grasps_per_object=a.grasps_per_object, images_per_object=a.images_per_object,
-            seed=a.seed, shakes=a.shakes, compression=a.compression, simulation=parse_overrides(a.sim),
+            objects=a.objects,
+            scale=a.scale,
+            grasps_per_object=a.grasps_per_object,
+            images_per_object=a.images_per_object,
+            seed=a.seed,
+            shakes=a.shakes,
+            compression=a.compression,
+            simulation=parse_overrides(a.sim),
         )
-        m = generate(cfg, a.out, workers=a.workers, executor=a.executor, progress=not a.no_progress, ray_address=a.ray_address)
+        m = generate(
+            cfg, a.out, workers=a.workers, executor=a.executor, progress=not a.no_progress, ray_address=a.ray_address
+        )
     except (ValueError, FileNotFoundError) as e:
         print(f"grasp6d generate: {e}", file=sys.stderr)
         return 2
     total = max(sum(m["labels"].values()), 1)
     fr = ", ".join(f"{k} {v} ({100 * v / total:.1f} %)" for k, v in m["labels"].items())
-    print(f"{m['done']}/{m['units']} objects ({len(m['skipped'])} skipped), {m['grasps']} grasps: {fr}; {m['images']} images -> {a.out}")
+    print(
+        f"{m['done']}/{m['units']} objects ({len(m['skipped'])} skipped), {m['grasps']} grasps: {fr}; {m['images']} images -> {a.out}"
+    )
     return 0

@@ -61,7 +61,9 @@ def conv_output_size(height: int, width: int, kernels=(5, 5, 4, 2)) -> tuple[int
     for k in kernels:
         h, w = (h - k + 1) // 2, (w - k + 1) // 2
         if h < 1 or w < 1:
-            raise ValueError(f"a {height}x{width} image is too small for conv kernels {tuple(kernels)} with 2x2 pooling")
+            raise ValueError(
+                f"a {height}x{width} image is too small for conv kernels {tuple(kernels)} with 2x2 pooling"
+            )
     return h, w
 
 
@@ -114,7 +116,11 @@ class ModelConfig:
             self.depth_offset = cam.distance
         if self.depth_scale is None:
             self.depth_scale = cam.far - cam.distance
-        self.conv_channels, self.conv_kernels, self.fc_hidden = list(self.conv_channels), list(self.conv_kernels), list(self.fc_hidden)
+        self.conv_channels, self.conv_kernels, self.fc_hidden = (
+            list(self.conv_channels),
+            list(self.conv_kernels),
+            list(self.fc_hidden),
+        )
         self.validate()
 
     @classmethod
@@ -149,7 +155,9 @@ class ModelConfig:
             raise ValueError(f"pose normalisation needs {self.pose_dim} values for {self.encoding!r}")
         cam = self.camera or {}
         if (cam.get("height"), cam.get("width")) != (self.image_height, self.image_width):
-            raise ValueError(f"image size {self.image_height}x{self.image_width} differs from the camera's {cam.get('height')}x{cam.get('width')}")
+            raise ValueError(
+                f"image size {self.image_height}x{self.image_width} differs from the camera's {cam.get('height')}x{cam.get('width')}"
+            )
         if not all(s > 0 for s in self.pose_scale) or self.depth_scale <= 0:
             raise ValueError("normalisation scales must be positive")
         if not 0 <= self.dropout < 1:
@@ -222,12 +230,16 @@ class MixinCNN(nn.Module):
         if depth.dim() == 3:
             depth = depth[:, None]
         if depth.dim() != 4 or depth.shape[1] != 1 or tuple(depth.shape[2:]) != (c.image_height, c.image_width):
-            raise ValueError(f"depth must have shape (B, 1, {c.image_height}, {c.image_width}) or (B, {c.image_height}, {c.image_width}), got {tuple(depth.shape)}")
+            raise ValueError(
+                f"depth must have shape (B, 1, {c.image_height}, {c.image_width}) or (B, {c.image_height}, {c.image_width}), got {tuple(depth.shape)}"
+            )
         return (depth - c.depth_offset) / c.depth_scale
 
     def normalise_pose(self, pose: torch.Tensor) -> torch.Tensor:
         if pose.shape[-1] != self.config.pose_dim:
-            raise ValueError(f"{self.config.encoding!r} poses have {self.config.pose_dim} values, got shape {tuple(pose.shape)}")
+            raise ValueError(
+                f"{self.config.encoding!r} poses have {self.config.pose_dim} values, got shape {tuple(pose.shape)}"
+            )
         return (pose - self.pose_offset) / self.pose_scale
 
     def features(self, depth: torch.Tensor) -> torch.Tensor:
@@ -267,7 +279,9 @@ class MixinCNN(nn.Module):
         return save_model(self, path, metadata, dtype)
 
 
-def save_model(model: MixinCNN, path: str | Path, metadata: dict | None = None, dtype: torch.dtype | None = None) -> Path:
+def save_model(
+    model: MixinCNN, path: str | Path, metadata: dict | None = None, dtype: torch.dtype | None = None
+) -> Path:
     """Writes `path` (a .safetensors file, or a folder that gets ``model.safetensors``) with the
     config in the file's metadata, and the config as JSON beside it. Written atomically.
     `dtype=torch.float16` halves the file (a shipped model); loading casts back to float32."""
@@ -321,7 +335,9 @@ def load_model(path: str | Path, device: str | torch.device = "cpu") -> MixinCNN
     state = load_file(str(p))
     missing, unexpected = set(model.state_dict()) - set(state), set(state) - set(model.state_dict())
     if missing or unexpected:
-        raise ValueError(f"{p}: weights do not match the config (missing {sorted(missing)}, unexpected {sorted(unexpected)})")
+        raise ValueError(
+            f"{p}: weights do not match the config (missing {sorted(missing)}, unexpected {sorted(unexpected)})"
+        )
     model.load_state_dict({k: v.float() for k, v in state.items()})
     model.info = json.loads(meta.get("info", "{}"))
     return model.to(device).eval()

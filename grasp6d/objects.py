@@ -29,7 +29,9 @@ class Object:
         self._mesh = None
 
     @classmethod
-    def from_arrays(cls, vertices, faces, name: str = "object", scale: float = 1.0, source: str | None = None) -> "Object":
+    def from_arrays(
+        cls, vertices, faces, name: str = "object", scale: float = 1.0, source: str | None = None
+    ) -> "Object":
         """From vertices (n,3) in metres (before `scale`) and triangles (m,3)."""
         v = np.asarray(vertices, dtype=np.float64)
         f = np.asarray(faces)
@@ -46,7 +48,9 @@ class Object:
         if not shape.watertight:
             warnings.warn(f"{name}: mesh is not watertight; containment tests treat it as a surface", stacklevel=3)
         elif not shape.solid:
-            warnings.warn(f"{name}: mesh encloses no volume (flat); containment tests treat it as a surface", stacklevel=3)
+            warnings.warn(
+                f"{name}: mesh encloses no volume (flat); containment tests treat it as a surface", stacklevel=3
+            )
         return obj
 
     @classmethod

@@ -53,10 +53,14 @@ class PlanConfig:
     method: str = "BFGS"
     max_iter: int = 100
     gtol: float = 1e-4
-    batch_max_iter: int = 30  #: plan_batch's iterations at most (25 already match scipy's one-by-one objectives: bench plan)
+    batch_max_iter: int = (
+        30  #: plan_batch's iterations at most (25 already match scipy's one-by-one objectives: bench plan)
+    )
     max_step_translation: float = 0.01  #: plan_batch: longest first trial step, translation (m)
     max_step_rotation: float = 0.2  #: plan_batch: longest first trial step, rotation (rad)
-    ftol: float = 1e-7  #: plan_batch also stops a start whose objective improved by less than ftol * (1 + |f|) in an iteration
+    ftol: float = (
+        1e-7  #: plan_batch also stops a start whose objective improved by less than ftol * (1 + |f|) in an iteration
+    )
     lr: float = 1e-4  #: gradient ascent's first step (halved when it overshoots; the paper notes that it spends its effort on translation)
     step_translation: float = 1e-5  #: BFGS initial inverse Hessian, translation (m^2 per unit objective)
     step_rotation: float = 1e-3  #: BFGS initial inverse Hessian, rotation (rad^2 per unit objective)
@@ -74,7 +78,12 @@ class PlanConfig:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
         if not (self.alpha >= 0 and self.eps > 0 and self.max_iter >= 1 and self.batch_max_iter >= 1 and self.lr > 0):
             raise ValueError("need alpha >= 0, eps > 0, max_iter >= 1, batch_max_iter >= 1, lr > 0")
-        if not (self.step_translation > 0 and self.step_rotation > 0 and self.workspace_margin > 0 and self.workspace_weight >= 0):
+        if not (
+            self.step_translation > 0
+            and self.step_rotation > 0
+            and self.workspace_margin > 0
+            and self.workspace_weight >= 0
+        ):
             raise ValueError("need step_translation, step_rotation, workspace_margin > 0 and workspace_weight >= 0")
 
 
@@ -222,7 +231,9 @@ class Planner:
         self.config = config or PlanConfig()
         self.config.validate()
         if model.config.encoding != "rpy":
-            raise ValueError(f"the planner optimises the paper's (x, y, z, roll, pitch, yaw); model encoding is {model.config.encoding!r}")
+            raise ValueError(
+                f"the planner optimises the paper's (x, y, z, roll, pitch, yaw); model encoding is {model.config.encoding!r}"
+            )
         depth = np.asarray(depth, dtype=np.float32)
         if depth.ndim != 2:
             raise ValueError(f"depth must be one (H, W) image, got shape {depth.shape}")
@@ -342,7 +353,9 @@ class Planner:
             if last is not None and np.array_equal(last[0], g):  # the optimiser's latest evaluation
                 traj.append((wrap(g), last[1], last[2]))
             else:
-                traj.append((wrap(g), self.logit(g, with_grad=False)[0], self.distance(g)[0] if c.barrier else float("nan")))
+                traj.append(
+                    (wrap(g), self.logit(g, with_grad=False)[0], self.distance(g)[0] if c.barrier else float("nan"))
+                )
 
         record(g0)
         if c.method == "gradient":
@@ -376,9 +389,19 @@ class Planner:
         d = self.distance(g)[0]
         f = -self.objective(g)[0]
         return PlanResult(
-            start=wrap(g0), g=g, pose_camera=decode(g), pose_object=self.pose_object(g), score=s, start_score=start_score,
-            distance=d, objective=f, iterations=it, evaluations=self.evaluations, seconds=time.perf_counter() - t0,
-            success=ok, trajectory=traj,
+            start=wrap(g0),
+            g=g,
+            pose_camera=decode(g),
+            pose_object=self.pose_object(g),
+            score=s,
+            start_score=start_score,
+            distance=d,
+            objective=f,
+            iterations=it,
+            evaluations=self.evaluations,
+            seconds=time.perf_counter() - t0,
+            success=ok,
+            trajectory=traj,
         )
 
     def plan_batch(self, starts) -> list[PlanResult]:
@@ -423,7 +446,12 @@ class Planner:
             # the first trial point at most max_step away (the barrier's curvature near contact
             # can make the quasi-Newton step far too long, and each halving costs an evaluation)
             nt, nr = np.linalg.norm(P[:, :3], axis=1), np.linalg.norm(P[:, 3:], axis=1)
-            step = np.minimum(1.0, np.minimum(c.max_step_translation / np.maximum(nt, 1e-300), c.max_step_rotation / np.maximum(nr, 1e-300)))
+            step = np.minimum(
+                1.0,
+                np.minimum(
+                    c.max_step_translation / np.maximum(nt, 1e-300), c.max_step_rotation / np.maximum(nr, 1e-300)
+                ),
+            )
             ok = np.zeros(len(a), dtype=bool)
             Xn, Fn, Gn, Sn, Dn = G[a].copy(), F[a].copy(), Gr[a].copy(), S[a].copy(), D[a].copy()
             for _ls in range(30):
@@ -462,9 +490,23 @@ class Planner:
         for i in range(n):
             g = wrap(G[i])
             d = float(D[i]) if c.barrier else self.distance(g)[0]
-            out.append(PlanResult(start=wrap(G0[i]), g=g, pose_camera=decode(g), pose_object=self.pose_object(g), score=float(S[i]),
-                                  start_score=float(S0[i]), distance=d, objective=float(-F[i]), iterations=int(iters[i]),
-                                  evaluations=int(evals[i]), seconds=seconds, success=bool(success[i]), trajectory=traj[i]))
+            out.append(
+                PlanResult(
+                    start=wrap(G0[i]),
+                    g=g,
+                    pose_camera=decode(g),
+                    pose_object=self.pose_object(g),
+                    score=float(S[i]),
+                    start_score=float(S0[i]),
+                    distance=d,
+                    objective=float(-F[i]),
+                    iterations=int(iters[i]),
+                    evaluations=int(evals[i]),
+                    seconds=seconds,
+                    success=bool(success[i]),
+                    trajectory=traj[i],
+                )
+            )
         return out
 
     def plan_many(self, starts) -> list[PlanResult]:
@@ -487,7 +529,14 @@ def robust_after_shakes(hand, obj, poses_object, seed: int = 0, shakes: int = 10
     1 shake and after all `shakes` (the paper's "robust under one shake" and "under ten")."""
     from .simulation import simulate
 
-    res = simulate(hand, obj, np.asarray(poses_object, dtype=np.float64).reshape(-1, 4, 4), shakes=shakes, seed=seed, threads=threads)
+    res = simulate(
+        hand,
+        obj,
+        np.asarray(poses_object, dtype=np.float64).reshape(-1, 4, 4),
+        shakes=shakes,
+        seed=seed,
+        threads=threads,
+    )
     names = list(res.label_names)
     labels = np.asarray(res.labels)
     survived = np.asarray(res.shakes_survived)
@@ -512,7 +561,9 @@ def _start_from_json(path, planner: Planner) -> np.ndarray:
         return encode(np.asarray(d["pose_camera"], dtype=np.float64))
     if "pose_object" in d:
         return encode(planner.C @ np.asarray(d["pose_object"], dtype=np.float64))
-    raise ValueError(f"{path}: give 'pose_object' (4x4, hand in the object frame), 'pose_camera' (4x4) or 'g' (6 values)")
+    raise ValueError(
+        f"{path}: give 'pose_object' (4x4, hand in the object frame), 'pose_camera' (4x4) or 'g' (6 values)"
+    )
 
 
 def plan_figure(planner: Planner, result: PlanResult, path) -> "Path":
@@ -527,9 +578,23 @@ def plan_figure(planner: Planner, result: PlanResult, path) -> "Path":
     ax = fig.add_subplot(1, 4, 1)
     depth, bg = planner.depth[0, 0].numpy(), planner.camera.background
     start = planner.pose_object(result.start)
-    draw_grasp_on_depth(ax, depth, planner.camera, planner.hand, world @ start, bg, "depth image: start (grey), planned (red)", color="0.5")
+    draw_grasp_on_depth(
+        ax,
+        depth,
+        planner.camera,
+        planner.hand,
+        world @ start,
+        bg,
+        "depth image: start (grey), planned (red)",
+        color="0.5",
+    )
     draw_grasp_on_depth(ax, depth, planner.camera, planner.hand, world @ result.pose_object, color="red", image=False)
-    for k, (P, title) in enumerate([(start, f"start: x1 = {result.start_score:.2f}"), (result.pose_object, f"planned: x1 = {result.score:.2f}, d = {1000 * result.distance:.1f} mm")]):
+    for k, (P, title) in enumerate(
+        [
+            (start, f"start: x1 = {result.start_score:.2f}"),
+            (result.pose_object, f"planned: x1 = {result.score:.2f}, d = {1000 * result.distance:.1f} mm"),
+        ]
+    ):
         draw_grasp(fig.add_subplot(1, 4, k + 2, projection="3d"), planner.hand, planner.obj, P, title=title)
     ax = fig.add_subplot(1, 4, 4)
     s = [t[1] for t in result.trajectory]
@@ -559,22 +624,37 @@ def main(argv=None) -> int:
     from .sampling import sample_qualified
 
     ap = argparse.ArgumentParser(prog="grasp6d plan", description=main.__doc__)
-    ap.add_argument("--object", required=True, type=Path, help="mesh file (the distance barrier needs the object's model)")
+    ap.add_argument(
+        "--object", required=True, type=Path, help="mesh file (the distance barrier needs the object's model)"
+    )
     ap.add_argument("--scale", type=float, default=1.0)
     ap.add_argument("--model", type=Path, help="model file or training run (default: the shipped pretrained model)")
     ap.add_argument("--start", type=Path, help="JSON with 'pose_object', 'pose_camera' or 'g'")
-    ap.add_argument("--starts", type=int, default=8, help="without --start: plan from N qualified grasps, keep the best predicted")
+    ap.add_argument(
+        "--starts", type=int, default=8, help="without --start: plan from N qualified grasps, keep the best predicted"
+    )
     ap.add_argument("--depth", type=Path, help="a (H, W) depth image .npy (with --camera); default: render it")
     ap.add_argument("--camera", type=Path, help="camera JSON (Camera.to_dict()) for --depth")
-    ap.add_argument("--orientation-seed", type=int, help="render the object in a random orientation from this seed (default: as in the file)")
+    ap.add_argument(
+        "--orientation-seed",
+        type=int,
+        help="render the object in a random orientation from this seed (default: as in the file)",
+    )
     ap.add_argument("--method", choices=METHODS, default="BFGS")
     ap.add_argument("--no-barrier", action="store_true")
     ap.add_argument("--alpha", type=float, default=PlanConfig.alpha, help="barrier height (default %(default)s m)")
-    ap.add_argument("--eps", type=float, default=PlanConfig.eps, help="barrier offset (default %(default)s m; alpha/eps is the penalty at contact)")
+    ap.add_argument(
+        "--eps",
+        type=float,
+        default=PlanConfig.eps,
+        help="barrier offset (default %(default)s m; alpha/eps is the penalty at contact)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, required=True, help="result JSON")
     ap.add_argument("--picture", type=Path, help="PNG of the hand before and after, and the score")
-    ap.add_argument("--simulate", action="store_true", help="simulate the planned grasp (label after 1 and after 10 shakes)")
+    ap.add_argument(
+        "--simulate", action="store_true", help="simulate the planned grasp (label after 1 and after 10 shakes)"
+    )
     a = ap.parse_args(argv)
     try:
         obj = Object.load(a.object, scale=a.scale)
@@ -589,7 +669,15 @@ def main(argv=None) -> int:
         else:
             camera = Camera.from_dict(model.config.camera) if getattr(model.config, "camera", None) else Camera()
             depth = render_depth(obj, R[None], camera=camera)[0]
-        planner = Planner(model, hand, obj, depth, camera, rotation=R, config=PlanConfig(method=a.method, barrier=not a.no_barrier, alpha=a.alpha, eps=a.eps))
+        planner = Planner(
+            model,
+            hand,
+            obj,
+            depth,
+            camera,
+            rotation=R,
+            config=PlanConfig(method=a.method, barrier=not a.no_barrier, alpha=a.alpha, eps=a.eps),
+        )
         if a.start is not None:
             results = [planner.plan(_start_from_json(a.start, planner))]
         else:
@@ -604,10 +692,16 @@ def main(argv=None) -> int:
     out["total_seconds"] = sum(r.seconds for r in results)
     if a.simulate:
         sim = robust_after_shakes(hand, obj, best.pose_object[None], seed=a.seed)
-        out["simulated"] = {"label": sim["label"][0], "robust_after_1_shake": bool(sim["robust_1"][0]), "robust_after_10_shakes": bool(sim["robust_all"][0])}
+        out["simulated"] = {
+            "label": sim["label"][0],
+            "robust_after_1_shake": bool(sim["robust_1"][0]),
+            "robust_after_10_shakes": bool(sim["robust_all"][0]),
+        }
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(out, indent=1))
-    print(f"planned from {len(results)} start(s): x1 {best.start_score:.2f} -> {best.score:.2f}, distance {1000 * best.distance:.1f} mm, {best.iterations} iterations, {1000 * best.seconds:.0f} ms")
+    print(
+        f"planned from {len(results)} start(s): x1 {best.start_score:.2f} -> {best.score:.2f}, distance {1000 * best.distance:.1f} mm, {best.iterations} iterations, {1000 * best.seconds:.0f} ms"
+    )
     if a.simulate:
         print(f"simulated: {out['simulated']['label']}")
     if a.picture:

@@ -53,7 +53,9 @@ def _shape(kind: str, rng: np.random.Generator) -> trimesh.Trimesh:
         return trimesh.creation.cone(radius=u(0.02, 0.07), height=u(0.04, 0.18), sections=40)
     if kind == "torus":
         r = u(0.008, 0.025)
-        return trimesh.creation.torus(major_radius=u(r + 0.015, 0.08), minor_radius=r, major_sections=40, minor_sections=16)
+        return trimesh.creation.torus(
+            major_radius=u(r + 0.015, 0.08), minor_radius=r, major_sections=40, minor_sections=16
+        )
     if kind == "superquadric":
         return _superquadric(rng, u(0.02, 0.08), u(0.02, 0.07), u(0.02, 0.09), u(0.2, 1.8), u(0.2, 1.8))
     if kind == "hull":
@@ -62,7 +64,9 @@ def _shape(kind: str, rng: np.random.Generator) -> trimesh.Trimesh:
     if kind == "handle":  # a bar with a loop handle on it
         L = u(0.08, 0.2)
         bar = trimesh.creation.cylinder(radius=u(0.01, 0.025), height=L, sections=32)
-        loop = trimesh.creation.torus(major_radius=u(0.025, 0.05), minor_radius=u(0.005, 0.01), major_sections=32, minor_sections=12)
+        loop = trimesh.creation.torus(
+            major_radius=u(0.025, 0.05), minor_radius=u(0.005, 0.01), major_sections=32, minor_sections=12
+        )
         loop.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
         loop.apply_translation([loop.bounds[1][0] * 0.6, 0, u(-L / 4, L / 4)])
         return _union([bar, loop])
@@ -81,7 +85,9 @@ def _shape(kind: str, rng: np.random.Generator) -> trimesh.Trimesh:
         hole = trimesh.creation.cylinder(radius=r - wall, height=h, sections=40)
         hole.apply_translation([0, 0, wall])
         cup = trimesh.boolean.difference([body, hole], engine="manifold")
-        handle = trimesh.creation.torus(major_radius=h * 0.3, minor_radius=u(0.005, 0.009), major_sections=32, minor_sections=12)
+        handle = trimesh.creation.torus(
+            major_radius=h * 0.3, minor_radius=u(0.005, 0.009), major_sections=32, minor_sections=12
+        )
         handle.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
         handle.apply_translation([r + h * 0.15, 0, 0])
         return _union([cup, handle])

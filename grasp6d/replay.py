@@ -62,7 +62,13 @@ def _scene(rep, hand, obj, k: int):
     meshes.append((mesh, OBJECT_RGB, 0.95))
     for link, in_link, half in _link_boxes(hand):
         palm = link == 0
-        meshes.append((_box_mesh(M @ rep.links[k][link] @ in_link, half), PALM_RGB if palm else FINGER_RGB, 0.35 if palm else 0.85))
+        meshes.append(
+            (
+                _box_mesh(M @ rep.links[k][link] @ in_link, half),
+                PALM_RGB if palm else FINGER_RGB,
+                0.35 if palm else 0.85,
+            )
+        )
     return meshes
 
 
@@ -96,7 +102,9 @@ def _frames(rep, count: int | None) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, max(count, 2)).round().astype(int))
 
 
-def save_strip(rep, hand, obj, path, frames: int = 8, cols: int = 4, elev: float = 10, azim: float = -90, size: float = 2.6) -> Path:
+def save_strip(
+    rep, hand, obj, path, frames: int = 8, cols: int = 4, elev: float = 10, azim: float = -90, size: float = 2.6
+) -> Path:
     """A PNG grid of `frames` evenly spaced frames; the outcome in the title."""
     plt = _plt()
     ks = _frames(rep, frames)
@@ -111,7 +119,17 @@ def save_strip(rep, hand, obj, path, frames: int = 8, cols: int = 4, elev: float
     return save_figure(fig, path)
 
 
-def save_gif(rep, hand, obj, path, frames: int | None = 60, fps: float = 12, elev: float = 10, azim: float = -90, size: float = 4.0) -> Path:
+def save_gif(
+    rep,
+    hand,
+    obj,
+    path,
+    frames: int | None = 60,
+    fps: float = 12,
+    elev: float = 10,
+    azim: float = -90,
+    size: float = 4.0,
+) -> Path:
     """An animated GIF of `frames` evenly spaced frames (None: every recorded frame)."""
     from PIL import Image
 

@@ -75,7 +75,9 @@ class SimulationResult:
     object_start: np.ndarray  #: (n, 4, 4) object pose at the start
     object_after_closing: np.ndarray  #: (n, 4, 4) object pose at the end of closing
     object_final: np.ndarray  #: (n, 4, 4) object pose when the simulation ended
-    speed_after_closing: np.ndarray  #: (n, 2) object mean speed (m/s), spin (rad/s) over the last settle_time of closing
+    speed_after_closing: (
+        np.ndarray
+    )  #: (n, 2) object mean speed (m/s), spin (rad/s) over the last settle_time of closing
     touching: np.ndarray  #: (n, L) bool: link l touches the object at the end of closing
     finger_angles: np.ndarray  #: (n, 3, 3) actual joint angles (rad) after closing [finger][phalanx]
     finger_targets: np.ndarray  #: (n, 3, 3) commanded joint angles (rad) after closing
@@ -213,7 +215,9 @@ def simulate(
     params = _check_params(dict(params, shakes=int(shakes)))
     if cache_dir is not None:
         _cache_parts(shape, decomposition, cache_dir)
-    d = _core.simulate(core_hand, shape, poses, as_seed(seed), params=params, decomposition=decomposition, threads=as_threads(threads))
+    d = _core.simulate(
+        core_hand, shape, poses, as_seed(seed), params=params, decomposition=decomposition, threads=as_threads(threads)
+    )
     return _result(d, core_hand, params)
 
 
@@ -237,7 +241,18 @@ class Replay:
         return len(self.times)
 
 
-def replay(hand, obj, pose, shakes: int = 10, seed: int = 0, index: int = 0, *, record_every: int = 4, decomposition: dict | None = None, **params) -> Replay:
+def replay(
+    hand,
+    obj,
+    pose,
+    shakes: int = 10,
+    seed: int = 0,
+    index: int = 0,
+    *,
+    record_every: int = 4,
+    decomposition: dict | None = None,
+    **params,
+) -> Replay:
     """Simulates one grasp as grasp `index` of a `simulate` batch with the same seed (hence the
     same outcome) and records every link pose and the object pose every `record_every` steps.
     Turn it into a picture with `grasp6d.replay.save_gif` or `save_strip`."""
@@ -250,5 +265,10 @@ def replay(hand, obj, pose, shakes: int = 10, seed: int = 0, index: int = 0, *, 
     params = _check_params(dict(params, shakes=int(shakes), record_every=int(record_every)))
     d = _core.sim_replay(core_hand, shape, pose, as_seed(seed), int(index), params=params, decomposition=decomposition)
     return Replay(
-        times=d["times"], phase=d["phase"], links=d["links"], object=d["object"], outcome=_result(d["outcome"], core_hand, params), link_names=list(core_hand.link_names)
+        times=d["times"],
+        phase=d["phase"],
+        links=d["links"],
+        object=d["object"],
+        outcome=_result(d["outcome"], core_hand, params),
+        link_names=list(core_hand.link_names),
     )

@@ -98,7 +98,12 @@ class ToyNet(nn.Module):
         layers: list[nn.Module] = [nn.Conv2d(1, ch[0], 3, padding=1), act()]
         for a, b in zip(ch[:-2], ch[1:-1]):
             layers += [nn.Conv2d(a, b, 3, padding=1), act()]
-        layers += [nn.MaxPool2d(2), nn.Conv2d(ch[-2] if len(ch) > 1 else ch[0], ch[-1], 3, padding=1), act(), nn.Flatten()]
+        layers += [
+            nn.MaxPool2d(2),
+            nn.Conv2d(ch[-2] if len(ch) > 1 else ch[0], ch[-1], 3, padding=1),
+            act(),
+            nn.Flatten(),
+        ]
         self.conv = nn.Sequential(*layers)
         n_feat = ch[-1] * (cfg.size // 2) ** 2
         fc: list[nn.Module] = []
@@ -126,7 +131,9 @@ class ToyNet(nn.Module):
         return self.head(features, xy)[:, 1]
 
 
-def train_toy(cfg: ToyConfig = ToyConfig(), seconds: float | None = None, progress: bool = False) -> tuple[ToyNet, dict]:
+def train_toy(
+    cfg: ToyConfig = ToyConfig(), seconds: float | None = None, progress: bool = False
+) -> tuple[ToyNet, dict]:
     """Trains a ToyNet on fresh random matrices each step (cell-centre queries), Adam with a cosine
     decay; stops after cfg.steps or `seconds` of wall time. Returns (net, info)."""
     torch.manual_seed(cfg.seed)
@@ -183,8 +190,12 @@ def toy_error(net: ToyNet, matrices: np.ndarray) -> dict:
         miss1 += int(((pred == 0) & (v == 1)).sum())
         miss0 += int(((pred == 1) & (v == 0)).sum())
     total = len(matrices) * n * n
-    return {"error": wrong / total, "ones_fraction": ones / total,
-            "balanced_error": 0.5 * (miss1 / max(ones, 1) + miss0 / max(total - ones, 1)), "cells": total}
+    return {
+        "error": wrong / total,
+        "ones_fraction": ones / total,
+        "balanced_error": 0.5 * (miss1 / max(ones, 1) + miss0 / max(total - ones, 1)),
+        "cells": total,
+    }
 
 
 def ascend(net: ToyNet, M: np.ndarray, start: np.ndarray, max_iter: int = 200) -> dict:
@@ -203,13 +214,26 @@ def ascend(net: ToyNet, M: np.ndarray, start: np.ndarray, max_iter: int = 200) -
         return -float(s.detach()), -g[0].double().numpy()
 
     hi = net.cfg.size - 1e-6
-    res = minimize(fun, np.asarray(start, dtype=np.float64), jac=True, method="L-BFGS-B", bounds=[(0, hi), (0, hi)],
-                   callback=lambda p: traj.append(np.array(p)), options={"maxiter": max_iter})
+    res = minimize(
+        fun,
+        np.asarray(start, dtype=np.float64),
+        jac=True,
+        method="L-BFGS-B",
+        bounds=[(0, hi), (0, hi)],
+        callback=lambda p: traj.append(np.array(p)),
+        options={"maxiter": max_iter},
+    )
     pts = np.array(traj)
     with torch.no_grad():
         scores = net.score(f, torch.from_numpy(pts.astype(np.float32))).numpy()
-    return {"end": res.x, "on_blob": bool(value_at(M, res.x) == 1), "started_on_blob": bool(value_at(M, np.asarray(start)) == 1),
-            "trajectory": pts, "scores": scores, "iterations": int(res.nit)}
+    return {
+        "end": res.x,
+        "on_blob": bool(value_at(M, res.x) == 1),
+        "started_on_blob": bool(value_at(M, np.asarray(start)) == 1),
+        "trajectory": pts,
+        "scores": scores,
+        "iterations": int(res.nit),
+    }
 
 
 def ascent_success(net: ToyNet, matrices: np.ndarray, starts_per_matrix: int = 20, seed: int = 0) -> dict:
@@ -226,8 +250,13 @@ def ascent_success(net: ToyNet, matrices: np.ndarray, starts_per_matrix: int = 2
                 off += 1
                 off_on += r["on_blob"]
     n = len(matrices) * starts_per_matrix
-    return {"success": on / n, "success_from_off_blob": off_on / max(off, 1), "starts": n, "off_blob_starts": off,
-            "mean_iterations": float(np.mean(its)) if its else 0.0}
+    return {
+        "success": on / n,
+        "success_from_off_blob": off_on / max(off, 1),
+        "starts": n,
+        "off_blob_starts": off,
+        "mean_iterations": float(np.mean(its)) if its else 0.0,
+    }
 
 
 def trajectory_figure(net: ToyNet, M: np.ndarray, run: dict, path: str | Path) -> Path:
@@ -243,14 +272,20 @@ def trajectory_figure(net: ToyNet, M: np.ndarray, run: dict, path: str | Path) -
     X, Y = np.meshgrid(g, g)
     with torch.no_grad():
         f = net.features(torch.from_numpy(M[None]))
-        S = net.score(f, torch.from_numpy(np.stack([X.ravel(), Y.ravel()], 1).astype(np.float32))).numpy().reshape(X.shape)
+        S = (
+            net.score(f, torch.from_numpy(np.stack([X.ravel(), Y.ravel()], 1).astype(np.float32)))
+            .numpy()
+            .reshape(X.shape)
+        )
     t, s = run["trajectory"], run["scores"]
     fig = plt.figure(figsize=(6, 10))
     ax = fig.add_subplot(2, 1, 1)
     ax.imshow(M, cmap="Greys", extent=(0, n, n, 0), vmin=0, vmax=1.6)
     ax.plot(t[:, 0], t[:, 1], "-o", color="tab:red", ms=3, lw=1.5)
     ax.plot(*t[0], "s", color="tab:blue", ms=8, label="start")
-    ax.plot(*t[-1], "*", color="tab:orange", ms=14, label="end" + (" (on a blob)" if run["on_blob"] else " (not on a blob)"))
+    ax.plot(
+        *t[-1], "*", color="tab:orange", ms=14, label="end" + (" (on a blob)" if run["on_blob"] else " (not on a blob)")
+    )
     ax.set_xlabel("x (column)")
     ax.set_ylabel("y (row)")
     ax.legend(loc="lower right", fontsize=8)
@@ -272,16 +307,30 @@ def trajectory_figure(net: ToyNet, M: np.ndarray, run: dict, path: str | Path) -
     return path
 
 
-def run_toy(cfg: ToyConfig = ToyConfig(), seconds: float | None = None, test_matrices: int = 200, ascent_matrices: int = 50,
-            starts: int = 20, out: str | Path | None = None, progress: bool = False) -> dict:
+def run_toy(
+    cfg: ToyConfig = ToyConfig(),
+    seconds: float | None = None,
+    test_matrices: int = 200,
+    ascent_matrices: int = 50,
+    starts: int = 20,
+    out: str | Path | None = None,
+    progress: bool = False,
+) -> dict:
     """Trains, measures the error and the ascent success on fresh matrices, draws the figure."""
     net, info = train_toy(cfg, seconds, progress)
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 0x7E57]))
     err = toy_error(net, random_matrices(rng, test_matrices, cfg))
     asc_M = random_matrices(rng, ascent_matrices, cfg)
     asc = ascent_success(net, asc_M, starts, seed=cfg.seed)
-    res = {"config": dataclasses.asdict(cfg), "training": info, **err, "paper_error_below": PAPER_ERROR, **asc,
-           "test_matrices": test_matrices, "ascent_matrices": ascent_matrices}
+    res = {
+        "config": dataclasses.asdict(cfg),
+        "training": info,
+        **err,
+        "paper_error_below": PAPER_ERROR,
+        **asc,
+        "test_matrices": test_matrices,
+        "ascent_matrices": ascent_matrices,
+    }
     if out is not None:
         # a start off the blobs that ends on one (if any), so the figure shows a climb
         srng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 0xF16]))
@@ -297,10 +346,14 @@ def run_toy(cfg: ToyConfig = ToyConfig(), seconds: float | None = None, test_mat
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="grasp6d toy", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="grasp6d toy", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     d = ToyConfig()
     ap.add_argument("--json", type=Path, help="write the results as JSON")
-    ap.add_argument("--out", type=Path, default=Path("toy"), help="folder of the trajectory figure (default %(default)s)")
+    ap.add_argument(
+        "--out", type=Path, default=Path("toy"), help="folder of the trajectory figure (default %(default)s)"
+    )
     ap.add_argument("--steps", type=int, default=d.steps, help="training steps (default %(default)s)")
     ap.add_argument("--seconds", type=float, help="stop training after this wall time")
     ap.add_argument("--seed", type=int, default=d.seed)
@@ -308,8 +361,13 @@ def main(argv=None) -> int:
     ap.add_argument("--test-matrices", type=int, default=200)
     ap.add_argument("--ascent-matrices", type=int, default=50)
     ap.add_argument("--starts", type=int, default=20, help="random starts per ascent matrix")
-    ap.add_argument("--threads", type=int, default=1, help="torch threads (default 1: the toy's layers are small, and here "
-                    "2 threads ran 3x slower than 1 on a busy 2-core machine)")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch threads (default 1: the toy's layers are small, and here "
+        "2 threads ran 3x slower than 1 on a busy 2-core machine)",
+    )
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
     torch.set_num_threads(max(1, a.threads))
@@ -320,12 +378,16 @@ def main(argv=None) -> int:
     except ValueError as e:
         print(f"grasp6d toy: {e}", file=sys.stderr)
         return 2
-    print(f"toy problem ({cfg.size}x{cfg.size}, {res['training']['steps']} steps in {res['training']['seconds']:.0f} s): "
-          f"error {100 * res['error']:.2f} % (paper: < {100 * PAPER_ERROR:.0f} %; always-zero would err {100 * res['ones_fraction']:.1f} %), "
-          f"balanced error {100 * res['balanced_error']:.2f} %")
-    print(f"ascent ends on a blob from {100 * res['success']:.1f} % of {res['starts']} random starts "
-          f"({100 * res['success_from_off_blob']:.1f} % of the {res['off_blob_starts']} starts off the blobs); "
-          f"{res['mean_iterations']:.1f} L-BFGS-B iterations on average")
+    print(
+        f"toy problem ({cfg.size}x{cfg.size}, {res['training']['steps']} steps in {res['training']['seconds']:.0f} s): "
+        f"error {100 * res['error']:.2f} % (paper: < {100 * PAPER_ERROR:.0f} %; always-zero would err {100 * res['ones_fraction']:.1f} %), "
+        f"balanced error {100 * res['balanced_error']:.2f} %"
+    )
+    print(
+        f"ascent ends on a blob from {100 * res['success']:.1f} % of {res['starts']} random starts "
+        f"({100 * res['success_from_off_blob']:.1f} % of the {res['off_blob_starts']} starts off the blobs); "
+        f"{res['mean_iterations']:.1f} L-BFGS-B iterations on average"
+    )
     if "figure" in res:
         print(f"figure -> {res['figure']}")
     if a.json:

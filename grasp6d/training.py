@@ -100,9 +100,25 @@ class TrainConfig:
     channels_last: bool = True
     max_steps: int | None = None  #: stop (with a checkpoint) after this many steps in all (tests, budgets)
 
-    RESULT_FIELDS = ("batch", "lr", "weight_decay", "schedule", "min_lr_factor", "warmup_fraction", "seed", "split_seed",
-                     "min_robust", "encoding", "activation", "dropout", "conv_channels", "fc_hidden", "samples_per_epoch",
-                     "channels_last", "grasps_per_image")
+    RESULT_FIELDS = (
+        "batch",
+        "lr",
+        "weight_decay",
+        "schedule",
+        "min_lr_factor",
+        "warmup_fraction",
+        "seed",
+        "split_seed",
+        "min_robust",
+        "encoding",
+        "activation",
+        "dropout",
+        "conv_channels",
+        "fc_hidden",
+        "samples_per_epoch",
+        "channels_last",
+        "grasps_per_image",
+    )
 
     def validate(self) -> None:
         from .poses import ENCODINGS
@@ -209,11 +225,19 @@ def make_optimizer(model: nn.Module, lr: float = 1e-3, weight_decay: float = 1e-
     """AdamW; no weight decay on biases."""
     decay = [p for n, p in model.named_parameters() if p.dim() > 1]
     rest = [p for n, p in model.named_parameters() if p.dim() <= 1]
-    return torch.optim.AdamW([{"params": decay, "weight_decay": weight_decay}, {"params": rest, "weight_decay": 0.0}], lr=lr)
+    return torch.optim.AdamW(
+        [{"params": decay, "weight_decay": weight_decay}, {"params": rest, "weight_decay": 0.0}], lr=lr
+    )
 
 
-def train_step(model: nn.Module, optimizer: torch.optim.Optimizer, depth: torch.Tensor, pose: torch.Tensor, label: torch.Tensor,
-               image: torch.Tensor | None = None) -> tuple[float, int]:
+def train_step(
+    model: nn.Module,
+    optimizer: torch.optim.Optimizer,
+    depth: torch.Tensor,
+    pose: torch.Tensor,
+    label: torch.Tensor,
+    image: torch.Tensor | None = None,
+) -> tuple[float, int]:
     """One optimisation step on a batch: (mean cross-entropy, number of correct predictions).
 
     With `image` (B,), `depth` holds each distinct image once and sample j uses depth[image[j]]:
@@ -253,7 +277,9 @@ def load_checkpoint(path: Path) -> dict:
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:
-        raise RuntimeError(f"checkpoint {path} cannot be read ({type(e).__name__}: {e}); remove it to start over") from e
+        raise RuntimeError(
+            f"checkpoint {path} cannot be read ({type(e).__name__}: {e}); remove it to start over"
+        ) from e
 
 
 def write_metrics(run: Path, history: list[dict]) -> None:
@@ -278,7 +304,9 @@ class _Tensorboard:
         try:
             from torch.utils.tensorboard import SummaryWriter
         except Exception:
-            log("TensorBoard is not installed (pip install tensorboard): metrics go to metrics.csv / metrics.jsonl only")
+            log(
+                "TensorBoard is not installed (pip install tensorboard): metrics go to metrics.csv / metrics.jsonl only"
+            )
             return
         self.w = SummaryWriter(str(logdir), purge_step=purge_step)
 
@@ -297,7 +325,9 @@ class Interrupted(Exception):
 
 def _resolve_device(name: str) -> torch.device:
     if name.startswith("cuda") and not torch.cuda.is_available():
-        raise RuntimeError(f"--device {name} asked for, but torch sees no CUDA GPU (torch {torch.__version__}, cuda build {torch.version.cuda})")
+        raise RuntimeError(
+            f"--device {name} asked for, but torch sees no CUDA GPU (torch {torch.__version__}, cuda build {torch.version.cuda})"
+        )
     return torch.device(name)
 
 
@@ -345,7 +375,9 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
         old = json.loads(state["config"])
         diff = {k: (old.get(k), v) for k, v in cfg.result_dict().items() if old.get(k) != v}
         if diff:
-            raise ValueError(f"{run} holds a run with other settings {diff} (saved, now); use another --out or the same options to resume")
+            raise ValueError(
+                f"{run} holds a run with other settings {diff} (saved, now); use another --out or the same options to resume"
+            )
         if state["data_hash"] != data_hash:
             raise ValueError(f"{run} was trained on data {state['data_hash']}, --data {cfg.data} is {data_hash}")
         splits = Splits.from_json((run / SPLITS).read_text())
@@ -359,13 +391,25 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
     ds = GraspDataset(data, splits, "train", cfg.encoding)
     if len(ds) == 0:
         n_ok = len(splits.seen) + len(splits.unseen)
-        raise ValueError(f"no training samples in {cfg.data}: {n_ok} of {len(data)} objects have >= {cfg.min_robust} robust grasps "
-                         f"and {len(splits.seen)} are seen (lower --min-robust or generate more grasps)")
+        raise ValueError(
+            f"no training samples in {cfg.data}: {n_ok} of {len(data)} objects have >= {cfg.min_robust} robust grasps "
+            f"and {len(splits.seen)} are seen (lower --min-robust or generate more grasps)"
+        )
     torch.manual_seed(cfg.seed)
     arch = {k: list(getattr(cfg, k)) for k in ("conv_channels", "fc_hidden") if getattr(cfg, k) is not None}
     mcfg = ModelConfig.from_camera(
-        data.camera, encoding=cfg.encoding, activation=cfg.activation, dropout=cfg.dropout, **arch,
-        provenance={"data_hash": data_hash, "data": str(cfg.data), "split_seed": cfg.split_seed, "min_robust": cfg.min_robust, "run": str(run)},
+        data.camera,
+        encoding=cfg.encoding,
+        activation=cfg.activation,
+        dropout=cfg.dropout,
+        **arch,
+        provenance={
+            "data_hash": data_hash,
+            "data": str(cfg.data),
+            "split_seed": cfg.split_seed,
+            "min_robust": cfg.min_robust,
+            "run": str(run),
+        },
     )
     model = MixinCNN(mcfg)
     if cfg.channels_last:
@@ -385,25 +429,46 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
         sums, history = dict(state["sums"]), list(state["history"])
         _set_rng_state(state["rng"], device)
         if int(state.get("epochs", cfg.epochs)) != cfg.epochs:
-            log(f"note: --epochs {cfg.epochs} differs from the run's {state['epochs']}: the learning-rate schedule of the remaining "
-                "steps follows the new total (the result differs from an uninterrupted run of either length)")
+            log(
+                f"note: --epochs {cfg.epochs} differs from the run's {state['epochs']}: the learning-rate schedule of the remaining "
+                "steps follows the new total (the result differs from an uninterrupted run of either length)"
+            )
         log(f"resuming {run} at epoch {epoch + 1}, step {pos} of {steps_per_epoch} ({step} steps done)")
     else:
         log(model_summary(model))
-        log(f"{len(splits.seen)} seen / {len(splits.unseen)} unseen objects; {sampler0.pass_len} training grasps; "
-            f"{steps_per_epoch} steps of {cfg.batch} per epoch; threads {threads}; device {device}")
+        log(
+            f"{len(splits.seen)} seen / {len(splits.unseen)} unseen objects; {sampler0.pass_len} training grasps; "
+            f"{steps_per_epoch} steps of {cfg.batch} per epoch; threads {threads}; device {device}"
+        )
 
     workers = default_workers() if cfg.workers is None else cfg.workers
     pin = device.type == "cuda"
-    loader_kw = dict(num_workers=workers, pin_memory=pin, worker_init_fn=_worker_init if workers else None,
-                     generator=torch.Generator(), persistent_workers=False)
+    loader_kw = dict(
+        num_workers=workers,
+        pin_memory=pin,
+        worker_init_fn=_worker_init if workers else None,
+        generator=torch.Generator(),
+        persistent_workers=False,
+    )
 
     def checkpoint():
-        save_checkpoint(ckpt_path, {
-            "format": 1, "config": json.dumps(cfg.result_dict()), "data_hash": data_hash, "epochs": cfg.epochs,
-            "epoch": epoch, "pos": pos, "step": step, "sums": sums, "history": history,
-            "model": model.state_dict(), "optimizer": opt.state_dict(), "rng": _rng_state(device),
-        })
+        save_checkpoint(
+            ckpt_path,
+            {
+                "format": 1,
+                "config": json.dumps(cfg.result_dict()),
+                "data_hash": data_hash,
+                "epochs": cfg.epochs,
+                "epoch": epoch,
+                "pos": pos,
+                "step": step,
+                "sums": sums,
+                "history": history,
+                "model": model.state_dict(),
+                "optimizer": opt.state_dict(),
+                "rng": _rng_state(device),
+            },
+        )
 
     tb = _Tensorboard(run / "tensorboard", purge_step=step if step else None, log=log)
     bar = None
@@ -427,15 +492,23 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
     model.train()
     try:
         while epoch < cfg.epochs:
-            sampler = EpochSampler(ds, cfg.seed, epoch, cfg.samples_per_epoch, start=pos * cfg.batch, group=cfg.grasps_per_image)
-            loader = torch.utils.data.DataLoader(ImageBatches(ds), batch_size=cfg.batch, sampler=sampler, collate_fn=as_batch, **loader_kw)
+            sampler = EpochSampler(
+                ds, cfg.seed, epoch, cfg.samples_per_epoch, start=pos * cfg.batch, group=cfg.grasps_per_image
+            )
+            loader = torch.utils.data.DataLoader(
+                ImageBatches(ds), batch_size=cfg.batch, sampler=sampler, collate_fn=as_batch, **loader_kw
+            )
             t_epoch = time.perf_counter()
             for depth, image, pose, label in loader:
                 t0 = time.perf_counter()
                 for g in opt.param_groups:
                     g["lr"] = learning_rate(cfg, step, total_steps)
-                loss, correct = train_step(model, opt, *(t.to(device, non_blocking=pin) for t in (depth, pose, label)),
-                                           image=image.to(device, non_blocking=pin))
+                loss, correct = train_step(
+                    model,
+                    opt,
+                    *(t.to(device, non_blocking=pin) for t in (depth, pose, label)),
+                    image=image.to(device, non_blocking=pin),
+                )
                 if not math.isfinite(loss):
                     raise FloatingPointError(f"training loss became {loss} at step {step}; lower --lr")
                 n = len(label)
@@ -449,27 +522,43 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
                 if bar is not None:
                     bar.update(1)
                     bar.set_description(f"train epoch {epoch + 1}/{cfg.epochs}")
-                    bar.set_postfix(loss=f"{sums['loss'] / sums['n']:.4f}", acc=f"{sums['correct'] / sums['n']:.3f}",
-                                    rate=f"{n / max(time.perf_counter() - t0, 1e-9):.1f}/s", refresh=False)
+                    bar.set_postfix(
+                        loss=f"{sums['loss'] / sums['n']:.4f}",
+                        acc=f"{sums['correct'] / sums['n']:.3f}",
+                        rate=f"{n / max(time.perf_counter() - t0, 1e-9):.1f}/s",
+                        refresh=False,
+                    )
                 due = (cfg.checkpoint_every and pos % cfg.checkpoint_every == 0) or (
-                    cfg.checkpoint_minutes and time.monotonic() - last_ckpt > 60 * cfg.checkpoint_minutes)
+                    cfg.checkpoint_minutes and time.monotonic() - last_ckpt > 60 * cfg.checkpoint_minutes
+                )
                 if stop["signal"] is not None or (cfg.max_steps is not None and step >= cfg.max_steps):
                     sums["seconds"] += time.perf_counter() - t_epoch
                     checkpoint()
-                    raise Interrupted(f"signal {stop['signal']}" if stop["signal"] is not None else f"max steps {cfg.max_steps}")
+                    raise Interrupted(
+                        f"signal {stop['signal']}" if stop["signal"] is not None else f"max steps {cfg.max_steps}"
+                    )
                 if due and pos < steps_per_epoch:
                     sums["seconds"] += time.perf_counter() - t_epoch
                     t_epoch = time.perf_counter()
                     checkpoint()
                     last_ckpt = time.monotonic()
             sums["seconds"] += time.perf_counter() - t_epoch
-            row = {"epoch": epoch + 1, "step": step, "lr": learning_rate(cfg, step - 1, total_steps),
-                   "train_loss": sums["loss"] / max(sums["n"], 1), "train_accuracy": sums["correct"] / max(sums["n"], 1),
-                   "train_robust_fraction": sums["robust"] / max(sums["n"], 1), "samples": sums["n"],
-                   "seconds": sums["seconds"], "samples_per_second": sums["n"] / max(sums["seconds"], 1e-9)}
+            row = {
+                "epoch": epoch + 1,
+                "step": step,
+                "lr": learning_rate(cfg, step - 1, total_steps),
+                "train_loss": sums["loss"] / max(sums["n"], 1),
+                "train_accuracy": sums["correct"] / max(sums["n"], 1),
+                "train_robust_fraction": sums["robust"] / max(sums["n"], 1),
+                "samples": sums["n"],
+                "seconds": sums["seconds"],
+                "samples_per_second": sums["n"] / max(sums["seconds"], 1e-9),
+            }
             t_eval = time.perf_counter()
             for part in PARTS_EVAL:  # features once per image, the same draws every epoch
-                r = predict_part(model, data, splits, part, cfg.eval_images, cfg.eval_grasps, seed=cfg.seed, device=device)
+                r = predict_part(
+                    model, data, splits, part, cfg.eval_images, cfg.eval_grasps, seed=cfg.seed, device=device
+                )
                 p, y = r["p"], r["y"]
                 if not len(y):
                     continue
@@ -490,12 +579,23 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
             epoch, pos = epoch + 1, 0
             sums = {"loss": 0.0, "correct": 0, "n": 0, "robust": 0, "seconds": 0.0}
             write_metrics(run, history)
-            save_model(model, run, metadata={"epoch": epoch, "step": step, "metrics": row, "train_config": cfg.result_dict()})
+            save_model(
+                model, run, metadata={"epoch": epoch, "step": step, "metrics": row, "train_config": cfg.result_dict()}
+            )
             checkpoint()
             last_ckpt = time.monotonic()
     except Interrupted as e:
-        log(f"stopped ({e}) at epoch {epoch + 1}, step {pos}; checkpoint in {ckpt_path}: rerun the same command to resume")
-        return {"run": str(run), "finished": False, "epoch": epoch, "step": step, "history": history, "new_epochs": epoch - start_epoch}
+        log(
+            f"stopped ({e}) at epoch {epoch + 1}, step {pos}; checkpoint in {ckpt_path}: rerun the same command to resume"
+        )
+        return {
+            "run": str(run),
+            "finished": False,
+            "epoch": epoch,
+            "step": step,
+            "history": history,
+            "new_epochs": epoch - start_epoch,
+        }
     finally:
         if bar is not None:
             bar.close()
@@ -504,8 +604,15 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
             signal.signal(s, h)
     if epoch == start_epoch:
         log(f"{run} is already trained for {epoch} epochs (--epochs {cfg.epochs}): nothing to do")
-    return {"run": str(run), "finished": True, "epoch": epoch, "step": step, "history": history, "new_epochs": epoch - start_epoch,
-            "model": str(run / "model.safetensors")}
+    return {
+        "run": str(run),
+        "finished": True,
+        "epoch": epoch,
+        "step": step,
+        "history": history,
+        "new_epochs": epoch - start_epoch,
+        "model": str(run / "model.safetensors"),
+    }
 
 
 def _int_list(text: str) -> list[int]:
@@ -519,7 +626,9 @@ def _int_list(text: str) -> list[int]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="grasp6d train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="grasp6d train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     d = TrainConfig(data="", out="")
     ap.add_argument("--data", required=True, type=Path, help="dataset folder made by `grasp6d generate`")
     ap.add_argument("--out", required=True, type=Path, help="run folder (created; rerun the same command to resume)")
@@ -530,20 +639,44 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--schedule", choices=("cosine", "constant"), default=d.schedule)
     ap.add_argument("--seed", type=int, default=d.seed, help="initialisation, sample order, dropout")
     ap.add_argument("--split-seed", type=int, default=d.split_seed, help="seed of the paper's splits")
-    ap.add_argument("--min-robust", type=int, default=d.min_robust, help="objects need this many robust grasps (paper: 10)")
+    ap.add_argument(
+        "--min-robust", type=int, default=d.min_robust, help="objects need this many robust grasps (paper: 10)"
+    )
     ap.add_argument("--encoding", choices=("rpy", "quat", "6d"), default=d.encoding, help="pose input (paper: rpy)")
     ap.add_argument("--activation", choices=("relu", "elu", "softplus"), default=d.activation)
     ap.add_argument("--dropout", type=float, default=d.dropout)
-    ap.add_argument("--conv-channels", type=_int_list, help="channels of the 4 conv layers, e.g. 16,16,16,16 (default: the paper's 50 each)")
+    ap.add_argument(
+        "--conv-channels",
+        type=_int_list,
+        help="channels of the 4 conv layers, e.g. 16,16,16,16 (default: the paper's 50 each)",
+    )
     ap.add_argument("--fc-hidden", type=_int_list, help="hidden FC sizes, e.g. 256,64 (default: the paper's 1000,100)")
     ap.add_argument("--samples-per-epoch", type=int, help="default: one pass over the training grasps")
-    ap.add_argument("--grasps-per-image", type=int, default=1,
-                    help="runs of this many grasps of one object share one image, so the conv stage runs once per run "
-                         "(1: each sample draws its own image, the paper; 16: ~10x faster on a CPU)")
-    ap.add_argument("--eval-images", type=int, default=d.eval_images, help="images per part evaluated after each epoch (0: all)")
-    ap.add_argument("--eval-grasps", type=int, default=d.eval_grasps, help="grasps per evaluated image at most (0: all)")
-    ap.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every, help="steps between checkpoints within an epoch (0: off)")
-    ap.add_argument("--checkpoint-minutes", type=float, default=d.checkpoint_minutes, help="minutes between checkpoints within an epoch (0: off)")
+    ap.add_argument(
+        "--grasps-per-image",
+        type=int,
+        default=1,
+        help="runs of this many grasps of one object share one image, so the conv stage runs once per run "
+        "(1: each sample draws its own image, the paper; 16: ~10x faster on a CPU)",
+    )
+    ap.add_argument(
+        "--eval-images", type=int, default=d.eval_images, help="images per part evaluated after each epoch (0: all)"
+    )
+    ap.add_argument(
+        "--eval-grasps", type=int, default=d.eval_grasps, help="grasps per evaluated image at most (0: all)"
+    )
+    ap.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=d.checkpoint_every,
+        help="steps between checkpoints within an epoch (0: off)",
+    )
+    ap.add_argument(
+        "--checkpoint-minutes",
+        type=float,
+        default=d.checkpoint_minutes,
+        help="minutes between checkpoints within an epoch (0: off)",
+    )
     ap.add_argument("--device", default=d.device, help="cpu or cuda[:N]")
     ap.add_argument("--workers", type=int, help=f"DataLoader workers (default here: {default_workers()})")
     ap.add_argument("--threads", type=int, help="torch threads (default: all cores)")
@@ -557,12 +690,33 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     a = build_parser().parse_args(argv)
     cfg = TrainConfig(
-        data=str(a.data), out=str(a.out), epochs=a.epochs, batch=a.batch, lr=a.lr, weight_decay=a.weight_decay,
-        schedule=a.schedule, seed=a.seed, split_seed=a.split_seed, min_robust=a.min_robust, encoding=a.encoding,
-        activation=a.activation, dropout=a.dropout, conv_channels=a.conv_channels, fc_hidden=a.fc_hidden,
-        samples_per_epoch=a.samples_per_epoch, grasps_per_image=a.grasps_per_image, eval_images=a.eval_images, eval_grasps=a.eval_grasps,
-        checkpoint_every=a.checkpoint_every, checkpoint_minutes=a.checkpoint_minutes, device=a.device, workers=a.workers,
-        threads=a.threads, deterministic=not a.nondeterministic, channels_last=not a.no_channels_last, max_steps=a.max_steps,
+        data=str(a.data),
+        out=str(a.out),
+        epochs=a.epochs,
+        batch=a.batch,
+        lr=a.lr,
+        weight_decay=a.weight_decay,
+        schedule=a.schedule,
+        seed=a.seed,
+        split_seed=a.split_seed,
+        min_robust=a.min_robust,
+        encoding=a.encoding,
+        activation=a.activation,
+        dropout=a.dropout,
+        conv_channels=a.conv_channels,
+        fc_hidden=a.fc_hidden,
+        samples_per_epoch=a.samples_per_epoch,
+        grasps_per_image=a.grasps_per_image,
+        eval_images=a.eval_images,
+        eval_grasps=a.eval_grasps,
+        checkpoint_every=a.checkpoint_every,
+        checkpoint_minutes=a.checkpoint_minutes,
+        device=a.device,
+        workers=a.workers,
+        threads=a.threads,
+        deterministic=not a.nondeterministic,
+        channels_last=not a.no_channels_last,
+        max_steps=a.max_steps,
     )
     try:
         res = train(cfg, progress=not a.no_progress)
@@ -573,8 +727,12 @@ def main(argv=None) -> int:
         return 3
     if res["history"]:
         last = res["history"][-1]
-        accs = ", ".join(f"{k[:-9]} {100 * v:.1f} %" for k, v in last.items() if k.endswith("_accuracy") and k != "train_accuracy")
-        print(f"trained {res['epoch']} epochs ({res['step']} steps): train loss {last['train_loss']:.4f}; {accs} -> {res['model']}")
+        accs = ", ".join(
+            f"{k[:-9]} {100 * v:.1f} %" for k, v in last.items() if k.endswith("_accuracy") and k != "train_accuracy"
+        )
+        print(
+            f"trained {res['epoch']} epochs ({res['step']} steps): train loss {last['train_loss']:.4f}; {accs} -> {res['model']}"
+        )
     return 0
 
 
@@ -593,12 +751,28 @@ def fixture_check(model, data: str | Path, threads: int | None = 1) -> dict:
     if threads:
         torch.set_num_threads(threads)
     m = evaluate_classifier(model, d, splits, images=0, grasps_per_image=0, progress=False)["unseen"]
-    return {"data": Path(data).name, "config_hash": d.manifest["config_hash"], "objects": m.get("objects"), "pairs": m["n"],
-            "accuracy": m["accuracy"], "roc_auc": m["roc_auc"], "precision": m["precision"], "recall": m["recall"], "mode": mode}
+    return {
+        "data": Path(data).name,
+        "config_hash": d.manifest["config_hash"],
+        "objects": m.get("objects"),
+        "pairs": m["n"],
+        "accuracy": m["accuracy"],
+        "roc_auc": m["roc_auc"],
+        "precision": m["precision"],
+        "recall": m["recall"],
+        "mode": mode,
+    }
 
 
-def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest: str | Path, name: str = "mixin_cnn",
-                 check_data: str | Path | None = None, notes: str = "") -> dict:
+def export_model(
+    run: str | Path,
+    data: str | Path,
+    evaluation: str | Path,
+    dest: str | Path,
+    name: str = "mixin_cnn",
+    check_data: str | Path | None = None,
+    notes: str = "",
+) -> dict:
     """Writes ``dest/<name>.safetensors`` (float16 weights, about 4 MB, config and provenance inside),
     ``dest/<name>.json`` and ``dest/<name>.md``, a model card: the data's generation config and
     object set, its grasp and image counts, the training command and settings, the epochs trained,
@@ -613,7 +787,9 @@ def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest
     model = load_model(run)
     d = GraspData(data)
     if model.config.provenance.get("data_hash") != d.manifest["config_hash"]:
-        raise ValueError(f"{run} was not trained on {data} (data hash {model.config.provenance.get('data_hash')} vs {d.manifest['config_hash']})")
+        raise ValueError(
+            f"{run} was not trained on {data} (data hash {model.config.provenance.get('data_hash')} vs {d.manifest['config_hash']})"
+        )
     ev = json.loads(Path(evaluation).read_text())
     tc = json.loads((run / TRAIN_CONFIG).read_text())
     history = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines() if x.strip()]
@@ -623,8 +799,15 @@ def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest
         argv = argv[1:]
     # the folders as placeholders: the command is what matters, not this machine's paths
     argv = ["DATA" if a == str(tc.get("data")) else "RUN" if a == str(tc.get("out")) else a for a in argv]
-    info = {"epochs": len(history), "train_command": " ".join(["grasp6d", "train", *argv]), "data_manifest_hash": d.manifest["config_hash"],
-            "evaluation": {p: {k: m.get(k) for k in ("accuracy", "accuracy_ci95", "precision", "recall", "roc_auc", "ece", "n")} for p, m in ev["parts"].items()}}
+    info = {
+        "epochs": len(history),
+        "train_command": " ".join(["grasp6d", "train", *argv]),
+        "data_manifest_hash": d.manifest["config_hash"],
+        "evaluation": {
+            p: {k: m.get(k) for k in ("accuracy", "accuracy_ci95", "precision", "recall", "roc_auc", "ece", "n")}
+            for p, m in ev["parts"].items()
+        },
+    }
     if check_data is not None:  # measured on the weights as shipped: rounded to float16 (load_model casts back)
         shipped = copy.deepcopy(model)
         shipped.load_state_dict({k: v.half().float() for k, v in model.state_dict().items()})
@@ -632,46 +815,72 @@ def export_model(run: str | Path, data: str | Path, evaluation: str | Path, dest
     path = save_model(model, dest / f"{name}.safetensors", metadata=info, dtype=torch.float16)
     info_d = d.info()
     cfg = d.manifest["config"]
-    gen = ["grasp6d generate", f"--objects {cfg['objects']}", "--out DATA", f"--grasps-per-object {cfg.get('grasps_per_object')}",
-           f"--images-per-object {cfg.get('images_per_object')}", f"--seed {cfg.get('seed')}", f"--shakes {cfg.get('shakes')}"]
+    gen = [
+        "grasp6d generate",
+        f"--objects {cfg['objects']}",
+        "--out DATA",
+        f"--grasps-per-object {cfg.get('grasps_per_object')}",
+        f"--images-per-object {cfg.get('images_per_object')}",
+        f"--seed {cfg.get('seed')}",
+        f"--shakes {cfg.get('shakes')}",
+    ]
     if cfg.get("compression"):
         gen.append(f"--compression {cfg['compression']}")
     P = ev["paper"]
     acc = lambda p: f"{100 * ev['parts'][p]['accuracy']:.1f}" if ev["parts"][p].get("n") else "n/a"
     last = history[-1] if history else {}
     card = [
-        f"# Model card: {name}", "",
+        f"# Model card: {name}",
+        "",
         "The paper's mix-in CNN (Zhou & Hauser IV.A) trained by this project's pipeline on data it generated.",
-        f"Weights: `{path.name}` (safetensors, float16; `grasp6d.model.load_model` loads it without executing code).", "",
-        "## Data", "",
+        f"Weights: `{path.name}` (safetensors, float16; `grasp6d.model.load_model` loads it without executing code).",
+        "",
+        "## Data",
+        "",
         f"- generation: `{' '.join(gen)}` (manifest hash `{d.manifest['config_hash']}`, grasp6d {d.manifest.get('code_version')})",
         f"- full generation config: `{json.dumps(cfg, sort_keys=True)}`",
         f"- objects: {info_d['objects']} ({cfg['objects']}); grasps {info_d['grasps']}, images {info_d['images']}",
-        f"- labels: " + ", ".join(f"{k} {v} ({100 * info_d['fractions'][k]:.1f} %)" for k, v in info_d["labels"].items()), "",
-        "## Training", "",
+        f"- labels: "
+        + ", ".join(f"{k} {v} ({100 * info_d['fractions'][k]:.1f} %)" for k, v in info_d["labels"].items()),
+        "",
+        "## Training",
+        "",
         f"- command: `{info['train_command']}`",
         f"- settings: `{json.dumps({k: tc[k] for k in TrainConfig.RESULT_FIELDS if k in tc}, sort_keys=True)}`",
-        f"- epochs: {len(history)}, steps {last.get('step')}, last train loss {last.get('train_loss', float('nan')):.4f}", "",
-        "## Table I (accuracy %, paper in brackets)", "",
+        f"- epochs: {len(history)}, steps {last.get('step')}, last train loss {last.get('train_loss', float('nan')):.4f}",
+        "",
+        "## Table I (accuracy %, paper in brackets)",
+        "",
         f"Evaluation: `grasp6d evaluate classifier` ({ev['mode']}; {ev['images_per_part']} images per part, "
-        f"at most {ev['grasps_per_image']} grasps per image, seed {ev['seed']}).", "",
-        "| | grasp train | grasp test |", "|---|---|---|",
+        f"at most {ev['grasps_per_image']} grasps per image, seed {ev['seed']}).",
+        "",
+        "| | grasp train | grasp test |",
+        "|---|---|---|",
         f"| image train | {acc('train')} ({P['train']}) | {acc('image_train/grasp_test')} ({P['image_train/grasp_test']}) |",
         f"| image test | {acc('image_test/grasp_train')} ({P['image_test/grasp_train']}) | {acc('image_test/grasp_test')} ({P['image_test/grasp_test']}) |",
-        "", f"Unseen objects: {acc('unseen')} % (paper {P['unseen']} %).", "",
-        "| part | pairs | accuracy | 95 % CI | precision | recall | ROC AUC | ECE |", "|---|---|---|---|---|---|---|---|",
+        "",
+        f"Unseen objects: {acc('unseen')} % (paper {P['unseen']} %).",
+        "",
+        "| part | pairs | accuracy | 95 % CI | precision | recall | ROC AUC | ECE |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for p, m in ev["parts"].items():
         if m.get("n"):
             ci = m.get("accuracy_ci95_objects") or m["accuracy_ci95"]
-            card.append(f"| {p} | {m['n']} | {100 * m['accuracy']:.1f} | {100 * ci[0]:.1f}-{100 * ci[1]:.1f} | {100 * m['precision']:.1f} | "
-                        f"{100 * m['recall']:.1f} | {m['roc_auc']:.3f} | {m['ece']:.3f} |")
+            card.append(
+                f"| {p} | {m['n']} | {100 * m['accuracy']:.1f} | {100 * ci[0]:.1f}-{100 * ci[1]:.1f} | {100 * m['precision']:.1f} | "
+                f"{100 * m['recall']:.1f} | {m['roc_auc']:.3f} | {m['ece']:.3f} |"
+            )
     fc = info.get("fixture_check")
     if fc:
-        card += ["", "## On the fixture data (objects it never saw)", "",
-                 f"`{fc['data']}` (config `{fc['config_hash']}`): {fc['objects']} objects, {fc['pairs']} balanced pairs: accuracy "
-                 f"{100 * fc['accuracy']:.1f} %, ROC AUC {fc['roc_auc']:.3f}, precision {100 * fc['precision']:.1f} %, recall "
-                 f"{100 * fc['recall']:.1f} % (float16 weights as shipped; `tests/test_shipped_model.py` recomputes these)."]
+        card += [
+            "",
+            "## On the fixture data (objects it never saw)",
+            "",
+            f"`{fc['data']}` (config `{fc['config_hash']}`): {fc['objects']} objects, {fc['pairs']} balanced pairs: accuracy "
+            f"{100 * fc['accuracy']:.1f} %, ROC AUC {fc['roc_auc']:.3f}, precision {100 * fc['precision']:.1f} %, recall "
+            f"{100 * fc['recall']:.1f} % (float16 weights as shipped; `tests/test_shipped_model.py` recomputes these).",
+        ]
     if notes:
         card += ["", "## Notes", "", notes.strip()]
     (dest / f"{name}.md").write_text("\n".join(card) + "\n")
@@ -683,14 +892,22 @@ def export_main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="grasp6d export", description=export_model.__doc__)
     ap.add_argument("run", type=Path, help="training run folder")
     ap.add_argument("--data", type=Path, required=True, help="the dataset it was trained on")
-    ap.add_argument("--evaluation", type=Path, required=True, help="JSON of `grasp6d evaluate classifier --model RUN --data DATA`")
+    ap.add_argument(
+        "--evaluation", type=Path, required=True, help="JSON of `grasp6d evaluate classifier --model RUN --data DATA`"
+    )
     ap.add_argument("--out", type=Path, required=True, help="destination folder (e.g. fixtures/model)")
     ap.add_argument("--name", default="model")
-    ap.add_argument("--check-data", type=Path, help="a dataset the model never saw, measured on the shipped weights (e.g. fixtures/data)")
+    ap.add_argument(
+        "--check-data",
+        type=Path,
+        help="a dataset the model never saw, measured on the shipped weights (e.g. fixtures/data)",
+    )
     ap.add_argument("--notes", type=Path, help="a Markdown file appended to the card")
     a = ap.parse_args(argv)
     try:
-        paths = export_model(a.run, a.data, a.evaluation, a.out, a.name, a.check_data, a.notes.read_text() if a.notes else "")
+        paths = export_model(
+            a.run, a.data, a.evaluation, a.out, a.name, a.check_data, a.notes.read_text() if a.notes else ""
+        )
     except (ValueError, FileNotFoundError) as e:
         print(f"grasp6d export: {e}", file=sys.stderr)
         return 2
@@ -703,8 +920,14 @@ def export_main(argv=None) -> int:
 # A small synthetic dataset in the generate() layout (tests, benchmarks; no simulation).
 
 
-def write_synthetic_dataset(out: str | Path, objects: int = 10, grasps_per_object: int = 120, images_per_object: int = 12,
-                            camera=None, seed: int = 0) -> Path:
+def write_synthetic_dataset(
+    out: str | Path,
+    objects: int = 10,
+    grasps_per_object: int = 120,
+    images_per_object: int = 12,
+    camera=None,
+    seed: int = 0,
+) -> Path:
     """Writes a dataset folder in exactly the layout of :mod:`grasp6d.generate` (manifest and
     one HDF5 shard per object) whose labels follow a geometric rule instead of simulation.
 
@@ -725,8 +948,14 @@ def write_synthetic_dataset(out: str | Path, objects: int = 10, grasps_per_objec
     out = Path(out)
     (out / SHARDS).mkdir(parents=True, exist_ok=True)
     cam = camera if isinstance(camera, Camera) else Camera(**(camera or {}))
-    config = {"objects": f"synthetic-boxes:{objects}", "grasps_per_object": grasps_per_object, "images_per_object": images_per_object,
-              "seed": seed, "camera": cam.to_dict(), "labels": "geometric rule (grasp6d.training.write_synthetic_dataset)"}
+    config = {
+        "objects": f"synthetic-boxes:{objects}",
+        "grasps_per_object": grasps_per_object,
+        "images_per_object": images_per_object,
+        "seed": seed,
+        "camera": cam.to_dict(),
+        "labels": "geometric rule (grasp6d.training.write_synthetic_dataset)",
+    }
     chash = hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:16]
     names = ["robust", "loose", "failed"]
     entries, totals = [], {n: 0 for n in names}
@@ -766,11 +995,30 @@ def write_synthetic_dataset(out: str | Path, objects: int = 10, grasps_per_objec
         counts = {n: int((label == i).sum()) for i, n in enumerate(names)}
         for k, v in counts.items():
             totals[k] += v
-        entries.append({"unit": u, "name": obj.name, "shard": f"{SHARDS}/{path.name}", "grasps": grasps_per_object,
-                        "images": images_per_object, "labels": counts, "seconds": {}})
-    manifest = {"format": FORMAT, "code_version": __version__, "config": config, "config_hash": chash, "units": objects,
-                "done": objects, "objects": entries, "skipped": [], "labels": totals,
-                "grasps": objects * grasps_per_object, "images": objects * images_per_object}
+        entries.append(
+            {
+                "unit": u,
+                "name": obj.name,
+                "shard": f"{SHARDS}/{path.name}",
+                "grasps": grasps_per_object,
+                "images": images_per_object,
+                "labels": counts,
+                "seconds": {},
+            }
+        )
+    manifest = {
+        "format": FORMAT,
+        "code_version": __version__,
+        "config": config,
+        "config_hash": chash,
+        "units": objects,
+        "done": objects,
+        "objects": entries,
+        "skipped": [],
+        "labels": totals,
+        "grasps": objects * grasps_per_object,
+        "images": objects * images_per_object,
+    }
     write_atomic(out / MANIFEST, json.dumps(manifest, indent=1))
     return out
 

@@ -99,7 +99,9 @@ def grasps_figure(hand, obj, poses, path, depth=None, background=None, titles=No
     return save_figure(fig, path)
 
 
-def draw_grasp_on_depth(ax, depth, camera, hand, grasp_world, background=None, title=None, color="red", image: bool = True) -> None:
+def draw_grasp_on_depth(
+    ax, depth, camera, hand, grasp_world, background=None, title=None, color="red", image: bool = True
+) -> None:
     """A depth image with the hand's box outlines (at `grasp_world`, the hand pose in the world
     frame of the image) projected onto it (`image=False`: only the outlines, on an axis that
     already shows the image)."""
@@ -135,7 +137,9 @@ def sample_figure(data, i: int, image: int, grasp: int, path) -> Path:
     fig = plt.figure(figsize=(10, 4.6), dpi=100)
     ax = fig.add_subplot(1, 2, 1)
     cam = data.camera
-    draw_grasp_on_depth(ax, data.depth(i, image), cam, hand, G, cam.background, f"image {image}, grasp {grasp} ({label})")
+    draw_grasp_on_depth(
+        ax, data.depth(i, image), cam, hand, G, cam.background, f"image {image}, grasp {grasp} ({label})"
+    )
     ax3 = fig.add_subplot(1, 2, 2, projection="3d")
     import trimesh
 

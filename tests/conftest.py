@@ -19,7 +19,9 @@ def box_object():
 
 @pytest.fixture(scope="session")
 def torus_object():
-    return grasp6d.Object.from_trimesh(trimesh.creation.torus(0.05, 0.018, major_sections=48, minor_sections=24), name="torus")
+    return grasp6d.Object.from_trimesh(
+        trimesh.creation.torus(0.05, 0.018, major_sections=48, minor_sections=24), name="torus"
+    )
 
 
 def box_corners(T, half):

@@ -14,7 +14,10 @@ def run(*args, timeout=300):
 
 @pytest.mark.parametrize(
     "args",
-    [[c] for c in cli.COMMANDS if c != "dataset"] + [["dataset", "info"]] + [["evaluate", e] for e in cli.EVALUATIONS] + [["bench", b] for b in cli.BENCHES],
+    [[c] for c in cli.COMMANDS if c != "dataset"]
+    + [["dataset", "info"]]
+    + [["evaluate", e] for e in cli.EVALUATIONS]
+    + [["bench", b] for b in cli.BENCHES],
 )
 def test_every_command_has_help(args):
     r = run(*args, "--help")
@@ -30,13 +33,34 @@ def test_unknown_commands_fail_clearly():
 
 
 def test_geometry_demo_writes_its_pictures(tmp_path):
-    r = run("demo", "--geometry-only", "--out", str(tmp_path), "--grasps", "40", "--pictures", "2", "--objects", "fixtures/objects/box.ply", "fixtures/objects/torus.ply")
+    r = run(
+        "demo",
+        "--geometry-only",
+        "--out",
+        str(tmp_path),
+        "--grasps",
+        "40",
+        "--pictures",
+        "2",
+        "--objects",
+        "fixtures/objects/box.ply",
+        "fixtures/objects/torus.ply",
+    )
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in tmp_path.glob("*.png")) == ["box.png", "torus.png"]
     assert "qualified" in r.stdout
 
 
 def test_export_refuses_a_missing_run(tmp_path):
-    r = run("export", str(tmp_path / "no-run"), "--data", str(tmp_path), "--evaluation", str(tmp_path / "e.json"), "--out", str(tmp_path / "m"))
+    r = run(
+        "export",
+        str(tmp_path / "no-run"),
+        "--data",
+        str(tmp_path),
+        "--evaluation",
+        str(tmp_path / "e.json"),
+        "--out",
+        str(tmp_path / "m"),
+    )
     assert r.returncode == 2 and "grasp6d export:" in r.stderr
     assert not (tmp_path / "m").exists()

@@ -243,7 +243,11 @@ def test_metric_scale_is_fixed_across_objects():
             obj = grasp6d.Object.from_trimesh(trimesh.creation.box((s, s, 0.01)))
             got = render_depth(obj, np.eye(3), cam)[0] < cam.far
             # pixel size where the top face is seen (depth distance - 0.005)
-            px = cam.window / cam.width if cam.projection == "orthographic" else (cam.distance - 0.005) * 2 * np.tan(cam.fov / 2) / cam.width
+            px = (
+                cam.window / cam.width
+                if cam.projection == "orthographic"
+                else (cam.distance - 0.005) * 2 * np.tan(cam.fov / 2) / cam.width
+            )
             inside = np.abs(np.arange(cam.width) - (cam.width - 1) / 2) * px <= s / 2
             n = int(inside.sum())
             assert got.sum() == n * n, (cam.projection, s, got.sum(), n)
@@ -390,7 +394,12 @@ def test_bench_geometry_runs_small(tmp_path, capsys):
     from grasp6d import bench_geometry
 
     out = tmp_path / "bench.json"
-    assert bench_geometry.main(["--images", "4", "--poses", "50", "--qualified", "5", "--min-time", "0", "--json", str(out)]) == 0
+    assert (
+        bench_geometry.main(
+            ["--images", "4", "--poses", "50", "--qualified", "5", "--min-time", "0", "--json", str(out)]
+        )
+        == 0
+    )
     r = json.loads(out.read_text())
     assert r["triangles"] == 16384
     assert r["depth"]["ours_1_thread"] > 0 and r["queries"]["distance_queries_per_s_1_thread"] > 0

@@ -78,27 +78,78 @@ def test_simulation_settings_are_recorded_and_checked(small_dataset, tmp_path):
 
     # the manifest records every simulation parameter, so other settings are another dataset
     m = json.loads((small_dataset / "manifest.json").read_text())
-    assert m["config"]["simulation"]["dt"] == pytest.approx(1 / 120) and m["config"]["simulation"]["simplified_friction"] is True
+    assert (
+        m["config"]["simulation"]["dt"] == pytest.approx(1 / 120)
+        and m["config"]["simulation"]["simplified_friction"] is True
+    )
     with pytest.raises(ValueError, match="another configuration"):
-        generate(GenerateConfig(objects="procedural:3", **SMALL, simulation={"simplified_friction": False}), small_dataset, progress=False)
+        generate(
+            GenerateConfig(objects="procedural:3", **SMALL, simulation={"simplified_friction": False}),
+            small_dataset,
+            progress=False,
+        )
     # bad overrides are refused before anything is written
-    for bad, why in [(["dt=0.5"], "dt"), (["no_such=1"], "unknown"), (["shakes=3"], "shakes"), (["dt=abc"], "not a number")]:
+    for bad, why in [
+        (["dt=0.5"], "dt"),
+        (["no_such=1"], "unknown"),
+        (["shakes=3"], "shakes"),
+        (["dt=abc"], "not a number"),
+    ]:
         with pytest.raises(ValueError, match=why):
             from grasp6d.simulation import check_overrides, parse_overrides
 
             check_overrides(parse_overrides(bad))
-        assert main(["--objects", "procedural:1", "--out", str(tmp_path / "bad"), "--sim", bad[0], "--no-progress"]) == 2
+        assert (
+            main(["--objects", "procedural:1", "--out", str(tmp_path / "bad"), "--sim", bad[0], "--no-progress"]) == 2
+        )
         assert not (tmp_path / "bad").exists()
     out = tmp_path / "old"
-    assert main(["--objects", "procedural:1", "--out", str(out), "--grasps-per-object", "4", "--images-per-object", "1", "--shakes", "1",
-                 "--sim", "dt=0.0041666667", "--sim", "simplified_friction=false", "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "--objects",
+                "procedural:1",
+                "--out",
+                str(out),
+                "--grasps-per-object",
+                "4",
+                "--images-per-object",
+                "1",
+                "--shakes",
+                "1",
+                "--sim",
+                "dt=0.0041666667",
+                "--sim",
+                "simplified_friction=false",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     sim = json.loads((out / "manifest.json").read_text())["config"]["simulation"]
     assert sim["dt"] == pytest.approx(1 / 240) and sim["simplified_friction"] is False
 
 
 def test_killed_run_resumes_to_the_same_dataset(small_dataset, tmp_path):
-    cmd = [sys.executable, "-m", "grasp6d.cli", "generate", "--objects", "procedural:3", "--out", str(tmp_path), "--workers", "1", "--no-progress"]
-    cmd += ["--grasps-per-object", str(SMALL["grasps_per_object"]), "--images-per-object", str(SMALL["images_per_object"])]
+    cmd = [
+        sys.executable,
+        "-m",
+        "grasp6d.cli",
+        "generate",
+        "--objects",
+        "procedural:3",
+        "--out",
+        str(tmp_path),
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
+    cmd += [
+        "--grasps-per-object",
+        str(SMALL["grasps_per_object"]),
+        "--images-per-object",
+        str(SMALL["images_per_object"]),
+    ]
     cmd += ["--shakes", str(SMALL["shakes"]), "--seed", str(SMALL["seed"])]
     rng = np.random.default_rng(int(time.time()))
     for attempt in range(3):  # kill at random moments, twice, then let it finish
@@ -129,7 +180,10 @@ def test_broken_meshes_are_skipped(tmp_path):
     (src / "empty.obj").write_text("")
     bad = trimesh.creation.box((0.05, 0.05, 0.05))
     bad.vertices[0, 0] = np.nan
-    (src / "nan.obj").write_text("".join(f"v {a} {b} {c}\n" for a, b, c in bad.vertices) + "".join(f"f {a+1} {b+1} {c+1}\n" for a, b, c in bad.faces))
+    (src / "nan.obj").write_text(
+        "".join(f"v {a} {b} {c}\n" for a, b, c in bad.vertices)
+        + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in bad.faces)
+    )
     m = generate(GenerateConfig(objects=str(src), **SMALL), tmp_path / "out", workers=1, progress=False)
     assert [o["name"] for o in m["objects"]] == ["good"]
     reasons = {s["name"]: s["reason"] for s in m["skipped"]}
@@ -206,6 +260,13 @@ def test_dataset_commands(small_dataset, tmp_path):
     info = json.loads((tmp_path / "info.json").read_text())
     assert info["objects"] == 3 and info["grasps"] == 3 * SMALL["grasps_per_object"]
     png = tmp_path / "sample.png"
-    assert cli.main(["dataset", "show", str(small_dataset), "--sample", "0", "--out", str(png), "--min-robust", "0"]) == 0
+    assert (
+        cli.main(["dataset", "show", str(small_dataset), "--sample", "0", "--out", str(png), "--min-robust", "0"]) == 0
+    )
     assert png.stat().st_size > 10_000
-    assert cli.main(["dataset", "show", str(small_dataset), "--sample", "10000000", "--min-robust", "0", "--out", str(png)]) == 2
+    assert (
+        cli.main(
+            ["dataset", "show", str(small_dataset), "--sample", "10000000", "--min-robust", "0", "--out", str(png)]
+        )
+        == 2
+    )

@@ -37,7 +37,11 @@ def test_off_polygons_are_triangulated(tmp_path):
     # a unit cube of quads, scaled to 10 cm
     v = [[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)]
     quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
-    text = "OFF\n8 6 0\n" + "".join(f"{a} {b} {c}\n" for a, b, c in v) + "".join("4 " + " ".join(map(str, q)) + "\n" for q in quads)
+    text = (
+        "OFF\n8 6 0\n"
+        + "".join(f"{a} {b} {c}\n" for a, b, c in v)
+        + "".join("4 " + " ".join(map(str, q)) + "\n" for q in quads)
+    )
     p = tmp_path / "cube.off"
     p.write_text(text)
     o = grasp6d.Object.load(p, scale=0.1)

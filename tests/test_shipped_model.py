@@ -41,7 +41,9 @@ def test_it_reproduces_its_card_on_the_fixture_data(model):
     # the same float16 weights on the same pairs: equal up to float rounding across thread counts
     assert got["accuracy"] == pytest.approx(stated["accuracy"], abs=0.005)
     assert got["roc_auc"] == pytest.approx(stated["roc_auc"], abs=0.005)
-    print(f"fixture data: accuracy {got['accuracy']:.3f} (card {stated['accuracy']:.3f}), AUC {got['roc_auc']:.3f}, {got['pairs']} pairs")
+    print(
+        f"fixture data: accuracy {got['accuracy']:.3f} (card {stated['accuracy']:.3f}), AUC {got['roc_auc']:.3f}, {got['pairs']} pairs"
+    )
     assert got["roc_auc"] > 0.6  # better than chance on objects it never saw
 
 
@@ -88,9 +90,25 @@ def test_planned_grasps_are_robust_more_often_than_their_starts(model):
 
 
 def test_demo_plans_with_the_shipped_model(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "grasp6d.cli", "demo", "--out", str(tmp_path), "--starts", "2",
-                        "--objects", str(grasp6d.data.OBJECTS / "box.ply"), "--json", str(tmp_path / "demo.json")],
-                       capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "grasp6d.cli",
+            "demo",
+            "--out",
+            str(tmp_path),
+            "--starts",
+            "2",
+            "--objects",
+            str(grasp6d.data.OBJECTS / "box.ply"),
+            "--json",
+            str(tmp_path / "demo.json"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr
     rows = json.loads((tmp_path / "demo.json").read_text())
     assert rows[0]["object"] == "box" and rows[0]["planned_label"] in ("robust", "loose", "failed", "invalid")

@@ -28,7 +28,9 @@ from grasp6d.simulation import (
 @pytest.fixture(scope="module")
 def cylinder():
     """A 5 cm diameter cylinder, 14 cm long, along its z."""
-    return grasp6d.Object.from_trimesh(trimesh.creation.cylinder(radius=0.025, height=0.14, sections=32), name="cylinder")
+    return grasp6d.Object.from_trimesh(
+        trimesh.creation.cylinder(radius=0.025, height=0.14, sections=32), name="cylinder"
+    )
 
 
 def wrap_pose(z=0.085):
@@ -142,7 +144,16 @@ def test_parameters(hand, cylinder):
     assert r.names == ["robust"] and r.shakes_survived[0] == 0
     assert r.params["grip_force"] == 60.0
     # the previous defaults (per-point Coulomb friction at 1/240 s) still run and still wrap
-    r = simulate(hand, cylinder, wrap_pose(), shakes=2, dt=1 / 240, solver_iterations=4, contact_frequency=200.0, simplified_friction=False)
+    r = simulate(
+        hand,
+        cylinder,
+        wrap_pose(),
+        shakes=2,
+        dt=1 / 240,
+        solver_iterations=4,
+        contact_frequency=200.0,
+        simplified_friction=False,
+    )
     assert r.names == ["robust"] and r.params["simplified_friction"] is False
 
 
@@ -186,7 +197,9 @@ def test_open_hand_intersecting_the_object_is_invalid(hand, cylinder):
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(st.floats(-0.04, 0.04), st.floats(-0.04, 0.04), st.floats(0.06, 0.2), st.floats(0, 2 * np.pi), st.floats(0, np.pi))
+@given(
+    st.floats(-0.04, 0.04), st.floats(-0.04, 0.04), st.floats(0.06, 0.2), st.floats(0, 2 * np.pi), st.floats(0, np.pi)
+)
 def test_arbitrary_placements_never_blow_up(hand, cylinder, x, y, z, yaw, tilt):
     obj_in_hand = trimesh.transformations.euler_matrix(tilt, 0, yaw)
     obj_in_hand[:3, 3] = (x, y, z)

@@ -79,8 +79,23 @@ def test_ascent_ends_on_a_blob_from_most_starts(trained, tmp_path):
 
 def test_command_writes_json_and_figure(tmp_path):
     out = tmp_path / "toy"
-    rc = main(["--steps", "20", "--test-matrices", "3", "--ascent-matrices", "2", "--starts", "2", "--out", str(out),
-               "--json", str(tmp_path / "toy.json"), "--no-progress"])
+    rc = main(
+        [
+            "--steps",
+            "20",
+            "--test-matrices",
+            "3",
+            "--ascent-matrices",
+            "2",
+            "--starts",
+            "2",
+            "--out",
+            str(out),
+            "--json",
+            str(tmp_path / "toy.json"),
+            "--no-progress",
+        ]
+    )
     assert rc == 0
     res = json.loads((tmp_path / "toy.json").read_text())
     assert res["training"]["steps"] == 20 and res["starts"] == 4 and 0 <= res["error"] <= 1

@@ -17,17 +17,48 @@ import torch
 from grasp6d.dataset import GraspData, GraspDataset, Splits, make_splits
 from grasp6d.images import Camera
 from grasp6d.model import load_model
-from grasp6d.training import CHECKPOINT, EpochSampler, TrainConfig, learning_rate, load_checkpoint, train, write_synthetic_dataset
+from grasp6d.training import (
+    CHECKPOINT,
+    EpochSampler,
+    TrainConfig,
+    learning_rate,
+    load_checkpoint,
+    train,
+    write_synthetic_dataset,
+)
 
 SMALL_NET = dict(conv_channels=[16, 16, 16, 16], fc_hidden=[256, 64])
-ARGS = ["--conv-channels", "16,16,16,16", "--fc-hidden", "256,64", "--batch", "32", "--lr", "3e-3", "--eval-images", "8", "--eval-grasps", "16",
-        "--threads", "1", "--no-progress", "--checkpoint-minutes", "0"]
+ARGS = [
+    "--conv-channels",
+    "16,16,16,16",
+    "--fc-hidden",
+    "256,64",
+    "--batch",
+    "32",
+    "--lr",
+    "3e-3",
+    "--eval-images",
+    "8",
+    "--eval-grasps",
+    "16",
+    "--threads",
+    "1",
+    "--no-progress",
+    "--checkpoint-minutes",
+    "0",
+]
 
 
 @pytest.fixture(scope="module")
 def data_dir(tmp_path_factory):
-    return write_synthetic_dataset(tmp_path_factory.mktemp("syn"), objects=10, grasps_per_object=150, images_per_object=12,
-                                   camera=Camera(width=48, height=48), seed=0)
+    return write_synthetic_dataset(
+        tmp_path_factory.mktemp("syn"),
+        objects=10,
+        grasps_per_object=150,
+        images_per_object=12,
+        camera=Camera(width=48, height=48),
+        seed=0,
+    )
 
 
 def test_synthetic_dataset_reads_like_a_generated_one(data_dir):
@@ -80,7 +111,9 @@ def test_grouped_sampler_shares_images_and_batches_equal_the_expanded_ones(data_
     images = {(o, i) for o, i, _ in pairs}
     assert len(images) <= sum(int(np.ceil(len(g) / 8)) for g in ds.grasps)  # one image per run of 8
     assert np.array_equal(order, EpochSampler(ds, seed=3, epoch=0, group=8).order())
-    loader = torch.utils.data.DataLoader(ImageBatches(ds), batch_size=64, sampler=EpochSampler(ds, 3, 0, group=8), collate_fn=as_batch)
+    loader = torch.utils.data.DataLoader(
+        ImageBatches(ds), batch_size=64, sampler=EpochSampler(ds, 3, 0, group=8), collate_fn=as_batch
+    )
     depth, image, pose, label = next(iter(loader))
     assert depth.shape[0] <= 64 // 8 + 2 and image.shape == (64,) and pose.shape == (64, 6)
     d_ref, p_ref, y_ref = torch.utils.data.default_collate(ds.__getitems__(order[:64].tolist()))
@@ -106,8 +139,19 @@ def test_learning_rate_schedule():
 
 @pytest.fixture(scope="module")
 def trained_run(data_dir, tmp_path_factory):
-    cfg = TrainConfig(data=str(data_dir), out=str(tmp_path_factory.mktemp("trained") / "run"), epochs=12, batch=32, lr=3e-3,
-                      eval_images=0, eval_grasps=0, threads=1, workers=0, checkpoint_minutes=0, **SMALL_NET)
+    cfg = TrainConfig(
+        data=str(data_dir),
+        out=str(tmp_path_factory.mktemp("trained") / "run"),
+        epochs=12,
+        batch=32,
+        lr=3e-3,
+        eval_images=0,
+        eval_grasps=0,
+        threads=1,
+        workers=0,
+        checkpoint_minutes=0,
+        **SMALL_NET,
+    )
     return cfg, train(cfg, progress=False, log=lambda m: None)
 
 
@@ -120,7 +164,15 @@ def test_training_lowers_the_loss_and_beats_chance(data_dir, trained_run):
     held = [h[-1][k] for k in ("image_test_grasp_test_accuracy", "image_train_grasp_test_accuracy", "unseen_accuracy")]
     assert np.mean(held) > 0.65, held
     run = Path(cfg.out)
-    for name in ("model.safetensors", "model.json", "splits.json", "train_config.json", "metrics.csv", "metrics.jsonl", CHECKPOINT):
+    for name in (
+        "model.safetensors",
+        "model.json",
+        "splits.json",
+        "train_config.json",
+        "metrics.csv",
+        "metrics.jsonl",
+        CHECKPOINT,
+    ):
         assert (run / name).is_file(), name
     assert len((run / "metrics.jsonl").read_text().splitlines()) == 12
     assert (run / "metrics.csv").read_text().splitlines()[0].startswith("epoch,step,lr,train_loss")
@@ -151,7 +203,9 @@ def test_killed_and_resumed_run_ends_with_the_same_weights(data_dir, tmp_path):
     subprocess.run(cli(data_dir, ref, *common, "--workers", "0"), check=True, capture_output=True, timeout=300)
     # the same run, killed with SIGKILL after a checkpoint within the 2nd epoch, then resumed (with a
     # loader worker this time: the batches must not depend on it)
-    p = subprocess.Popen(cli(data_dir, run, *common, "--workers", "0"), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    p = subprocess.Popen(
+        cli(data_dir, run, *common, "--workers", "0"), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     t0, killed_at = time.monotonic(), None
     while time.monotonic() - t0 < 300 and p.poll() is None:
         if (run / CHECKPOINT).exists():
@@ -182,7 +236,18 @@ def test_killed_and_resumed_run_ends_with_the_same_weights(data_dir, tmp_path):
 
 
 def test_stop_at_max_steps_then_resume_in_process(data_dir, tmp_path):
-    base = dict(data=str(data_dir), epochs=2, batch=32, lr=3e-3, eval_images=4, eval_grasps=8, threads=1, workers=0, checkpoint_minutes=0, **SMALL_NET)
+    base = dict(
+        data=str(data_dir),
+        epochs=2,
+        batch=32,
+        lr=3e-3,
+        eval_images=4,
+        eval_grasps=8,
+        threads=1,
+        workers=0,
+        checkpoint_minutes=0,
+        **SMALL_NET,
+    )
     full = train(TrainConfig(out=str(tmp_path / "a"), **base), progress=False, log=lambda m: None)
     part = train(TrainConfig(out=str(tmp_path / "b"), max_steps=7, **base), progress=False, log=lambda m: None)
     assert not part["finished"] and part["step"] == 7
@@ -204,7 +269,17 @@ def test_clear_errors(data_dir, tmp_path):
         train(TrainConfig(data=str(empty), out=str(tmp_path / "r1")), progress=False, log=quiet)
     with pytest.raises(ValueError, match="no training samples"):
         train(TrainConfig(data=str(data_dir), out=str(tmp_path / "r2"), min_robust=10_000), progress=False, log=quiet)
-    base = dict(data=str(data_dir), out=str(tmp_path / "r3"), epochs=1, eval_images=2, eval_grasps=4, threads=1, workers=0, max_steps=1, **SMALL_NET)
+    base = dict(
+        data=str(data_dir),
+        out=str(tmp_path / "r3"),
+        epochs=1,
+        eval_images=2,
+        eval_grasps=4,
+        threads=1,
+        workers=0,
+        max_steps=1,
+        **SMALL_NET,
+    )
     train(TrainConfig(**base), progress=False, log=quiet)
     with pytest.raises(ValueError, match="other settings"):
         train(TrainConfig(**{**base, "lr": 0.1}), progress=False, log=quiet)
@@ -213,8 +288,12 @@ def test_clear_errors(data_dir, tmp_path):
     if not torch.cuda.is_available():
         with pytest.raises(RuntimeError, match="no CUDA GPU"):
             train(TrainConfig(**{**base, "device": "cuda"}), progress=False, log=quiet)
-    r = subprocess.run([sys.executable, "-m", "grasp6d.training", "--data", str(tmp_path / "nothing"), "--out", str(tmp_path / "r4")],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "grasp6d.training", "--data", str(tmp_path / "nothing"), "--out", str(tmp_path / "r4")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and "not a grasp6d dataset" in r.stderr
 
 
@@ -247,8 +326,26 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
 
     cfg, _ = trained_run
     out = tmp_path / "eval.json"
-    assert classifier_main(["--model", cfg.out, "--data", str(data_dir), "--json", str(out), "--images", "0",
-                            "--grasps-per-image", "0", "--no-progress", "--threads", "1"]) == 0
+    assert (
+        classifier_main(
+            [
+                "--model",
+                cfg.out,
+                "--data",
+                str(data_dir),
+                "--json",
+                str(out),
+                "--images",
+                "0",
+                "--grasps-per-image",
+                "0",
+                "--no-progress",
+                "--threads",
+                "1",
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "Table I" in text and "(88.9)" in text and "(88.7)" in text and "paper 83.3 %" in text
     res = json.loads(out.read_text())
@@ -276,9 +373,17 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     from grasp6d.evaluation import classifier_splits, evaluate_classifier
     from grasp6d.training import export_model
 
-    check = write_synthetic_dataset(tmp_path / "check", objects=3, grasps_per_object=150, images_per_object=6,
-                                    camera=Camera(width=48, height=48), seed=9)
-    paths = export_model(cfg.out, data_dir, out, tmp_path / "ship", name="m", check_data=check, notes="trained on a toy set")
+    check = write_synthetic_dataset(
+        tmp_path / "check",
+        objects=3,
+        grasps_per_object=150,
+        images_per_object=6,
+        camera=Camera(width=48, height=48),
+        seed=9,
+    )
+    paths = export_model(
+        cfg.out, data_dir, out, tmp_path / "ship", name="m", check_data=check, notes="trained on a toy set"
+    )
     card = Path(paths["card"]).read_text()
     assert "On the fixture data" in card and "trained on a toy set" in card
     assert "grasp6d train" in card and "| image train |" in card and "(88.9)" in card and "Unseen objects:" in card
@@ -299,10 +404,21 @@ def test_evaluate_on_other_data_counts_every_object_unseen(trained_run, tmp_path
     from grasp6d.evaluation import classifier_main
 
     cfg, _ = trained_run
-    other = write_synthetic_dataset(tmp_path / "other", objects=3, grasps_per_object=150, images_per_object=6,
-                                    camera=Camera(width=48, height=48), seed=42)
+    other = write_synthetic_dataset(
+        tmp_path / "other",
+        objects=3,
+        grasps_per_object=150,
+        images_per_object=6,
+        camera=Camera(width=48, height=48),
+        seed=42,
+    )
     out = tmp_path / "o.json"
-    assert classifier_main(["--model", cfg.out + "/model.safetensors", "--data", str(other), "--json", str(out), "--no-progress"]) == 0
+    assert (
+        classifier_main(
+            ["--model", cfg.out + "/model.safetensors", "--data", str(other), "--json", str(out), "--no-progress"]
+        )
+        == 0
+    )
     res = json.loads(out.read_text())
     assert res["mode"].startswith("all objects unseen")
     assert all(res["parts"][p]["n"] == 0 for p in res["parts"] if p != "unseen")

@@ -15,9 +15,7 @@ pub fn box_intersects(obj: &ObjectShape, pose: &Pose, b: &PlacedBox) -> bool {
     if world.translation.length() > obj.radius + b.cuboid.half_extents.length() {
         return false;
     }
-    let hit = query::intersection_test(&world, &b.cuboid, &Pose::IDENTITY, &*obj.mesh)
-        .map(|r| r.intersecting)
-        .unwrap_or(false);
+    let hit = query::intersection_test(&world, &b.cuboid, &Pose::IDENTITY, &*obj.mesh).map(|r| r.intersecting).unwrap_or(false);
     hit || obj.contains(world.translation)
 }
 

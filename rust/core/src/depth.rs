@@ -161,12 +161,7 @@ impl Camera {
 
     /// The camera frame's pose in the world, row-major 4x4 (see the module documentation).
     pub fn pose(&self) -> [f64; 16] {
-        [
-            1.0, 0.0, 0.0, 0.0,
-            0.0, -1.0, 0.0, 0.0,
-            0.0, 0.0, -1.0, self.distance,
-            0.0, 0.0, 0.0, 1.0,
-        ]
+        [1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0, self.distance, 0.0, 0.0, 0.0, 1.0]
     }
 
     /// Projects a world point: its pixel coordinates (u, v) and its depth z (camera frame).
@@ -200,9 +195,7 @@ impl Camera {
         let half = 0.5 * w.min(h);
         match self.projection {
             // The ball's silhouette is a cone of half-angle asin(r / d) about the axis.
-            Projection::Perspective { .. } => {
-                radius < self.distance && (radius / self.distance).asin() <= (half / s).atan()
-            }
+            Projection::Perspective { .. } => radius < self.distance && (radius / self.distance).asin() <= (half / s).atan(),
             Projection::Orthographic { .. } => radius <= half / s,
         }
     }
@@ -367,7 +360,12 @@ impl Setup<'_> {
             }
             let (u0, u1, v0, v1) = if !self.perspective {
                 let r = rho * self.scale;
-                (self.cx + self.scale * q.x - r, self.cx + self.scale * q.x + r, self.cy + self.scale * q.y - r, self.cy + self.scale * q.y + r)
+                (
+                    self.cx + self.scale * q.x - r,
+                    self.cx + self.scale * q.x + r,
+                    self.cy + self.scale * q.y - r,
+                    self.cy + self.scale * q.y + r,
+                )
             } else if zlo <= 1e-9 {
                 // Reaches the camera plane: its projection is unbounded, take the whole image.
                 (0.0, wmax, 0.0, hmax)
@@ -631,10 +629,7 @@ pub fn render_depth_with(obj: &ObjectShape, transforms: &[f64], n: usize, cam: &
             let setup = &setup;
             out.par_chunks_mut(h * w).zip(images.par_iter()).for_each(|(img_out, img)| {
                 let bins = setup.bin(img);
-                img_out
-                    .par_chunks_mut(TILE_H * w)
-                    .enumerate()
-                    .for_each(|(band, px)| setup.rows_tiles(img, &bins, band * TILE_H, px));
+                img_out.par_chunks_mut(TILE_H * w).enumerate().for_each(|(band, px)| setup.rows_tiles(img, &bins, band * TILE_H, px));
             })
         }
     }

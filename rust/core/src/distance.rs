@@ -351,7 +351,8 @@ mod tests {
                 // left-applied twist: rotation about the object origin, then translation
                 Pose::from_parts(v, Rotation::from_scaled_axis(w)) * pose
             };
-            let fd = (hand_distance(&o, &step(1.0), h.open_boxes()).distance - hand_distance(&o, &step(-1.0), h.open_boxes()).distance) / (2.0 * eps);
+            let fd = (hand_distance(&o, &step(1.0), h.open_boxes()).distance - hand_distance(&o, &step(-1.0), h.open_boxes()).distance)
+                / (2.0 * eps);
             assert!((fd - r.gradient[k]).abs() < 2e-3 * (1.0 + r.gradient[k].abs()), "component {k}: fd {fd} vs {}", r.gradient[k]);
         }
     }

@@ -133,12 +133,13 @@ impl HandModel {
     /// A hand from URDF text and parameter-file (JSON) text.
     pub fn from_text(urdf: &str, params_json: &str) -> Result<Self> {
         let urdf = Urdf::parse(urdf)?;
-        let params: HandParams =
-            serde_json::from_str(params_json).map_err(|e| Error::Hand(format!("parameter file: {e}")))?;
+        let params: HandParams = serde_json::from_str(params_json).map_err(|e| Error::Hand(format!("parameter file: {e}")))?;
         if params.fingers.len() != NUM_FINGERS {
             return Err(Error::Hand(format!("the hand has {NUM_FINGERS} fingers, the parameter file lists {}", params.fingers.len())));
         }
-        for (n, c) in [("theta1", &params.unobstructed.theta1), ("theta2", &params.unobstructed.theta2), ("theta3", &params.unobstructed.theta3)] {
+        for (n, c) in
+            [("theta1", &params.unobstructed.theta1), ("theta2", &params.unobstructed.theta2), ("theta3", &params.unobstructed.theta3)]
+        {
             check_curve(n, c)?;
         }
         let gf = &params.grip_force_n;
@@ -198,7 +199,12 @@ impl HandModel {
         hand.open = hand.boxes(&hand.joint_angles([0.0; 3], 0.0));
         let gmax = hand.params.command_max;
         hand.closed = hand.boxes(&hand.joint_angles([gmax; 3], 0.0));
-        hand.radius = hand.open.iter().chain(hand.closed.iter()).map(|b| b.pose.translation.length() + b.cuboid.half_extents.length()).fold(0.0, f32::max);
+        hand.radius = hand
+            .open
+            .iter()
+            .chain(hand.closed.iter())
+            .map(|b| b.pose.translation.length() + b.cuboid.half_extents.length())
+            .fold(0.0, f32::max);
         Ok(hand)
     }
 

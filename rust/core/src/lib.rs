@@ -5,21 +5,21 @@
 //! signed distance and its gradient) and [`depth`] (top-down depth images), and the physics in
 //! [`sim`] (grasp labels).
 
-pub mod error;
-pub mod math;
-pub mod rng;
-pub mod parallel;
-pub mod urdf;
-pub mod hand;
-pub mod object;
 pub mod collision;
-pub mod sampling;
-pub mod distance;
 pub mod depth;
+pub mod distance;
+pub mod error;
+pub mod hand;
+pub mod math;
+pub mod object;
+pub mod parallel;
+pub mod rng;
+pub mod sampling;
 pub mod sim;
+pub mod urdf;
 
 pub use error::{Error, Result};
-/// The rapier (and through it parry) that the core is built with.
-pub use rapier3d;
 pub use hand::HandModel;
 pub use object::ObjectShape;
+/// The rapier (and through it parry) that the core is built with.
+pub use rapier3d;

@@ -6,8 +6,8 @@
 //! in the frame the pose is expressed in: `T' = exp([w]x, v) * T`.
 
 use crate::error::{Error, Result};
-use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::glamx::{DMat3, DQuat};
+use rapier3d::math::{Pose, Rotation, Vector};
 
 /// Tolerance on the orthonormality of the rotation block of an input pose.
 pub const ROTATION_TOLERANCE: f64 = 1e-4;
@@ -47,10 +47,7 @@ pub fn poses_from_rows(m: &[f64]) -> Result<Vec<Pose>> {
     if m.len() % 16 != 0 {
         return Err(Error::Invalid(format!("poses must be (n, 4, 4); got {} values", m.len())));
     }
-    m.chunks_exact(16)
-        .enumerate()
-        .map(|(i, c)| pose_from_rows(c).map_err(|e| Error::Invalid(format!("pose {i}: {e}"))))
-        .collect()
+    m.chunks_exact(16).enumerate().map(|(i, c)| pose_from_rows(c).map_err(|e| Error::Invalid(format!("pose {i}: {e}")))).collect()
 }
 
 /// Writes a pose as a row-major 4x4 transform.
@@ -60,12 +57,7 @@ pub fn pose_to_rows(p: &Pose) -> [f64; 16] {
     let m = DMat3::from_quat(q);
     let t = p.translation;
     let (c0, c1, c2) = (m.x_axis, m.y_axis, m.z_axis);
-    [
-        c0.x, c1.x, c2.x, t.x as f64,
-        c0.y, c1.y, c2.y, t.y as f64,
-        c0.z, c1.z, c2.z, t.z as f64,
-        0.0, 0.0, 0.0, 1.0,
-    ]
+    [c0.x, c1.x, c2.x, t.x as f64, c0.y, c1.y, c2.y, t.y as f64, c0.z, c1.z, c2.z, t.z as f64, 0.0, 0.0, 0.0, 1.0]
 }
 
 /// Rotation from URDF roll-pitch-yaw: R = Rz(yaw) * Ry(pitch) * Rx(roll).

@@ -136,10 +136,8 @@ impl ObjectShape {
             }
         }
         let center = if volume_ok { c_vol.map(|x| x / (4.0 * vol6)) } else { c_area.map(|x| x / area) };
-        let verts: Vec<Vector> = merged
-            .iter()
-            .map(|p| Vector::new((p[0] - center[0]) as f32, (p[1] - center[1]) as f32, (p[2] - center[2]) as f32))
-            .collect();
+        let verts: Vec<Vector> =
+            merged.iter().map(|p| Vector::new((p[0] - center[0]) as f32, (p[1] - center[1]) as f32, (p[2] - center[2]) as f32)).collect();
         let flags = if volume_ok { TriMeshFlags::ORIENTED } else { TriMeshFlags::empty() };
         let mesh = TriMesh::with_flags(verts.clone(), indices.clone(), flags)
             .map_err(|e| Error::Mesh(format!("parry refused the mesh: {e:?}")))?;
@@ -175,8 +173,18 @@ impl ObjectShape {
             .map(|i| [if i & 1 == 0 { -h[0] } else { h[0] }, if i & 2 == 0 { -h[1] } else { h[1] }, if i & 4 == 0 { -h[2] } else { h[2] }])
             .collect();
         let f = vec![
-            [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
-            [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
+            [0, 2, 1],
+            [1, 2, 3],
+            [4, 5, 6],
+            [5, 7, 6],
+            [0, 1, 4],
+            [1, 5, 4],
+            [2, 6, 3],
+            [3, 6, 7],
+            [0, 4, 2],
+            [2, 4, 6],
+            [1, 3, 5],
+            [3, 7, 5],
         ];
         (v, f)
     }

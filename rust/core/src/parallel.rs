@@ -13,10 +13,7 @@ fn pool(n: usize) -> Result<Arc<rayon::ThreadPool>> {
         return Ok(p.clone());
     }
     let p = Arc::new(
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| Error::Invalid(format!("cannot start {n} threads: {e}")))?,
+        rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| Error::Invalid(format!("cannot start {n} threads: {e}")))?,
     );
     pools.insert(n, p.clone());
     Ok(p)

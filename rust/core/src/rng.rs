@@ -71,8 +71,7 @@ impl Rng {
         let (u1, u2, u3) = (self.uniform(), self.uniform(), self.uniform());
         let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
         let (t2, t3) = (std::f64::consts::TAU * u2, std::f64::consts::TAU * u3);
-        Rotation::from_xyzw((a * t2.sin()) as f32, (a * t2.cos()) as f32, (b * t3.sin()) as f32, (b * t3.cos()) as f32)
-            .normalize()
+        Rotation::from_xyzw((a * t2.sin()) as f32, (a * t2.cos()) as f32, (b * t3.sin()) as f32, (b * t3.cos()) as f32).normalize()
     }
 }
 

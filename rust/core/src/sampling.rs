@@ -91,14 +91,19 @@ pub struct Sampled {
 /// The finger boxes of the hand at each closing command (the palm does not move when closing,
 /// and is already known free at a position whose open hand is free).
 fn closing_boxes(hand: &HandModel, closing: &[f64]) -> Vec<Vec<PlacedBox>> {
-    closing
-        .iter()
-        .map(|&g| hand.boxes(&hand.joint_angles([g; 3], 0.0)).into_iter().filter(|b| b.link != hand.palm).collect())
-        .collect()
+    closing.iter().map(|&g| hand.boxes(&hand.joint_angles([g; 3], 0.0)).into_iter().filter(|b| b.link != hand.palm).collect()).collect()
 }
 
 /// Evaluates one line: returns its qualified poses and stats.
-fn sample_line(hand: &HandModel, obj: &ObjectShape, closing: &[Vec<PlacedBox>], center: Vector, p: &SamplingParams, seed: u64, line: u64) -> (Vec<Pose>, LineStats) {
+fn sample_line(
+    hand: &HandModel,
+    obj: &ObjectShape,
+    closing: &[Vec<PlacedBox>],
+    center: Vector,
+    p: &SamplingParams,
+    seed: u64,
+    line: u64,
+) -> (Vec<Pose>, LineStats) {
     let mut rng = Rng::for_item(seed, STREAM, line);
     let rot = rng.rotation();
     let dir = rng.direction();
@@ -144,10 +149,8 @@ pub fn sample_qualified(hand: &HandModel, obj: &ObjectShape, n: usize, seed: u64
     while out.poses.len() < n && next_line < p.max_lines {
         let end = (next_line + batch).min(p.max_lines);
         batch = (batch * 2).min(p.batch_lines);
-        let batch: Vec<(Vec<Pose>, LineStats)> = (next_line..end)
-            .into_par_iter()
-            .map(|l| sample_line(hand, obj, &closing, center, p, seed, l as u64))
-            .collect();
+        let batch: Vec<(Vec<Pose>, LineStats)> =
+            (next_line..end).into_par_iter().map(|l| sample_line(hand, obj, &closing, center, p, seed, l as u64)).collect();
         for (k, (poses, stats)) in batch.into_iter().enumerate() {
             if out.poses.len() >= n {
                 break;

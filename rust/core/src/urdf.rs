@@ -73,10 +73,7 @@ fn origin_of(node: roxmltree::Node, what: &str) -> Result<Pose> {
     };
     let xyz = floats(o.attribute("xyz").unwrap_or("0 0 0"), 3, &format!("{what} origin xyz"))?;
     let rpy = floats(o.attribute("rpy").unwrap_or("0 0 0"), 3, &format!("{what} origin rpy"))?;
-    Ok(Pose::from_parts(
-        Vector::new(xyz[0] as f32, xyz[1] as f32, xyz[2] as f32),
-        rotation_from_rpy(rpy[0], rpy[1], rpy[2]),
-    ))
+    Ok(Pose::from_parts(Vector::new(xyz[0] as f32, xyz[1] as f32, xyz[2] as f32), rotation_from_rpy(rpy[0], rpy[1], rpy[2])))
 }
 
 fn attr<'a>(node: roxmltree::Node<'a, 'a>, name: &str, what: &str) -> Result<&'a str> {
@@ -198,7 +195,9 @@ mod tests {
 
     #[test]
     fn rejects_bad_descriptions() {
-        assert!(Urdf::parse("<robot><link name='a'><collision><geometry><sphere radius='1'/></geometry></collision></link></robot>").is_err());
+        assert!(
+            Urdf::parse("<robot><link name='a'><collision><geometry><sphere radius='1'/></geometry></collision></link></robot>").is_err()
+        );
         assert!(Urdf::parse("<robot><joint name='j' type='fixed'><parent link='x'/><child link='y'/></joint></robot>").is_err());
         assert!(Urdf::parse("not xml").is_err());
     }

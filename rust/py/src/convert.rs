@@ -1,11 +1,11 @@
 //! Shared conversions: errors and panics to Python exceptions, numpy arrays to and from core types.
 
 use grasp6d_core::math::{pose_to_rows, poses_from_rows};
+use grasp6d_core::rapier3d::math::Pose;
 use grasp6d_core::Error;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use grasp6d_core::rapier3d::math::Pose;
 
 /// Core error -> ValueError (bad input) with its message.
 pub fn to_py(e: Error) -> PyErr {

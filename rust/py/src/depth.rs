@@ -33,7 +33,9 @@ impl CameraArgs {
         let projection = match self.projection.as_str() {
             "perspective" => Projection::Perspective { fov: self.fov },
             "orthographic" => Projection::Orthographic { window: self.window },
-            other => return Err(PyValueError::new_err(format!("camera: projection must be 'perspective' or 'orthographic', got {other:?}"))),
+            other => {
+                return Err(PyValueError::new_err(format!("camera: projection must be 'perspective' or 'orthographic', got {other:?}")))
+            }
         };
         let cam = Camera { width: self.width, height: self.height, distance: self.distance, projection, near: self.near, far: self.far };
         guard(|| cam.validate())?;

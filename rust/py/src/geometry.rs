@@ -74,9 +74,7 @@ fn hand_distance<'py>(
         }
     };
     let n = poses.len();
-    let r = py.detach(|| {
-        guard(|| with_threads(threads, || poses.par_iter().map(|p| core_distance(&o, p, &boxes)).collect::<Vec<_>>()))
-    })?;
+    let r = py.detach(|| guard(|| with_threads(threads, || poses.par_iter().map(|p| core_distance(&o, p, &boxes)).collect::<Vec<_>>())))?;
     let d: Vec<f64> = r.iter().map(|x| x.distance as f64).collect();
     let g: Vec<f64> = r.iter().flat_map(|x| x.gradient.map(f64::from)).collect();
     let hp: Vec<f64> = r.iter().flat_map(|x| x.hand_point.to_array().map(f64::from)).collect();

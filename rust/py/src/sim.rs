@@ -92,7 +92,11 @@ fn decomposition_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<DecompositionPa
             "concavity" => p.concavity = v.extract().map_err(e)?,
             "max_hulls" => p.max_hulls = v.extract().map_err(e)?,
             "convex_tolerance" => p.convex_tolerance = v.extract().map_err(e)?,
-            _ => return Err(PyValueError::new_err(format!("unknown decomposition parameter {key:?}; known: resolution, concavity, max_hulls, convex_tolerance"))),
+            _ => {
+                return Err(PyValueError::new_err(format!(
+                    "unknown decomposition parameter {key:?}; known: resolution, concavity, max_hulls, convex_tolerance"
+                )))
+            }
         }
     }
     p.validate().map_err(crate::convert::to_py)?;
@@ -212,7 +216,10 @@ fn outcomes_dict<'py>(py: Python<'py>, out: &[GraspOutcome], num_links: usize) -
     d.set_item("finger_targets", arr3(f64s(out.iter().flat_map(|r| r.finger_targets.into_iter().flatten())))?)?;
     d.set_item("blocked_at", arr3(f64s(out.iter().flat_map(|r| r.blocked_at.into_iter().flatten())))?)?;
     d.set_item("finger_command", PyArray1::from_vec(py, f64s(out.iter().flat_map(|r| r.finger_command))).reshape([n, NUM_FINGERS])?)?;
-    d.set_item("finger_stop", PyArray1::from_vec(py, out.iter().flat_map(|r| r.finger_stop.map(|s| s as i8)).collect()).reshape([n, NUM_FINGERS])?)?;
+    d.set_item(
+        "finger_stop",
+        PyArray1::from_vec(py, out.iter().flat_map(|r| r.finger_stop.map(|s| s as i8)).collect()).reshape([n, NUM_FINGERS])?,
+    )?;
     d.set_item("sim_time", PyArray1::from_vec(py, f64s(out.iter().map(|r| r.sim_time))))?;
     d.set_item("closing_time", PyArray1::from_vec(py, f64s(out.iter().map(|r| r.closing_time))))?;
     d.set_item("steps", PyArray1::from_vec(py, out.iter().map(|r| r.steps as i64).collect()))?;
@@ -308,7 +315,12 @@ fn sim_convex_parts<'py>(py: Python<'py>, obj: &PyObjectShape, decomposition: Op
 /// a decomposition already cached is kept. Returns the number of parts in use.
 #[pyfunction]
 #[pyo3(signature = (obj, parts, decomposition=None))]
-fn sim_set_convex_parts<'py>(py: Python<'py>, obj: &PyObjectShape, parts: Vec<PyReadonlyArrayDyn<'py, f64>>, decomposition: Option<&Bound<'py, PyDict>>) -> PyResult<usize> {
+fn sim_set_convex_parts<'py>(
+    py: Python<'py>,
+    obj: &PyObjectShape,
+    parts: Vec<PyReadonlyArrayDyn<'py, f64>>,
+    decomposition: Option<&Bound<'py, PyDict>>,
+) -> PyResult<usize> {
     let dp = decomposition_from(decomposition)?;
     let mut pts = Vec::with_capacity(parts.len());
     for (i, a) in parts.iter().enumerate() {

@@ -11,8 +11,8 @@
 
 use rapier3d::geometry::{ContactData, ContactManifoldData};
 use rapier3d::math::{Pose, Real, Vector};
-use rapier3d::parry::query::details::{contact_manifolds_composite_shape_shape, NormalConstraints};
 use rapier3d::parry::query::details::ShapeCastOptions;
+use rapier3d::parry::query::details::{contact_manifolds_composite_shape_shape, NormalConstraints};
 use rapier3d::parry::query::{
     ClosestPoints, Contact, ContactManifold, ContactManifoldsWorkspace, DefaultQueryDispatcher, NonlinearRigidMotion,
     PersistentQueryDispatcher, QueryDispatcher, ShapeCastHit, ShapeDistance, ShapeIntersection, TrackedContact, Unsupported,
@@ -47,7 +47,14 @@ impl QueryDispatcher for CheckedDispatcher {
         DefaultQueryDispatcher.closest_points(pos12, g1, g2, max_dist)
     }
 
-    fn cast_shapes(&self, pos12: &Pose, local_vel12: Vector, g1: &dyn Shape, g2: &dyn Shape, options: ShapeCastOptions) -> Result<Option<ShapeCastHit>, Unsupported> {
+    fn cast_shapes(
+        &self,
+        pos12: &Pose,
+        local_vel12: Vector,
+        g1: &dyn Shape,
+        g2: &dyn Shape,
+        options: ShapeCastOptions,
+    ) -> Result<Option<ShapeCastHit>, Unsupported> {
         DefaultQueryDispatcher.cast_shapes(pos12, local_vel12, g1, g2, options)
     }
 

@@ -12,9 +12,9 @@ use crate::object::ObjectShape;
 use rapier3d::math::{Pose, Vector};
 use rapier3d::parry::mass_properties::MassProperties;
 use rapier3d::parry::shape::SharedShape;
+use rapier3d::parry::transformation::convex_hull;
 use rapier3d::parry::transformation::vhacd::{VHACDParameters, VHACD};
 use rapier3d::parry::transformation::voxelization::FillMode;
-use rapier3d::parry::transformation::convex_hull;
 use std::sync::{Arc, Mutex, OnceLock, Weak};
 
 /// Parameters of the convex decomposition.

@@ -38,7 +38,14 @@ use std::sync::Arc;
 /// Labels `grasps` (hand poses in the object frame) of one object, in parallel on the current
 /// rayon pool. Grasp i's shakes come from (seed, i); results do not depend on the thread count.
 /// The object's decomposition is computed on first use and cached.
-pub fn simulate(hand: &HandModel, shape: &Arc<ObjectShape>, grasps: &[Pose], seed: u64, params: &SimParams, decomposition: &DecompositionParams) -> Result<Vec<GraspOutcome>> {
+pub fn simulate(
+    hand: &HandModel,
+    shape: &Arc<ObjectShape>,
+    grasps: &[Pose],
+    seed: u64,
+    params: &SimParams,
+    decomposition: &DecompositionParams,
+) -> Result<Vec<GraspOutcome>> {
     let obj = decomposition::cached(shape, decomposition)?;
     let sim = Simulator::new(hand, &obj, params.clone())?;
     Ok(sim.run_batch(grasps, seed))
@@ -46,7 +53,15 @@ pub fn simulate(hand: &HandModel, shape: &Arc<ObjectShape>, grasps: &[Pose], see
 
 /// Simulates grasp `index` of a batch (same seed, same outcome as in [`simulate`]) and records
 /// its time series.
-pub fn replay(hand: &HandModel, shape: &Arc<ObjectShape>, grasp: &Pose, seed: u64, index: u64, params: &SimParams, decomposition: &DecompositionParams) -> Result<(GraspOutcome, Replay)> {
+pub fn replay(
+    hand: &HandModel,
+    shape: &Arc<ObjectShape>,
+    grasp: &Pose,
+    seed: u64,
+    index: u64,
+    params: &SimParams,
+    decomposition: &DecompositionParams,
+) -> Result<(GraspOutcome, Replay)> {
     let obj = decomposition::cached(shape, decomposition)?;
     let sim = Simulator::new(hand, &obj, params.clone())?;
     let mut r = Replay::default();

@@ -174,7 +174,11 @@ impl SimParams {
             return bad("stabilization_iterations", self.stabilization_iterations.to_string(), "in 0..=64");
         }
         if !(pos(self.contact_frequency as f64) && nonneg(self.contact_damping_ratio as f64)) {
-            return bad("contact_frequency", format!("{} (damping ratio {})", self.contact_frequency, self.contact_damping_ratio), "> 0 Hz, with a damping ratio >= 0");
+            return bad(
+                "contact_frequency",
+                format!("{} (damping ratio {})", self.contact_frequency, self.contact_damping_ratio),
+                "> 0 Hz, with a damping ratio >= 0",
+            );
         }
         if !nonneg(self.friction as f64) {
             return bad("friction", self.friction.to_string(), ">= 0");
@@ -215,7 +219,14 @@ impl SimParams {
         if !(pos(self.closing_time as f64) && self.closing_time <= 60.0) {
             return bad("closing_time", self.closing_time.to_string(), "in (0, 60] s");
         }
-        for (n, v) in [("settle_time", self.settle_time), ("rest_speed", self.rest_speed), ("rest_angular_speed", self.rest_angular_speed), ("shake_amplitude", self.shake_amplitude), ("region_margin", self.region_margin), ("contact_distance", self.contact_distance)] {
+        for (n, v) in [
+            ("settle_time", self.settle_time),
+            ("rest_speed", self.rest_speed),
+            ("rest_angular_speed", self.rest_angular_speed),
+            ("shake_amplitude", self.shake_amplitude),
+            ("region_margin", self.region_margin),
+            ("contact_distance", self.contact_distance),
+        ] {
             if !nonneg(v as f64) {
                 return bad(n, v.to_string(), ">= 0");
             }
@@ -226,7 +237,13 @@ impl SimParams {
         if !(pos(self.shake_duration as f64) && self.shake_duration <= 60.0) {
             return bad("shake_duration", self.shake_duration.to_string(), "in (0, 60] s");
         }
-        for (n, v) in [("slip_distance", self.slip_distance), ("max_speed", self.max_speed), ("max_angular_speed", self.max_angular_speed), ("max_penetration", self.max_penetration), ("max_joint_drift", self.max_joint_drift)] {
+        for (n, v) in [
+            ("slip_distance", self.slip_distance),
+            ("max_speed", self.max_speed),
+            ("max_angular_speed", self.max_angular_speed),
+            ("max_penetration", self.max_penetration),
+            ("max_joint_drift", self.max_joint_drift),
+        ] {
             if !pos(v as f64) {
                 return bad(n, v.to_string(), "> 0");
             }

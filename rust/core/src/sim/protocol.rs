@@ -23,6 +23,7 @@
 //! Every step checks for blow-ups: rapier's quarantine of non-finite state, runaway speeds,
 //! deep penetrations. Any of them makes the grasp *invalid*, with its reason.
 
+use super::cputime::thread_seconds;
 use super::decomposition::SimObject;
 use super::fingers::FingerStop;
 use super::params::SimParams;
@@ -35,7 +36,6 @@ use rapier3d::parry::query::details::local_point_projection_on_support_map;
 use rapier3d::parry::query::gjk::VoronoiSimplex;
 use rapier3d::parry::shape::SupportMap;
 use rayon::prelude::*;
-use super::cputime::thread_seconds;
 
 /// Generator stream of the shakes.
 pub const SHAKE_STREAM: u64 = 0x5348_414B;
@@ -444,7 +444,10 @@ impl<'a> Simulator<'a> {
         }
         if let Some(d) = dists.iter().flatten().copied().reduce(f32::min) {
             if d < -p.max_penetration {
-                return Some((InvalidKind::Penetration, format!("hand-object penetration {:.1} mm (limit {:.1}) at t = {t:.3} s", -d * 1e3, p.max_penetration * 1e3)));
+                return Some((
+                    InvalidKind::Penetration,
+                    format!("hand-object penetration {:.1} mm (limit {:.1}) at t = {t:.3} s", -d * 1e3, p.max_penetration * 1e3),
+                ));
             }
         }
         None

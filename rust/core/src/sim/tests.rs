@@ -122,10 +122,19 @@ fn unobstructed_closing_reproduces_the_coupling_table() {
             }
         }
     }
-    println!("largest deviation from the table while closing (deg): proximal {:.2}, medial {:.2}, distal {:.2}", worst[0], worst[1], worst[2]);
+    println!(
+        "largest deviation from the table while closing (deg): proximal {:.2}, medial {:.2}, distal {:.2}",
+        worst[0], worst[1], worst[2]
+    );
     assert!(worst.iter().all(|&w| w < 1.0), "deviation {worst:?}");
     // HAND.md's table rows, read where the command passed them
-    for (gq, want) in [(50.0, [25.0, 0.0, -25.0]), (110.0, [55.0, 0.0, -55.0]), (140.0, [70.0, 0.0, -55.0]), (190.0, [70.0, 45.0, -55.0]), (240.0, [70.0, 90.0, -55.0])] {
+    for (gq, want) in [
+        (50.0, [25.0, 0.0, -25.0]),
+        (110.0, [55.0, 0.0, -55.0]),
+        (140.0, [70.0, 0.0, -55.0]),
+        (190.0, [70.0, 45.0, -55.0]),
+        (240.0, [70.0, 90.0, -55.0]),
+    ] {
         let (_, a) = series.iter().find(|(g, _)| g[0] >= gq).unwrap();
         for f in 0..3 {
             for k in 0..3 {
@@ -193,7 +202,8 @@ fn fingertip_brushing_a_box_edge_is_never_robust() {
     let mut labels = Vec::new();
     for xc in [0.03f32, 0.05, 0.07] {
         for edge_z in [0.168f32, 0.171, 0.174] {
-            let pose = Pose::from_parts(Vector::new(xc, 0.0, edge_z + 0.03 * 2f32.sqrt()), Rotation::from_rotation_y(std::f32::consts::FRAC_PI_4));
+            let pose =
+                Pose::from_parts(Vector::new(xc, 0.0, edge_z + 0.03 * 2f32.sqrt()), Rotation::from_rotation_y(std::f32::consts::FRAC_PI_4));
             assert!(qualified(&hand, &cube, &pose.inverse()), "x {xc} z {edge_z} is qualified");
             let out = run_obj(&hand, &cube, pose, &p);
             show(&format!("edge at x {xc} z {edge_z}"), &out);
@@ -290,7 +300,15 @@ fn random_qualified_grasps_do_not_blow_up() {
             counts[i] += c[i];
         }
     }
-    println!("500 grasps: failed {} robust {} loose {} invalid {}; deepest penetration {:.1} mm, top speed {:.2} m/s (valid ones)", counts[0], counts[1], counts[2], counts[3], pen * 1e3, speed);
+    println!(
+        "500 grasps: failed {} robust {} loose {} invalid {}; deepest penetration {:.1} mm, top speed {:.2} m/s (valid ones)",
+        counts[0],
+        counts[1],
+        counts[2],
+        counts[3],
+        pen * 1e3,
+        speed
+    );
     assert!(counts[3] <= 10, "at most 2 % invalid: {counts:?}");
 }
 
@@ -374,10 +392,13 @@ fn convergence_study() {
                 let cf = cf.strip_suffix(['s', 'c'])?;
                 Some((k[0], k[1], k[2], rate.parse().ok()?, cf.parse().ok()?, simplified))
             };
-            parse().unwrap_or_else(|| panic!("SIM_ITS entry {x:?}: want substeps:pgs:stabilization@rate/contact_hz then c (Coulomb) or s (simplified friction)"))
+            parse().unwrap_or_else(|| {
+                panic!("SIM_ITS entry {x:?}: want substeps:pgs:stabilization@rate/contact_hz then c (Coulomb) or s (simplified friction)")
+            })
         })
         .collect();
-    let spec = |c: &(usize, usize, usize, f32, f32, bool)| format!("{}x{}x{}@{}/{}{}", c.0, c.1, c.2, c.3, c.4, if c.5 { "s" } else { "c" });
+    let spec =
+        |c: &(usize, usize, usize, f32, f32, bool)| format!("{}x{}x{}@{}/{}{}", c.0, c.1, c.2, c.3, c.4, if c.5 { "s" } else { "c" });
     let mut all = vec![Vec::new(); its.len()];
     for (name, o) in fixture_objects() {
         let n = env("SIM_GRASPS").map_or(200, |x| x.parse().unwrap());
@@ -416,7 +437,11 @@ fn convergence_study() {
     }
     if let Some(path) = env("SIM_DUMP") {
         // one line per setting: its spec and the label codes, for comparisons across runs
-        let text: String = its.iter().zip(&all).map(|(c, l)| format!("{} {}\n", spec(c), l.iter().map(|x| (*x as u8).to_string()).collect::<String>())).collect();
+        let text: String = its
+            .iter()
+            .zip(&all)
+            .map(|(c, l)| format!("{} {}\n", spec(c), l.iter().map(|x| (*x as u8).to_string()).collect::<String>()))
+            .collect();
         std::fs::write(path, text).unwrap();
     }
     for k in 1..its.len() {
@@ -424,7 +449,6 @@ fn convergence_study() {
         println!("label agreement {} vs {}: {:.3}", spec(&its[0]), spec(&its[k]), agree as f64 / all[0].len() as f64);
     }
 }
-
 
 #[test]
 fn hull_distance_matches_the_built_hull() {
@@ -434,11 +458,8 @@ fn hull_distance_matches_the_built_hull() {
     use rapier3d::parry::query::PointQuery;
     use rapier3d::parry::shape::ConvexPolyhedron;
     let hand = HandModel::robotiq();
-    let corners: Vec<Vector> = hand
-        .open_boxes()
-        .iter()
-        .flat_map(|b| world::cuboid_corners(b.cuboid.half_extents).map(|c| b.pose * c))
-        .collect();
+    let corners: Vec<Vector> =
+        hand.open_boxes().iter().flat_map(|b| world::cuboid_corners(b.cuboid.half_extents).map(|c| b.pose * c)).collect();
     let hull = ConvexPolyhedron::from_convex_hull(&corners).unwrap();
     let mut rng = crate::rng::Rng::for_item(4, 0, 0);
     let (mut inside, mut worst) = (0, 0.0f32);

@@ -32,10 +32,13 @@ use crate::error::{Error, Result};
 use crate::hand::{HandModel, NUM_FINGERS};
 use crate::urdf::JointKind;
 use rapier3d::dynamics::{
-    CCDSolver, FrictionModel, GenericJointBuilder, ImpulseJointHandle, ImpulseJointSet, IntegrationParameters, IslandManager, JointAxesMask,
-    JointAxis, MotorModel, MultibodyJointSet, RigidBodyBuilder, RigidBodyHandle, RigidBodySet, SoftBodySet, SpringCoefficients,
+    CCDSolver, FrictionModel, GenericJointBuilder, ImpulseJointHandle, ImpulseJointSet, IntegrationParameters, IslandManager,
+    JointAxesMask, JointAxis, MotorModel, MultibodyJointSet, RigidBodyBuilder, RigidBodyHandle, RigidBodySet, SoftBodySet,
+    SpringCoefficients,
 };
-use rapier3d::geometry::{BroadPhaseBvh, ColliderBuilder, ColliderHandle, ColliderSet, Group, InteractionGroups, InteractionTestMode, NarrowPhase};
+use rapier3d::geometry::{
+    BroadPhaseBvh, ColliderBuilder, ColliderHandle, ColliderSet, Group, InteractionGroups, InteractionTestMode, NarrowPhase,
+};
 use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::parry::bounding_volume::BoundingVolume;
 use rapier3d::parry::mass_properties::MassProperties;
@@ -106,7 +109,9 @@ pub struct HandRig {
 /// The 8 corners of a box of half extents `h` about its centre (bit i of the index: the sign
 /// along axis i).
 pub fn cuboid_corners(h: Vector) -> [Vector; 8] {
-    std::array::from_fn(|i| Vector::new(if i & 1 == 0 { -h.x } else { h.x }, if i & 2 == 0 { -h.y } else { h.y }, if i & 4 == 0 { -h.z } else { h.z }))
+    std::array::from_fn(|i| {
+        Vector::new(if i & 1 == 0 { -h.x } else { h.x }, if i & 2 == 0 { -h.y } else { h.y }, if i & 4 == 0 { -h.z } else { h.z })
+    })
 }
 
 fn hinge_alignment(axis: Vector) -> Rotation {
@@ -146,9 +151,7 @@ impl HandRig {
                 if !(link.mass > 0.0) {
                     return Err(Error::Hand(format!("phalanx {} needs a positive mass to be simulated", link.name)));
                 }
-                let b = bodies.insert(
-                    RigidBodyBuilder::dynamic().pose(poses[li]).additional_mass_properties(mp).can_sleep(false),
-                );
+                let b = bodies.insert(RigidBodyBuilder::dynamic().pose(poses[li]).additional_mass_properties(mp).can_sleep(false));
                 link_body[li] = (b, Pose::IDENTITY);
             } else {
                 // rigidly attached to the palm (palm, link_0 of each finger): check the chain
@@ -183,7 +186,10 @@ impl HandRig {
         let mut fingers = Vec::new();
         for (fi, f) in hand.fingers.iter().enumerate() {
             let dl = f.links[2];
-            let pad = urdf.links[dl].boxes.first().ok_or_else(|| Error::Hand(format!("distal link {} has no collision box", urdf.links[dl].name)))?;
+            let pad = urdf.links[dl]
+                .boxes
+                .first()
+                .ok_or_else(|| Error::Hand(format!("distal link {} has no collision box", urdf.links[dl].name)))?;
             let pad_centre = poses[dl] * (pad.origin * Vector::new(0.0, pad.half_extents.y, 0.0));
             let mut rj = Vec::new();
             for k in 0..3 {
@@ -228,10 +234,25 @@ impl HandRig {
                     .contacts_enabled(false)
                     .build();
                 let handle = joints.insert(b1, b2, data, true);
-                rj.push(RigJoint { handle, body1: b1, body2: b2, frame1, frame2, lower: j.lower as f32, upper: j.upper as f32, torque, stiffness, damping });
+                rj.push(RigJoint {
+                    handle,
+                    body1: b1,
+                    body2: b2,
+                    frame1,
+                    frame2,
+                    lower: j.lower as f32,
+                    upper: j.upper as f32,
+                    torque,
+                    stiffness,
+                    damping,
+                });
             }
             let col = |k: usize| {
-                boxes.iter().find(|b| b.link == f.links[k]).map(|b| b.collider).ok_or_else(|| Error::Hand(format!("phalanx {} has no collision box", urdf.links[f.links[k]].name)))
+                boxes
+                    .iter()
+                    .find(|b| b.link == f.links[k])
+                    .map(|b| b.collider)
+                    .ok_or_else(|| Error::Hand(format!("phalanx {} has no collision box", urdf.links[f.links[k]].name)))
             };
             let colliders = [col(0)?, col(1)?, col(2)?];
             fingers.push(RigFinger { joints: rj.try_into().expect("3 joints"), colliders, coupling: Coupling::of(hand, fi) });
