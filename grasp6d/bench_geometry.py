@@ -22,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-FIXTURE = Path(__file__).resolve().parent.parent / "fixtures" / "objects" / "knot16k.ply"
+from .data import OBJECTS
+
+FIXTURE = OBJECTS / "knot16k.ply"
 
 
 def knot_mesh(p: int = 2, q: int = 3, segments: int = 512, ring: int = 16, size: float = 0.2, tube: float = 0.45):
@@ -141,7 +143,7 @@ def bench_depth(obj, camera, n_images: int, seed: int, min_time: float) -> dict:
     try:
         import open3d as o3d
     except ImportError as e:  # optional dependency
-        out["open3d"] = f"not available ({e}); pip install open3d-cpu (Debian also needs libusb-1.0-0 libgomp1)"
+        out["open3d"] = f"not available ({e}); pip install 'grasp6d[bench]' (Debian also needs libusb-1.0-0 libgomp1)"
         o3d = None
     if o3d is not None:
         scene = o3d.t.geometry.RaycastingScene()

@@ -1,12 +1,16 @@
-"""`grasp6d bench plan`: the time of one BFGS run to convergence on one core (target <= 50 ms with
-the image features cached) and of 64 starts (target <= 1 s), side by side with the same
-optimisation re-running the whole network at every step, as the paper's did, and the 64 starts as
-one vectorised batch (`Planner.plan_batch`)."""
+"""`grasp6d bench plan`: the time of one BFGS run to convergence (target <= 50 ms with the image
+features cached) and of 64 starts (target <= 1 s), side by side with the same optimisation
+re-running the whole network at every step, as the paper's did, and the 64 starts as one
+vectorised batch (`Planner.plan_batch`). It runs in the environment's thread settings, which it
+prints; `--busy 1` keeps a core busy meanwhile, as another job on a shared machine would."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import multiprocessing as mp
+import os
 import time
 from pathlib import Path
 
@@ -30,6 +34,44 @@ class FullNetworkPlanner:
         return self.p.logit(g, with_grad, features=f)
 
 
+def _spin() -> None:
+    while True:
+        pass
+
+
+@contextlib.contextmanager
+def busy_cores(n: int):
+    """`n` processes that each keep a core busy (another job on a shared machine), for the run."""
+    procs = [mp.get_context("spawn").Process(target=_spin, daemon=True) for _ in range(n)]
+    for p in procs:
+        p.start()
+    try:
+        time.sleep(0.5 if n else 0.0)  # let them start
+        yield
+    finally:
+        for p in procs:
+            p.terminate()
+            p.join()
+
+
+def thread_settings() -> dict:
+    """The threads the benchmark runs with: BLAS (per library, outside the planner, which runs
+    BLAS on one thread), torch's intra-op threads, and the Rust core's rayon pool."""
+    import torch
+    from threadpoolctl import threadpool_info
+
+    blas = {
+        f"{i['internal_api']} ({i['prefix']})": i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"
+    }
+    return {
+        "blas": blas,
+        "blas_in_planner": 1,
+        "torch": torch.get_num_threads(),
+        "rayon": int(os.environ.get("RAYON_NUM_THREADS") or os.cpu_count() or 1),
+        "cores": os.cpu_count(),
+    }
+
+
 def main(argv=None) -> int:
     import torch
 
@@ -45,9 +87,14 @@ def main(argv=None) -> int:
     ap.add_argument("--model", type=Path)
     ap.add_argument("--object", default="bottle", help="fixture object (default %(default)s)")
     ap.add_argument("--starts", type=int, default=64)
+    ap.add_argument("--threads", type=int, help="torch threads (default: the environment's, as a user would run it)")
+    ap.add_argument(
+        "--busy", type=int, default=0, help="processes that keep a core busy during the run (default %(default)s)"
+    )
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
-    torch.set_num_threads(1)
+    if a.threads is not None:
+        torch.set_num_threads(a.threads)
     try:
         model, note = load_model(a.model or default_model_path()), "trained model"
     except FileNotFoundError:
@@ -59,41 +106,44 @@ def main(argv=None) -> int:
     planner = Planner(model, hand, obj, depth, camera, config=PlanConfig())
     starts = encode(planner.C @ sample_qualified(hand, obj, a.starts, seed=0))
     planner.plan(starts[0])  # warm-up
-    res = {"model": note, "threads": 1}
-    for name, pl in [("cached_features", planner), ("full_network", FullNetworkPlanner(planner))]:
+    res = {"model": note, "object": a.object, "busy_processes": a.busy, "threads": thread_settings()}
+    with busy_cores(a.busy):
+        for name, pl in [("cached_features", planner), ("full_network", FullNetworkPlanner(planner))]:
+            t0 = time.perf_counter()
+            runs = [Planner.plan(pl, g) for g in starts]
+            total = time.perf_counter() - t0
+            if name == "cached_features":
+                runs_cached = runs
+            res[name] = {
+                "one_run_ms": 1000 * float(np.median([r.seconds for r in runs])),
+                "starts": len(runs),
+                "all_starts_s": total,
+                "iterations_median": float(np.median([r.iterations for r in runs])),
+                "evaluations_median": float(np.median([r.evaluations for r in runs])),
+            }
         t0 = time.perf_counter()
-        runs = [Planner.plan(pl, g) for g in starts]
+        batch = planner.plan_batch(starts)
         total = time.perf_counter() - t0
-        if name == "cached_features":
-            runs_cached = runs
-        res[name] = {
-            "one_run_ms": 1000 * float(np.median([r.seconds for r in runs])),
-            "starts": len(runs),
-            "all_starts_s": total,
-            "iterations_median": float(np.median([r.iterations for r in runs])),
-            "evaluations_median": float(np.median([r.evaluations for r in runs])),
-        }
-    t0 = time.perf_counter()
-    batch = planner.plan_batch(starts)
-    total = time.perf_counter() - t0
     res["batched"] = {
         "all_starts_s": total,
         "starts": len(batch),
         "iterations_median": float(np.median([r.iterations for r in batch])),
         "evaluations_median": float(np.median([r.evaluations for r in batch])),
-        "objective_vs_one_by_one": float(np.median([b.objective - r.objective for b, r in zip(batch, runs_cached)])),
+        "objective_vs_one_by_one": float(np.median([b.objective - r.objective for b, r in zip(batch, runs_cached, strict=True)])),
     }
-    c, f, b = res["cached_features"], res["full_network"], res["batched"]
-    print(f"planning benchmark, one core, {note}, fixture object {a.object!r}")
-    print(f"{'':22}{'one BFGS run (median)':>24}{f'{a.starts} starts':>14}{'iterations':>12}")
+    c, f, b, th = res["cached_features"], res["full_network"], res["batched"], res["threads"]
+    blas = ", ".join(f"{k}: {v}" for k, v in th["blas"].items()) or "none found"
+    print(f"planning benchmark, {note}, fixture object {a.object!r}, {th['cores']} cores, {a.busy} kept busy")
+    print(f"threads: BLAS {blas} (1 inside the planner); torch {th['torch']}; rayon {th['rayon']}")
+    print(f"{'':24}{'one BFGS run (median)':>24}{f'{a.starts} starts':>14}{'iterations':>12}")
     print(
-        f"{'cached image features':<22}{c['one_run_ms']:>21.1f} ms{c['all_starts_s']:>12.2f} s{c['iterations_median']:>12.0f}"
+        f"{'cached image features':<24}{c['one_run_ms']:>21.1f} ms{c['all_starts_s']:>12.2f} s{c['iterations_median']:>12.0f}"
     )
     print(
-        f"{'whole network per step':<22}{f['one_run_ms']:>21.1f} ms{f['all_starts_s']:>12.2f} s{f['iterations_median']:>12.0f}"
+        f"{'whole network per step':<24}{f['one_run_ms']:>21.1f} ms{f['all_starts_s']:>12.2f} s{f['iterations_median']:>12.0f}"
     )
     print(
-        f"{'all starts as one batch':<22}{'':>24}{b['all_starts_s']:>12.2f} s{b['iterations_median']:>12.0f}"
+        f"{'all starts as one batch':<24}{'':>24}{b['all_starts_s']:>12.2f} s{b['iterations_median']:>12.0f}"
         f"   (objective minus one-by-one's, median: {b['objective_vs_one_by_one']:+.3f})"
     )
     print(

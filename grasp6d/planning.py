@@ -32,15 +32,35 @@ the FC stage and its gradient run in numpy (about 20 us against about 400 us thr
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from .geometry import hand_distance
 from .poses import TAU, decode, encode
 
 METHODS = ("BFGS", "L-BFGS-B", "gradient")
+
+
+@functools.cache
+def _threadpools() -> ThreadpoolController:
+    return ThreadpoolController()
+
+
+def one_blas_thread(fn):
+    """Runs `fn` with BLAS on one thread. The planner's products are small (64 x 1000 x 100 at
+    most), so BLAS threads only add synchronisation, and where another process keeps a core busy
+    OpenBLAS's threads wait on each other for it, many times slower (`grasp6d bench plan --busy`)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with _threadpools().limit(limits=1, user_api="blas"):
+            return fn(*args, **kwargs)
+
+    return wrapper
 
 
 @dataclass
@@ -333,6 +353,7 @@ class Planner:
         return -f, -gf, s, d
 
     # --- optimisation ---------------------------------------------------------------------------
+    @one_blas_thread
     def plan(self, start) -> PlanResult:
         """Optimises from one start (a (4, 4) hand pose in the camera frame or a (6,) g)."""
         from scipy.optimize import minimize
@@ -404,6 +425,7 @@ class Planner:
             trajectory=traj,
         )
 
+    @one_blas_thread
     def plan_batch(self, starts) -> list[PlanResult]:
         """BFGS on many starts at once ((n, 4, 4) or (n, 6)): per start the BFGS update of its
         own inverse Hessian (from the same scaled start as `plan`), a backtracking (Armijo) line

@@ -305,7 +305,7 @@ class _Tensorboard:
             from torch.utils.tensorboard import SummaryWriter
         except Exception:
             log(
-                "TensorBoard is not installed (pip install tensorboard): metrics go to metrics.csv / metrics.jsonl only"
+                "TensorBoard is not installed (pip install 'grasp6d[tensorboard]'): metrics go to metrics.csv / metrics.jsonl only"
             )
             return
         self.w = SummaryWriter(str(logdir), purge_step=purge_step)

@@ -1,14 +1,19 @@
 #!/usr/bin/env bash
-# Creates (once) and updates the persistent virtual environment, then builds and installs grasp6d
-# into it in editable mode. torch is a large download: the venv lives outside the clone and is
-# reused on later runs. Override its place with GRASP6D_VENV.
+# Installs grasp6d, as a user would (`pip install .`: the Rust extension built in release by
+# maturin), into a virtual environment that persists: ~/.venvs/grasp6d, or GRASP6D_VENV.
+# Made on first use; later runs reinstall the package into it. Extras: GRASP6D_EXTRAS=bench,ray.
 set -euo pipefail
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 VENV="${GRASP6D_VENV:-$HOME/.venvs/grasp6d}"
-cd "$(dirname "$0")/.."
-if [ ! -x "$VENV/bin/python" ]; then
-    python3 -m venv "$VENV"
+source "$ROOT/scripts/venv.sh"
+if [ -x "$VENV/bin/uv" ]; then
+    PY="$VENV/bin/python" UV="$VENV/bin/uv"
+    export VIRTUAL_ENV="$VENV"
+else
+    make_venv "$VENV"
 fi
-"$VENV/bin/python" -m pip install -q --upgrade pip maturin
-# the extension is built in release (rapier is ~100x slower unoptimised); extras: tests
-VIRTUAL_ENV="$VENV" "$VENV/bin/python" -m pip install -q --no-build-isolation -e ".[${GRASP6D_EXTRAS:-test}]"
+spec="$ROOT"
+[ -z "${GRASP6D_EXTRAS:-}" ] || spec="$ROOT[$GRASP6D_EXTRAS]"
+# --reinstall-package: rebuild grasp6d even when its version has not changed
+"$UV" pip install -q --python "$PY" --reinstall-package grasp6d "$spec"
 echo "grasp6d installed in $VENV"

@@ -6,6 +6,7 @@ import sys
 import pytest
 
 from grasp6d import cli
+from grasp6d.data import OBJECTS
 
 
 def run(*args, timeout=300):
@@ -43,8 +44,8 @@ def test_geometry_demo_writes_its_pictures(tmp_path):
         "--pictures",
         "2",
         "--objects",
-        "fixtures/objects/box.ply",
-        "fixtures/objects/torus.ply",
+        str(OBJECTS / "box.ply"),
+        str(OBJECTS / "torus.ply"),
     )
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in tmp_path.glob("*.png")) == ["box.png", "torus.png"]
