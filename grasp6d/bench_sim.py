@@ -22,7 +22,7 @@ import numpy as np
 
 PAPER = {"robust": 442_769, "loose": 1_622_521, "failed": 21_271_561}
 DEFAULT_OBJECTS = ("bottle", "box", "cone", "cylinder", "torus")
-TARGET = 100.0  #: labelled grasps per core-second (DESIGN.md)
+TARGET = 100.0  #: labelled grasps per core-second: the project's simulation target
 
 
 def _objects(names):

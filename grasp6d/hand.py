@@ -1,6 +1,6 @@
 """The RobotiQ 3-finger hand: description, named states, collision boxes, and a mesh for pictures.
 
-The hand frame (DESIGN.md, HAND.md): origin at the palm frame origin, +z the approach direction,
+The hand frame (docs/hand.md): origin at the palm frame origin, +z the approach direction,
 +x toward the thumb. Each finger has one command g in [0, command_max] (0 open, 255 closed); the
 unobstructed joint angles at g are the coupling table in `fixtures/hand/robotiq_3f.hand.json`.
 """

@@ -1,4 +1,4 @@
-"""Pose encodings for the CNN (DESIGN.md: the paper's (x, y, z, roll, pitch, yaw), camera frame).
+"""Pose encodings for the CNN (docs/architecture.md: the paper's (x, y, z, roll, pitch, yaw), camera frame).
 
 The Euler convention, written down once: roll, pitch, yaw are the URDF / extrinsic-xyz angles,
 R = Rz(yaw) @ Ry(pitch) @ Rx(roll), each wrapped into [0, 2 pi) as the paper fed them. Pitch from

@@ -1,11 +1,11 @@
-"""The hand description: the coupling table, named states, and the geometry facts of HAND.md."""
+"""The hand description: the coupling table, named states, and the geometry facts of docs/hand.md."""
 
 import numpy as np
 import pytest
 
 import grasp6d
 
-TABLE = [  # g, theta1, theta2, theta3 (deg), HAND.md's unobstructed closing
+TABLE = [  # g, theta1, theta2, theta3 (deg), the unobstructed closing of docs/hand.md
     (0, 0, 0, 0),
     (60, 30, 0, -30),
     (110, 55, 0, -55),

@@ -30,10 +30,11 @@
 //!   ([`Camera::background`]): a finite value (a CNN input must be), and the farthest depth a
 //!   surface could have, so that "farther" keeps meaning "less object".
 //!
-//! The defaults ([`Camera::default`]) keep one metric scale for every object (DESIGN.md): the camera
-//! at 0.5 m with a 45 degree field of view sees a 0.414 m wide window at the centre of mass
-//! (3.2 mm per pixel), and any object whose bounding sphere (about its centre of mass) has a radius
-//! up to 0.175 m (0.35 m across) fits whole in every orientation ([`Camera::fits`]).
+//! The defaults ([`Camera::default`]) keep one metric scale for every object (the CNN must know
+//! sizes; docs/architecture.md): the camera at 0.5 m with a 45 degree field of view sees a 0.414 m
+//! wide window at the centre of mass (3.2 mm per pixel), and any object whose bounding sphere
+//! (about its centre of mass) has a radius up to 0.175 m (0.35 m across) fits whole in every
+//! orientation ([`Camera::fits`]).
 
 use crate::error::{Error, Result};
 use crate::math::ROTATION_TOLERANCE;

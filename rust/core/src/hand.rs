@@ -1,7 +1,7 @@
 //! The RobotiQ 3-finger hand: its description (URDF + underactuation parameters), forward
 //! kinematics, and the collision boxes at a configuration.
 //!
-//! Hand frame (DESIGN.md, HAND.md): origin at the palm frame origin, +z the approach direction,
+//! Hand frame (docs/hand.md): origin at the palm frame origin, +z the approach direction,
 //! +x toward the thumb. Each finger has one actuator command g in [0, command_max]; the joint
 //! angles that an unobstructed finger reaches at g are the coupling table of the parameter file.
 
@@ -35,7 +35,7 @@ pub struct Unobstructed {
     pub theta3: Curve,
 }
 
-/// Klampt's post-contact rules (HAND.md, "After contact").
+/// Klampt's post-contact rules (docs/hand.md, "After contact").
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 pub struct AfterContact {
     pub medial_rate_deg_per_g: f64,
@@ -348,7 +348,7 @@ mod tests {
             // inner side (+y of the link frames) faces the hand axis.
             assert!((poses[f.links[0]].rotation * Vector::Y).dot(inward) > 0.8);
         }
-        // Open width between thumb and finger distal pad faces: about 0.170 m (HAND.md).
+        // Open width between thumb and finger distal pad faces: about 0.170 m (docs/hand.md).
         let pad_x = |fi: usize| {
             let f = &h.fingers[fi];
             let b = h.urdf.links[f.links[2]].boxes[0].clone();

@@ -1,6 +1,6 @@
 //! Poses and small math helpers.
 //!
-//! Convention (DESIGN.md): a pose crossing the API is a 4x4 homogeneous transform in float64,
+//! Convention (docs/architecture.md): a pose crossing the API is a 4x4 homogeneous transform in float64,
 //! row-major (numpy/trimesh order). Inside the core, poses are parry's `Pose` (f32, glam).
 //! A gradient with respect to a pose is taken with respect to a twist (v, w) applied on the left,
 //! in the frame the pose is expressed in: `T' = exp([w]x, v) * T`.

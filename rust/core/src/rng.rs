@@ -1,5 +1,5 @@
 //! Deterministic randomness. A work item's generator is derived from (seed, item index), so
-//! results never depend on thread count or scheduling (DESIGN.md).
+//! results never depend on thread count or scheduling (docs/architecture.md).
 
 use rapier3d::math::{Rotation, Vector};
 

@@ -1,5 +1,5 @@
 //! The underactuated finger controller: one command g per finger, turned into three joint-angle
-//! targets by the hand's coupling table and Klamp't's after-contact rules (HAND.md), with the
+//! targets by the hand's coupling table and Klamp't's after-contact rules (docs/hand.md), with the
 //! blocking of each phalanx decided from the simulation's own contacts and joint angles.
 //!
 //! The controller is a small state machine run before every physics step:
@@ -24,7 +24,7 @@
 //!   reached theta3_min by the time the medial reaches its limit) and otherwise jumps the distal
 //!   outward; here it starts from where the distal is, so the command stays continuous.
 //!
-//! Two slips of Klamp't's code are not copied (HAND.md): theta1 = 90 in the medial-blocked branch
+//! Two slips of Klamp't's code are not copied (docs/hand.md): theta1 = 90 in the medial-blocked branch
 //! (it is the frozen theta1, at most 70), and the stray factor in the scissor command (the
 //! scissor is fixed here).
 

@@ -1,5 +1,5 @@
-//! Physical-truth tests of the simulation (HAND.md's behaviour, the protocol's labels, blow-ups,
-//! determinism). Figures are printed (`cargo test -- --nocapture`) for the record.
+//! Physical-truth tests of the simulation (the hand's behaviour of docs/hand.md, the protocol's
+//! labels, blow-ups, determinism). Figures are printed (`cargo test -- --nocapture`) for the record.
 
 use super::*;
 use crate::object::ObjectShape;
@@ -127,7 +127,7 @@ fn unobstructed_closing_reproduces_the_coupling_table() {
         worst[0], worst[1], worst[2]
     );
     assert!(worst.iter().all(|&w| w < 1.0), "deviation {worst:?}");
-    // HAND.md's table rows, read where the command passed them
+    // the coupling table's rows (docs/hand.md), read where the command passed them
     for (gq, want) in [
         (50.0, [25.0, 0.0, -25.0]),
         (110.0, [55.0, 0.0, -55.0]),
