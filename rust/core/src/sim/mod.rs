@@ -4,7 +4,7 @@
 //! - [`fingers`]: the underactuated finger controller (coupling table, after-contact rules,
 //!   blocking from real contacts, force limit).
 //! - [`decomposition`]: the object's convex decomposition and mass, computed once and cached.
-//! - [`world`]: the rapier world of a grasp: the hand rig (kinematic palm, jointed motorised
+//! - [`world`]: the rapier world of a grasp: the hand rig (fixed palm, jointed motorised
 //!   phalanges; built once, cloned per grasp) and the object.
 //! - [`protocol`]: closing, the failed/loose/robust criteria, the shakes, blow-up checks, batches.
 //! - [`params`]: every parameter with its default.
