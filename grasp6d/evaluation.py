@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -380,9 +381,11 @@ def classifier_main(argv=None) -> int:
     calibration_figure(parts, fig, title=f"{path.parent.name}/{path.name} on {a.data.name}")
     print(f"calibration figure -> {fig}")
     if a.json:
+        # no path of this machine: the model as "<folder>/<file>" and the dataset by its folder's
+        # name (as the figure's title names them), the figure relative to the JSON's folder
         res = {
-            "model": str(path),
-            "data": str(a.data),
+            "model": f"{path.resolve().parent.name}/{path.name}",
+            "data": a.data.resolve().name,
             "data_hash": data.manifest["config_hash"],
             "mode": mode,
             "images_per_part": a.images,
@@ -390,11 +393,20 @@ def classifier_main(argv=None) -> int:
             "seed": a.seed,
             "paper": PAPER_CLASSIFIER,
             "parts": parts,
-            "figure": str(fig),
+            "figure": _relative_to(fig, a.json.parent),
         }
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps(res, indent=1))
     return 0
+
+
+def _relative_to(path: Path, folder: Path) -> str:
+    """`path` relative to `folder` (POSIX separators), or its bare name where there is no relative path
+    (another drive)."""
+    try:
+        return Path(os.path.relpath(Path(path).resolve(), Path(folder).resolve())).as_posix()
+    except ValueError:
+        return Path(path).name
 
 
 def main(argv=None) -> int:

@@ -10,6 +10,8 @@ The manifest (`manifest.json`) is rebuilt from the shards after every unit.
 
 Layout of a shard (`shards/<index>-<name>.h5`):
   attrs: complete, format, config_hash, unit, name, kind, location, scale, category, seeds...
+    (location: ``seed:index`` for procedural objects, ``fixtures:objects/<file>`` for the package's
+    fixtures, else the file's path relative to the source folder; see `ObjectRef.portable_location`)
   object/vertices (V,3) f8, object/faces (F,3) i8 -- the object frame (centre of mass at 0)
   grasps/poses (N,4,4) f8 -- hand frame in the object frame; grasps/line (N,) i8
   grasps/<stat> -- every per-grasp array the simulation returns (label, shakes survived, ...)
@@ -92,6 +94,23 @@ def unit_seed(seed: int, unit: int, stream: str) -> int:
         int.from_bytes(stream.encode()[:8].ljust(8, b"\0"), "little") & 0xFFFFFFFF,
     ]
     return int(np.random.SeedSequence(words).generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def portable_text(text: str, source: str) -> str:
+    """`text` (an error message) with the paths of the object source's folder and of the package's
+    fixtures taken out: the files it names relative to them, as a shard's `location` names them."""
+    from .data import FIXTURES
+    from .sources import FIXTURES_PREFIX
+
+    roots = {str(FIXTURES.resolve()): FIXTURES_PREFIX, str(FIXTURES): FIXTURES_PREFIX}
+    if not source.startswith("procedural:") and source != "fixtures":
+        src = Path(source)
+        folder = src if src.is_dir() else src.parent
+        roots |= {str(folder.resolve()): "", str(folder): ""}
+    for root in sorted(roots, key=len, reverse=True):  # the longest first: a folder inside another
+        if root not in ("", "."):
+            text = text.replace(root + os.sep, roots[root])
+    return text
 
 
 def shard_name(unit: int, name: str) -> str:
@@ -183,7 +202,7 @@ def run_unit(cfg_dict: dict, unit: int, ref_dict: dict, out: str, threads: int |
     try:
         obj = ref.load()
     except Exception as e:  # a broken mesh is skipped with its reason, never crashing the run
-        reason = f"{type(e).__name__}: {e}"
+        reason = portable_text(f"{type(e).__name__}: {e}", cfg.objects)
         write_atomic(
             shard_dir / (final.stem + ".skip.json"),
             json.dumps({"unit": unit, "name": ref.name, "reason": reason, "config_hash": chash}),
@@ -207,7 +226,9 @@ def run_unit(cfg_dict: dict, unit: int, ref_dict: dict, out: str, threads: int |
     with h5py.File(partial, "w", track_order=True) as f:
         a = f.attrs
         a["format"], a["config_hash"], a["unit"], a["code_version"] = FORMAT, chash, unit, __version__
-        for k, v in ref.to_dict().items():
+        # the object reference, its location as a dataset records it (relative to the source
+        # named by the config, or in the package's fixtures): no path of this machine
+        for k, v in {**ref.to_dict(), "location": ref.portable_location(cfg.objects)}.items():
             a[k] = v
         a["label_names"] = json.dumps(names)
         a["camera"] = json.dumps(camera.to_dict())

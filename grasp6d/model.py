@@ -84,7 +84,8 @@ class ModelConfig:
     """Architecture, input normalisation and provenance of a :class:`MixinCNN` (JSON-able).
 
     `provenance` records where the weights came from (the data manifest's ``config_hash``, the
-    split seed, the training command); it does not change the network."""
+    split seed and balancing threshold, the dataset's and the run's folder names, never their
+    paths); it does not change the network."""
 
     image_height: int = 128
     image_width: int = 128

@@ -3,6 +3,11 @@ folders (pybullet's `random_urdfs`), any folder of meshes, or one mesh file.
 
 `discover(src)` lists lightweight `ObjectRef`s (nothing is loaded); workers call `ref.load()`.
 Source strings: ``procedural:N[:SEED]``, ``fixtures``, a mesh file, or a folder.
+
+Locations: a procedural object is ``seed:index``; a fixture object is ``fixtures:<path>``, relative
+to the package's fixtures (`grasp6d.data.FIXTURES`), so that it loads wherever the package is
+installed; any other object is the path of its file as discovered. What a dataset records is
+:meth:`ObjectRef.portable_location`: never a path of the machine that made it.
 """
 
 from __future__ import annotations
@@ -16,6 +21,17 @@ from .objects import MESH_SUFFIXES, Object
 
 #: The paper's scale for Princeton Shape Benchmark models (comparable in size with the hand).
 PSB_SCALE = 0.3
+#: Prefix of a location inside the package's fixtures: ``fixtures:objects/bottle.ply``.
+FIXTURES_PREFIX = "fixtures:"
+
+
+def resolve_location(location: str) -> Path:
+    """The file a mesh or URDF location names (``fixtures:`` locations inside the installed package)."""
+    if location.startswith(FIXTURES_PREFIX):
+        from .data import FIXTURES
+
+        return FIXTURES / location[len(FIXTURES_PREFIX) :]
+    return Path(location)
 
 
 @dataclass(frozen=True)
@@ -24,7 +40,7 @@ class ObjectRef:
 
     name: str
     kind: str  #: "procedural", "mesh" or "urdf"
-    location: str  #: "seed:index" for procedural objects, else a file path
+    location: str  #: "seed:index" for procedural objects, "fixtures:<path>" for fixtures, else a file path
     scale: float = 1.0
     category: str = ""  #: class label where the source has one (PSB .cla files)
 
@@ -36,9 +52,9 @@ class ObjectRef:
             seed, index = (int(x) for x in self.location.split(":"))
             obj = make_object(seed, index)
         elif self.kind == "mesh":
-            obj = Object.load(self.location, scale=self.scale)
+            obj = Object.load(resolve_location(self.location), scale=self.scale)
         elif self.kind == "urdf":
-            mesh, scale = urdf_mesh(Path(self.location))
+            mesh, scale = urdf_mesh(resolve_location(self.location))
             obj = Object.load(mesh, scale=self.scale * scale)
         else:
             raise ValueError(f"unknown object kind {self.kind!r}")
@@ -47,6 +63,20 @@ class ObjectRef:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    def portable_location(self, source: str | Path) -> str:
+        """The location as a dataset records it, with no path of this machine: procedural
+        (``seed:index``) and fixture (``fixtures:<path>``) locations as they are; a file found in
+        a folder `source` relative to that folder (the dataset's config names the source); the
+        file of a single-file source by its name."""
+        if self.kind == "procedural" or self.location.startswith(FIXTURES_PREFIX):
+            return self.location
+        path = Path(self.location)
+        try:
+            rel = path.relative_to(Path(source))
+        except ValueError:
+            return path.name
+        return rel.as_posix() if rel.parts else path.name
 
 
 def urdf_mesh(urdf: Path) -> tuple[Path, float]:
@@ -104,9 +134,12 @@ def discover(src: str | Path, scale: float | None = None) -> list[ObjectRef]:
 
         return [ObjectRef(f"{KINDS[i % len(KINDS)]}-{i:05d}", "procedural", f"{seed}:{i}") for i in range(n)]
     if s == "fixtures":
-        from .data import fixture_object_paths
+        from .data import FIXTURES, fixture_object_paths
 
-        return [ObjectRef(p.stem, "mesh", str(p), scale or 1.0) for p in fixture_object_paths()]
+        return [
+            ObjectRef(p.stem, "mesh", FIXTURES_PREFIX + p.relative_to(FIXTURES).as_posix(), scale or 1.0)
+            for p in fixture_object_paths()
+        ]
     path = Path(s)
     if path.is_file():
         if path.suffix.lower() == ".urdf":

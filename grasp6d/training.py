@@ -403,12 +403,13 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
         activation=cfg.activation,
         dropout=cfg.dropout,
         **arch,
+        # the folders by name only: the weights travel, this machine's paths must not
         provenance={
             "data_hash": data_hash,
-            "data": str(cfg.data),
+            "data": Path(cfg.data).resolve().name,
             "split_seed": cfg.split_seed,
             "min_robust": cfg.min_robust,
-            "run": str(run),
+            "run": Path(run).resolve().name,
         },
     )
     model = MixinCNN(mcfg)

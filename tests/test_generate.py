@@ -188,6 +188,33 @@ def test_broken_meshes_are_skipped(tmp_path):
     assert [o["name"] for o in m["objects"]] == ["good"]
     reasons = {s["name"]: s["reason"] for s in m["skipped"]}
     assert set(reasons) == {"empty", "nan"} and "empty" in reasons["empty"] and "not finite" in reasons["nan"]
+    assert reasons["empty"].startswith("ValueError: empty.obj") and str(tmp_path) not in json.dumps(m["skipped"])
+
+
+def test_shards_record_locations_without_this_machines_paths(tmp_path):
+    import h5py
+
+    from grasp6d.sources import discover
+
+    src = tmp_path / "meshes"
+    (src / "sub").mkdir(parents=True)
+    trimesh.creation.box((0.05, 0.04, 0.06)).export(src / "sub" / "good.stl")
+    cfg = GenerateConfig(objects=str(src), **{**SMALL, "grasps_per_object": 4, "images_per_object": 1, "shakes": 1})
+    out = tmp_path / "out"
+    generate(cfg, out, workers=1, progress=False)
+    (shard,) = (out / "shards").glob("*.h5")
+    with h5py.File(shard, "r") as f:
+        assert f.attrs["location"] == "sub/good.stl"  # relative to the source the manifest names
+    before = (shard.stat().st_mtime_ns, shard.read_bytes())
+    generate(cfg, out, workers=1, progress=False)  # the same command resumes: the whole shard is kept
+    assert (shard.stat().st_mtime_ns, shard.read_bytes()) == before
+    # a single-file source records the file's name; fixture objects live inside the package
+    (ref,) = discover(src / "sub" / "good.stl")
+    assert ref.portable_location(src / "sub" / "good.stl") == "good.stl"
+    refs = discover("fixtures")
+    assert refs and all(r.location.startswith("fixtures:objects/") for r in refs)
+    assert all(r.portable_location("fixtures") == r.location for r in refs)
+    assert refs[0].load().name == refs[0].name
 
 
 def test_sample_pose_is_the_grasp_seen_from_the_camera(small_dataset):

@@ -180,6 +180,7 @@ def test_training_lowers_the_loss_and_beats_chance(data_dir, trained_run):
     assert splits.unseen == make_splits(GraspData(data_dir)).unseen
     m = load_model(run)
     assert m.config.provenance["data_hash"] == GraspData(data_dir).manifest["config_hash"]
+    assert (m.config.provenance["data"], m.config.provenance["run"]) == (data_dir.name, "run")  # names, not paths
     assert m.info["epoch"] == 12
     state = load_checkpoint(run / CHECKPOINT)  # weights-only loading
     assert state["epoch"] == 12 and state["pos"] == 0
@@ -350,7 +351,10 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     assert "Table I" in text and "(88.9)" in text and "(88.7)" in text and "paper 83.3 %" in text
     res = json.loads(out.read_text())
     assert res["mode"] == "training splits" and res["paper"] == PAPER_CLASSIFIER
-    assert Path(res["figure"]).read_bytes()[:4] == b"\x89PNG"
+    assert (out.parent / res["figure"]).read_bytes()[:4] == b"\x89PNG"  # relative to the JSON's folder
+    # no path of this machine: the run's folder and file, the dataset's folder name
+    assert res["model"] == f"{Path(cfg.out).name}/model.safetensors" and res["data"] == data_dir.name
+    assert not any(Path(res[k]).is_absolute() for k in ("model", "data", "figure"))
     data = GraspData(data_dir)
     splits = Splits.from_json((Path(cfg.out) / "splits.json").read_text())
     held = []
