@@ -6,30 +6,30 @@ objects -> sampling -> simulation -> images -> dataset -> model -> training -> p
 """
 
 from ._core import __version__
+from .geometry import hand_distance, hand_intersects
 from .hand import Hand
 from .objects import Object
-from .sampling import sample_qualified, SampleStats, sample_qualified_with_stats
-from .geometry import hand_distance, hand_intersects
+from .sampling import SampleStats, sample_qualified, sample_qualified_with_stats
 
 __all__ = [
-    "__version__",
     "Hand",
     "Object",
-    "sample_qualified",
-    "sample_qualified_with_stats",
     "SampleStats",
+    "__version__",
     "hand_distance",
     "hand_intersects",
+    "sample_qualified",
+    "sample_qualified_with_stats",
 ]
 
 try:  # modules written alongside (depth images, simulation); absent while they are built
-    from .images import Camera, render_depth, random_rotations  # noqa: F401
+    from .images import Camera, random_rotations, render_depth
 
-    __all__ += ["Camera", "render_depth", "random_rotations"]
+    __all__ += ["Camera", "random_rotations", "render_depth"]
 except ImportError:  # pragma: no cover
     pass
 try:
-    from .simulation import simulate  # noqa: F401
+    from .simulation import simulate
 
     __all__ += ["simulate"]
 except ImportError:  # pragma: no cover

@@ -5,7 +5,7 @@ vectors (J,) float64 radians. Core errors raise ValueError; a Rust panic raises 
 Long calls release the GIL; `threads=None` uses every core and never changes results.
 """
 
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -71,24 +71,24 @@ def sample_qualified(
     n: int,
     seed: int,
     step: float = 0.005,
-    closing: Optional[Sequence[float]] = None,
+    closing: Sequence[float] | None = None,
     offset_fraction: float = 0.5,
     max_lines: int = 200_000,
-    threads: Optional[int] = None,
+    threads: int | None = None,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
 def hand_distance(
     hand: Hand,
     obj: ObjectShape,
     poses: npt.NDArray[np.float64],
-    q: Optional[npt.NDArray[np.float64]] = None,
-    threads: Optional[int] = None,
+    q: npt.NDArray[np.float64] | None = None,
+    threads: int | None = None,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 def hand_intersects(
     hand: Hand,
     obj: ObjectShape,
     poses: npt.NDArray[np.float64],
-    g: Optional[Sequence[float]] = None,
-    threads: Optional[int] = None,
+    g: Sequence[float] | None = None,
+    threads: int | None = None,
 ) -> npt.NDArray[np.bool_]: ...
 
 # --- depth ---
@@ -101,7 +101,7 @@ def render_depth(
     transforms: npt.NDArray[np.float64],
     camera: dict[str, int | float | str],
     *,
-    threads: Optional[int] = None,
+    threads: int | None = None,
     traversal: str = "tiles",
 ) -> npt.NDArray[np.float32]: ...
 def camera_pose(camera: dict[str, int | float | str]) -> npt.NDArray[np.float64]: ...
@@ -131,9 +131,9 @@ def simulate(
     obj: ObjectShape,
     poses: npt.NDArray[np.float64],
     seed: int,
-    params: Optional[dict[str, float | int | bool | None]] = None,
-    decomposition: Optional[dict[str, float | int]] = None,
-    threads: Optional[int] = None,
+    params: dict[str, float | int | bool | None] | None = None,
+    decomposition: dict[str, float | int] | None = None,
+    threads: int | None = None,
 ) -> dict[str, npt.NDArray[np.generic] | list[str]]: ...
 def sim_replay(
     hand: Hand,
@@ -141,18 +141,18 @@ def sim_replay(
     pose: npt.NDArray[np.float64],
     seed: int,
     index: int = 0,
-    params: Optional[dict[str, float | int | bool | None]] = None,
-    decomposition: Optional[dict[str, float | int]] = None,
+    params: dict[str, float | int | bool | None] | None = None,
+    decomposition: dict[str, float | int] | None = None,
 ) -> dict[str, object]: ...
 def sim_default_params(hand: Hand) -> dict[str, float | int | bool | None]: ...
-def sim_check_params(hand: Hand, params: Optional[dict[str, float | int | bool | None]] = None) -> None: ...
+def sim_check_params(hand: Hand, params: dict[str, float | int | bool | None] | None = None) -> None: ...
 def sim_decomposition_defaults() -> dict[str, float | int]: ...
 def sim_convex_parts(
-    obj: ObjectShape, decomposition: Optional[dict[str, float | int]] = None
+    obj: ObjectShape, decomposition: dict[str, float | int] | None = None
 ) -> list[npt.NDArray[np.float64]]: ...
 def sim_set_convex_parts(
-    obj: ObjectShape, parts: Sequence[npt.NDArray[np.float64]], decomposition: Optional[dict[str, float | int]] = None
+    obj: ObjectShape, parts: Sequence[npt.NDArray[np.float64]], decomposition: dict[str, float | int] | None = None
 ) -> int: ...
-def sim_is_cached(obj: ObjectShape, decomposition: Optional[dict[str, float | int]] = None) -> bool: ...
+def sim_is_cached(obj: ObjectShape, decomposition: dict[str, float | int] | None = None) -> bool: ...
 
 # --- end simulation ---

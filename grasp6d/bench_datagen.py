@@ -11,8 +11,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 PAPER = {"robust": 0.019, "loose": 0.070, "failed": 0.912}
 
 
@@ -30,7 +28,7 @@ def read_rate(root: Path, seconds: float = 5.0, workers: int = 0, batch: int = 2
     sampler = RandomSampler(ds, replacement=True, num_samples=10**9, generator=torch.Generator().manual_seed(0))
     dl = DataLoader(ds, batch_size=batch, sampler=sampler, num_workers=workers, persistent_workers=workers > 0)
     n, t0 = 0, None
-    for k, (d, p, y) in enumerate(dl):
+    for k, (_d, _p, y) in enumerate(dl):
         if k == 2:  # warm-up batches open files and fill the small caches
             t0, n = time.perf_counter(), 0
         n += len(y)

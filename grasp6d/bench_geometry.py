@@ -72,8 +72,8 @@ def _rates(fns: dict, count: int, min_time: float) -> dict:
     each counts. Alternating keeps a side-by-side comparison fair on a machine whose load varies."""
     for fn in fns.values():
         fn()
-    best = {k: np.inf for k in fns}
-    spent = {k: 0.0 for k in fns}
+    best = dict.fromkeys(fns, np.inf)
+    spent = dict.fromkeys(fns, 0.0)
     while True:
         for k, fn in fns.items():
             t0 = time.perf_counter()
@@ -213,10 +213,14 @@ def bench_queries(obj, n_poses: int, n_qualified: int, seed: int, min_time: floa
     out = {"poses": n_poses, "qualified": n_qualified}
     for label, threads in (("1_thread", 1), ("all_cores", None)):
         out[f"intersection_tests_per_s_{label}"], _ = _rate_sized(
-            lambda n: lambda: _core.hand_intersects(hand, shape, P[:n], threads=threads), n_poses, min_time
+            lambda n, threads=threads: lambda: _core.hand_intersects(hand, shape, P[:n], threads=threads),
+            n_poses,
+            min_time,
         )
         out[f"distance_queries_per_s_{label}"], _ = _rate_sized(
-            lambda n: lambda: _core.hand_distance(hand, shape, P[:n], threads=threads), n_poses, min_time
+            lambda n, threads=threads: lambda: _core.hand_distance(hand, shape, P[:n], threads=threads),
+            n_poses,
+            min_time,
         )
         out[f"qualified_poses_per_s_{label}"] = _qualified_rate(hand, shape, n_qualified, seed, threads, min_time)
     out["intersecting_fraction"] = float(np.mean(_core.hand_intersects(hand, shape, P)))
@@ -301,7 +305,7 @@ def main(argv=None) -> int:
     report = {
         "benchmark": "geometry",
         "object": source,
-        "triangles": int(len(obj.faces)),
+        "triangles": len(obj.faces),
         "radius_m": float(obj.radius),
         "camera": camera.to_dict(),
         "cores": os.cpu_count(),

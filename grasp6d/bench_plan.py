@@ -81,7 +81,9 @@ def main(argv=None) -> int:
         "starts": len(batch),
         "iterations_median": float(np.median([r.iterations for r in batch])),
         "evaluations_median": float(np.median([r.evaluations for r in batch])),
-        "objective_vs_one_by_one": float(np.median([b.objective - r.objective for b, r in zip(batch, runs_cached)])),
+        "objective_vs_one_by_one": float(
+            np.median([b.objective - r.objective for b, r in zip(batch, runs_cached, strict=True)])
+        ),
     }
     c, f, b = res["cached_features"], res["full_network"], res["batched"]
     print(f"planning benchmark, one core, {note}, fixture object {a.object!r}")

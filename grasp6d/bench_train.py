@@ -136,7 +136,7 @@ def loader_rate(root: Path, workers: int, batch: int = 64, seconds: float = 5.0)
         generator=torch.Generator(),
     )
     n, t0 = 0, None
-    for k, (d, p, y) in enumerate(dl):
+    for k, (_d, _p, y) in enumerate(dl):
         if k == 2:  # skip the start-up (worker processes, file opening)
             t0, n = time.perf_counter(), 0
         n += len(y)

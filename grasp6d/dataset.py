@@ -93,8 +93,8 @@ class GraspData:
         """Images (k, H, W) of object i, in the order given (one HDF5 read for all of them)."""
         images = np.asarray(images, dtype=np.int64)
         ds = self._file(i)["images/depth"]
-        out = np.empty((len(images),) + ds.shape[1:], dtype=np.float32)
-        if ds.compression is None and ds.chunks == (1,) + ds.shape[1:] and ds.dtype == np.float32:
+        out = np.empty((len(images), *ds.shape[1:]), dtype=np.float32)
+        if ds.compression is None and ds.chunks == (1, *ds.shape[1:]) and ds.dtype == np.float32:
             # one raw chunk per image: h5py's fancy indexing is ~20x slower than this
             for k, j in enumerate(images):
                 out[k] = np.frombuffer(ds.id.read_direct_chunk((int(j), 0, 0))[1], dtype=np.float32).reshape(
@@ -172,7 +172,7 @@ class Splits:
         return json.dumps(asdict(self))
 
     @classmethod
-    def from_json(cls, text: str) -> "Splits":
+    def from_json(cls, text: str) -> Splits:
         d = json.loads(text)
         for k in ("image_train", "image_test", "grasp_train", "grasp_test", "grasp_unseen"):
             d[k] = {int(a): b for a, b in d[k].items()}
@@ -181,7 +181,7 @@ class Splits:
 
 def _split(rng: np.random.Generator, idx: np.ndarray, test: float) -> tuple[np.ndarray, np.ndarray]:
     idx = rng.permutation(idx)
-    n_test = int(round(len(idx) * test))
+    n_test = round(len(idx) * float(test))
     if len(idx) >= 2:
         n_test = min(max(n_test, 1), len(idx) - 1)
     return np.sort(idx[n_test:]), np.sort(idx[:n_test])
@@ -270,7 +270,7 @@ class GraspDataset(_TorchDataset):
             for i in self.objects
         ]
         self.grasps = [np.asarray(getattr(splits, grasps)[i], dtype=np.int64) for i in self.objects]
-        sizes = np.array([len(a) * len(b) for a, b in zip(self.images, self.grasps)], dtype=np.int64)
+        sizes = np.array([len(a) * len(b) for a, b in zip(self.images, self.grasps, strict=True)], dtype=np.int64)
         self.offsets = np.concatenate([[0], np.cumsum(sizes)])
 
     def __len__(self) -> int:
@@ -305,7 +305,7 @@ class GraspDataset(_TorchDataset):
 
         loc = np.array([self.locate(int(k)) for k in ks], dtype=np.int64).reshape(-1, 3)
         keys, first, image = np.unique(loc[:, 0] * (1 << 32) + loc[:, 1], return_index=True, return_inverse=True)
-        depth = np.empty((len(keys), 1) + self.data.camera.shape, dtype=np.float32)
+        depth = np.empty((len(keys), 1, *self.data.camera.shape), dtype=np.float32)
         pose = np.empty((len(loc), ENCODING_DIMS[self.encoding]), dtype=np.float32)
         label = np.empty(len(loc), dtype=np.int64)
         uobj, uimg = loc[first, 0], loc[first, 1]

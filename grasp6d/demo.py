@@ -63,8 +63,8 @@ def run(out: Path, objects: list[Path], grasps: int = 200, pictures: int = 5, se
         rows.append(
             {
                 "object": obj.name,
-                "faces": int(len(obj.faces)),
-                "qualified": int(len(poses)),
+                "faces": len(obj.faces),
+                "qualified": len(poses),
                 "lines": int(stats.lines),
                 "qualified_per_line": round(stats.qualified_per_line, 2),
                 "sample_seconds": round(t_sample, 4),
@@ -114,9 +114,9 @@ def run_planning(
 
 def _print_table(rows: list[dict], cols: list[str]) -> None:
     widths = [max(len(c), *(len(str(r.get(c, ""))) for r in rows)) for c in cols]
-    print("  ".join(c.ljust(w) for c, w in zip(cols, widths)))
+    print("  ".join(c.ljust(w) for c, w in zip(cols, widths, strict=True)))
     for r in rows:
-        print("  ".join(str(r.get(c, "")).ljust(w) for c, w in zip(cols, widths)))
+        print("  ".join(str(r.get(c, "")).ljust(w) for c, w in zip(cols, widths, strict=True)))
 
 
 def main(argv=None) -> int:

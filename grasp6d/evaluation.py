@@ -105,7 +105,7 @@ def binary_metrics(
     cal = calibration_bins(p, y)
     return {
         "n": n,
-        "groups": int(len(np.unique(groups))),
+        "groups": len(np.unique(groups)),
         "objects": n_obj,
         "robust_fraction": float(y.mean()),
         "accuracy": float(correct.mean()),
@@ -212,7 +212,10 @@ def predict_part(
                 objects.append(np.full(len(g), i))
             if progress is not None:
                 progress(len(chunk))
-    cat = lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt)
+
+    def cat(xs, dt):
+        return np.concatenate(xs) if xs else np.zeros(0, dt)
+
     return {
         "p": cat(probs, np.float32),
         "y": cat(labels, np.int64),

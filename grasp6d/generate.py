@@ -223,7 +223,7 @@ def run_unit(cfg_dict: dict, unit: int, ref_dict: dict, out: str, threads: int |
         for k, v in arrays.items():
             f.create_dataset(f"grasps/{k}", data=v, track_times=False)
         f.create_dataset("images/rotations", data=rotations, track_times=False)
-        chunks = (1,) + depth.shape[1:] if len(depth) else None
+        chunks = (1, *depth.shape[1:]) if len(depth) else None
         f.create_dataset("images/depth", data=depth, chunks=chunks, track_times=False, **comp)
         a["complete"] = 1
         f.flush()

@@ -25,12 +25,12 @@ class Hand:
         self.core = core
 
     @classmethod
-    def default(cls) -> "Hand":
+    def default(cls) -> Hand:
         """The RobotiQ 3-finger adaptive gripper of the paper."""
         return cls(_core.Hand.robotiq())
 
     @classmethod
-    def load(cls, urdf: str | Path, params: str | Path | None = None) -> "Hand":
+    def load(cls, urdf: str | Path, params: str | Path | None = None) -> Hand:
         """A hand from a URDF of box links and its parameter file (default: `<stem>.hand.json`
         beside the URDF)."""
         urdf = Path(urdf)
@@ -112,7 +112,7 @@ class Hand:
             q = self.joint_angles(0.0 if g is None else g)
         poses, half, links = self.boxes(q, pose)
         parts = []
-        for T, h, link in zip(poses, half, links):
+        for T, h, link in zip(poses, half, links, strict=True):
             b = trimesh.creation.box(extents=2 * h, transform=T)
             color = (150, 150, 150, 255) if self.link_names[link] == "palm" else (70, 110, 200, 255)
             b.visual.face_colors = np.tile(color, (len(b.faces), 1))

@@ -73,7 +73,7 @@ class Camera:
         _core.camera_pose(self.to_dict())  # the core validates the rest, naming what is wrong
 
     @classmethod
-    def orthographic(cls, **changes) -> "Camera":
+    def orthographic(cls, **changes) -> Camera:
         """The default orthographic camera (window of about the perspective default's width at
         the centre of mass), with optional changes."""
         return cls(projection="orthographic", **changes)
@@ -83,7 +83,7 @@ class Camera:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Camera":
+    def from_dict(cls, d: dict) -> Camera:
         """Inverse of :meth:`to_dict`. Every parameter must be present (a stored camera must not
         silently take today's defaults); unknown keys are refused."""
         names = {f.name for f in dataclasses.fields(cls)}

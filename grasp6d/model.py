@@ -124,7 +124,7 @@ class ModelConfig:
         self.validate()
 
     @classmethod
-    def from_camera(cls, camera, encoding: str = "rpy", **changes) -> "ModelConfig":
+    def from_camera(cls, camera, encoding: str = "rpy", **changes) -> ModelConfig:
         """The paper's network for images of `camera` (a Camera or its dict), normalisation
         constants derived from it (see the module docstring)."""
         from .images import Camera
@@ -162,13 +162,13 @@ class ModelConfig:
             raise ValueError("normalisation scales must be positive")
         if not 0 <= self.dropout < 1:
             raise ValueError(f"dropout must lie in [0, 1), got {self.dropout}")
-        self.feature_dim  # raises if the image is too small
+        _ = self.feature_dim  # raises if the image is too small
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "ModelConfig":
+    def from_dict(cls, d: dict) -> ModelConfig:
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = set(d) - names
         if unknown:
@@ -192,7 +192,7 @@ class MixinCNN(nn.Module):
         act = ACTIVATIONS[c.activation]
         layers: list[nn.Module] = []
         cin = 1
-        for cout, k in zip(c.conv_channels, c.conv_kernels):
+        for cout, k in zip(c.conv_channels, c.conv_kernels, strict=True):
             layers += [nn.Conv2d(cin, cout, k), act(), nn.MaxPool2d(2)]
             cin = cout
         self.conv = nn.Sequential(*layers)
@@ -218,7 +218,7 @@ class MixinCNN(nn.Module):
         """Input size of the FC stage (1806 for the paper's network)."""
         return self.fc[0].in_features
 
-    def use_channels_last(self, on: bool = True) -> "MixinCNN":
+    def use_channels_last(self, on: bool = True) -> MixinCNN:
         """Channels-last convolutions (about 1.5x faster training on CPU here); same results up to
         rounding."""
         self.channels_last = bool(on)
@@ -347,7 +347,7 @@ def model_summary(model: MixinCNN) -> str:
     """A few lines: layers, sizes, parameter count."""
     c = model.config
     n = sum(p.numel() for p in model.parameters())
-    conv = ", ".join(f"{ch}@{k}x{k}" for ch, k in zip(c.conv_channels, c.conv_kernels))
+    conv = ", ".join(f"{ch}@{k}x{k}" for ch, k in zip(c.conv_channels, c.conv_kernels, strict=True))
     return (
         f"mix-in CNN {c.image_height}x{c.image_width} depth: conv {conv} (2x2 max-pool each) -> {model.feature_dim} features; "
         f"+ {c.pose_dim} pose ({c.encoding}) = {model.fc_input_dim} -> FC {' -> '.join(map(str, c.fc_hidden))} -> 2; "

@@ -31,7 +31,7 @@ class Object:
     @classmethod
     def from_arrays(
         cls, vertices, faces, name: str = "object", scale: float = 1.0, source: str | None = None
-    ) -> "Object":
+    ) -> Object:
         """From vertices (n,3) in metres (before `scale`) and triangles (m,3)."""
         v = np.asarray(vertices, dtype=np.float64)
         f = np.asarray(faces)
@@ -54,7 +54,7 @@ class Object:
         return obj
 
     @classmethod
-    def from_trimesh(cls, mesh, name: str | None = None, scale: float = 1.0) -> "Object":
+    def from_trimesh(cls, mesh, name: str | None = None, scale: float = 1.0) -> Object:
         """From a trimesh.Trimesh (its vertices in metres before `scale`)."""
         import trimesh
 
@@ -68,7 +68,7 @@ class Object:
         return cls.from_arrays(mesh.vertices, mesh.faces, name=name or "object", scale=scale)
 
     @classmethod
-    def load(cls, path: str | Path, scale: float = 1.0, name: str | None = None) -> "Object":
+    def load(cls, path: str | Path, scale: float = 1.0, name: str | None = None) -> Object:
         """Reads a mesh file (OBJ/STL/PLY/OFF; polygons are triangulated) and scales it
         (the paper scales the Princeton Shape Benchmark by 0.3)."""
         import trimesh

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -183,7 +184,7 @@ class _NumpyHead:
         if not with_grad:
             return s, None
         gh = np.ones((len(G), 1))
-        for layer, t in zip(reversed(self.layers), reversed(tape)):
+        for layer, t in zip(reversed(self.layers), reversed(tape), strict=True):
             kind = layer[0]
             if kind == "linear":
                 gh = gh @ layer[1]
@@ -209,7 +210,7 @@ def rpy_jacobian(rpy) -> np.ndarray:
     rpy = np.asarray(rpy, dtype=np.float64)
     p, y = rpy[..., 1], rpy[..., 2]
     cz, sz, cy, sy = np.cos(y), np.sin(y), np.cos(p), np.sin(p)
-    E = np.zeros(rpy.shape[:-1] + (3, 3))
+    E = np.zeros((*rpy.shape[:-1], 3, 3))
     E[..., 0, 0], E[..., 1, 0], E[..., 2, 0] = cz * cy, sz * cy, -sy  # Rz Ry e_x
     E[..., 0, 1], E[..., 1, 1] = -sz, cz  # Rz e_y
     E[..., 2, 2] = 1.0  # e_z
@@ -363,7 +364,7 @@ class Planner:
             # objective does not get worse (the barrier's gradient varies by orders of magnitude)
             g, it, ok, lr = g0.copy(), 0, False, c.lr
             f, grad = self.objective(g)
-            for it in range(1, c.max_iter + 1):
+            for it in range(1, c.max_iter + 1):  # noqa: B007 - `it` is the iteration count, read after the loop
                 if np.linalg.norm(grad) < c.gtol:
                     ok = True
                     break
@@ -554,7 +555,8 @@ def robust_after_shakes(hand, obj, poses_object, seed: int = 0, shakes: int = 10
 def _start_from_json(path, planner: Planner) -> np.ndarray:
     import json
 
-    d = json.loads(open(path).read())
+    with open(path) as fh:
+        d = json.loads(fh.read())
     if "g" in d:
         return np.asarray(d["g"], dtype=np.float64)
     if "pose_camera" in d:
@@ -566,7 +568,7 @@ def _start_from_json(path, planner: Planner) -> np.ndarray:
     )
 
 
-def plan_figure(planner: Planner, result: PlanResult, path) -> "Path":
+def plan_figure(planner: Planner, result: PlanResult, path) -> Path:
     """The depth image with the planned hand's outline on it, the hand before and after on the
     object, and the score along the optimisation."""
     from .viz import _plt, draw_grasp, draw_grasp_on_depth, save_figure
@@ -602,7 +604,7 @@ def plan_figure(planner: Planner, result: PlanResult, path) -> "Path":
     if planner.config.barrier:
         a, e = planner.config.alpha, planner.config.eps
         ax.plot([t[1] - a / max(e + t[2], 1e-12) for t in result.trajectory], marker=".", label="objective f")
-        ax.set_ylim(min(min(s), -10), max(s) + 1)
+        ax.set_ylim(min(*s, -10), max(s) + 1)
     ax.set_xlabel("iteration")
     ax.legend()
     ax.set_title(f"{planner.config.method}: {result.iterations} iterations, {1000 * result.seconds:.0f} ms", fontsize=9)

@@ -19,7 +19,7 @@ def rpy_to_matrix(rpy) -> np.ndarray:
     rpy = np.asarray(rpy, dtype=np.float64)
     r, p, y = rpy[..., 0], rpy[..., 1], rpy[..., 2]
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    R = np.empty(rpy.shape[:-1] + (3, 3))
+    R = np.empty((*rpy.shape[:-1], 3, 3))
     R[..., 0, 0] = cy * cp
     R[..., 0, 1] = cy * sp * sr - sy * cr
     R[..., 0, 2] = cy * sp * cr + sy * sr
@@ -61,7 +61,7 @@ def encode(T, encoding: str = "rpy") -> np.ndarray:
     flat = R.reshape(-1, 3, 3)
     q = Rotation.from_matrix(flat).as_quat()[:, [3, 0, 1, 2]]  # scipy: (x, y, z, w)
     q *= np.where(q[:, :1] < 0, -1.0, 1.0)
-    return np.concatenate([t, q.reshape(R.shape[:-2] + (4,))], axis=-1)
+    return np.concatenate([t, q.reshape((*R.shape[:-2], 4))], axis=-1)
 
 
 def decode(f, encoding: str = "rpy") -> np.ndarray:
@@ -69,7 +69,7 @@ def decode(f, encoding: str = "rpy") -> np.ndarray:
     f = np.asarray(f, dtype=np.float64)
     if f.shape[-1] != ENCODINGS.get(encoding, -1):
         raise ValueError(f"{encoding!r} features have {ENCODINGS.get(encoding)} values, got shape {f.shape}")
-    T = np.zeros(f.shape[:-1] + (4, 4))
+    T = np.zeros((*f.shape[:-1], 4, 4))
     T[..., 3, 3] = 1.0
     T[..., :3, 3] = f[..., :3]
     if encoding == "rpy":
@@ -83,5 +83,5 @@ def decode(f, encoding: str = "rpy") -> np.ndarray:
         from scipy.spatial.transform import Rotation
 
         q = f[..., 3:7].reshape(-1, 4)[:, [1, 2, 3, 0]]
-        T[..., :3, :3] = Rotation.from_quat(q).as_matrix().reshape(f.shape[:-1] + (3, 3))
+        T[..., :3, :3] = Rotation.from_quat(q).as_matrix().reshape((*f.shape[:-1], 3, 3))
     return T

@@ -19,6 +19,7 @@ come from (seed, i)), never on the thread count.
 from __future__ import annotations
 
 import hashlib
+import itertools
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -130,7 +131,7 @@ def _cache_parts(shape: _core.ObjectShape, decomposition: dict | None, cache_dir
             return
         with np.load(path) as z:
             verts, offsets = z["vertices"], z["offsets"]
-        parts = [np.ascontiguousarray(verts[a:b]) for a, b in zip(offsets[:-1], offsets[1:])]
+        parts = [np.ascontiguousarray(verts[a:b]) for a, b in itertools.pairwise(offsets)]
         _core.sim_set_convex_parts(shape, parts, decomposition)
         return
     parts = _core.sim_convex_parts(shape, decomposition)  # from memory, or computed now
@@ -153,9 +154,7 @@ def _check_params(params: dict) -> dict:
             raise ValueError(f"simulation parameter {k} must be True or False, got {v!r}")
         if k not in BOOL_PARAMS and is_bool:
             raise ValueError(f"simulation parameter {k} must be a number, got {v!r}")
-        if isinstance(v, np.generic):
-            v = v.item()
-        out[k] = v
+        out[k] = v.item() if isinstance(v, np.generic) else v
     return out
 
 

@@ -123,4 +123,4 @@ def discover(src: str | Path, scale: float | None = None) -> list[ObjectRef]:
     if not meshes:
         raise ValueError(f"{s}: no meshes ({', '.join(MESH_SUFFIXES)}) or URDF objects found")
     names = [str(p.relative_to(path).with_suffix("")).replace("/", "_") for p in meshes]
-    return [ObjectRef(n, "mesh", str(p), scale or 1.0) for n, p in zip(names, meshes)]
+    return [ObjectRef(n, "mesh", str(p), scale or 1.0) for n, p in zip(names, meshes, strict=True)]

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import json
 import math
 import sys
@@ -68,7 +69,10 @@ class ToyConfig:
             raise ValueError("steps, matrices_per_step and queries_per_matrix must be positive")
 
 
-def random_matrices(rng: np.random.Generator, n: int, cfg: ToyConfig = ToyConfig()) -> np.ndarray:
+_DEFAULT_CONFIG = ToyConfig()  # the default of the functions below
+
+
+def random_matrices(rng: np.random.Generator, n: int, cfg: ToyConfig = _DEFAULT_CONFIG) -> np.ndarray:
     """n matrices (n, size, size) float32 of zeros with random rectangular blobs of ones."""
     M = np.zeros((n, cfg.size, cfg.size), np.float32)
     for k in range(n):
@@ -89,14 +93,14 @@ def value_at(M: np.ndarray, xy: np.ndarray) -> np.ndarray:
 class ToyNet(nn.Module):
     """Mix-in network for the toy problem: ``head(features(M), xy)`` -> logits (B, 2)."""
 
-    def __init__(self, cfg: ToyConfig = ToyConfig()):
+    def __init__(self, cfg: ToyConfig = _DEFAULT_CONFIG):
         super().__init__()
         cfg.validate()
         self.cfg = cfg
         act = {"relu": nn.ReLU, "elu": nn.ELU, "softplus": nn.Softplus}[cfg.activation]
         ch = cfg.conv_channels
         layers: list[nn.Module] = [nn.Conv2d(1, ch[0], 3, padding=1), act()]
-        for a, b in zip(ch[:-2], ch[1:-1]):
+        for a, b in itertools.pairwise(ch[:-1]):
             layers += [nn.Conv2d(a, b, 3, padding=1), act()]
         layers += [
             nn.MaxPool2d(2),
@@ -132,7 +136,7 @@ class ToyNet(nn.Module):
 
 
 def train_toy(
-    cfg: ToyConfig = ToyConfig(), seconds: float | None = None, progress: bool = False
+    cfg: ToyConfig = _DEFAULT_CONFIG, seconds: float | None = None, progress: bool = False
 ) -> tuple[ToyNet, dict]:
     """Trains a ToyNet on fresh random matrices each step (cell-centre queries), Adam with a cosine
     decay; stops after cfg.steps or `seconds` of wall time. Returns (net, info)."""
@@ -308,7 +312,7 @@ def trajectory_figure(net: ToyNet, M: np.ndarray, run: dict, path: str | Path) -
 
 
 def run_toy(
-    cfg: ToyConfig = ToyConfig(),
+    cfg: ToyConfig = _DEFAULT_CONFIG,
     seconds: float | None = None,
     test_matrices: int = 200,
     ascent_matrices: int = 50,

@@ -166,13 +166,13 @@ class EpochSampler(torch.utils.data.Sampler):
 
     def __init__(self, dataset, seed: int, epoch: int, length: int | None = None, start: int = 0, group: int = 1):
         self.dataset, self.seed, self.epoch, self.group = dataset, int(seed), int(epoch), int(group)
-        self.pass_len = int(sum(len(g) for g, im in zip(dataset.grasps, dataset.images) if len(im)))
+        self.pass_len = int(sum(len(g) for g, im in zip(dataset.grasps, dataset.images, strict=True) if len(im)))
         self.length = int(length or self.pass_len)
         self.start = int(start)
 
     def _pass(self, rng: np.random.Generator) -> np.ndarray:
         ds, parts = self.dataset, []
-        for o, (ims, gr) in enumerate(zip(ds.images, ds.grasps)):
+        for o, (ims, gr) in enumerate(zip(ds.images, ds.grasps, strict=True)):
             ng, ni = len(gr), len(ims)
             if ng == 0 or ni == 0:
                 continue
@@ -443,13 +443,13 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
 
     workers = default_workers() if cfg.workers is None else cfg.workers
     pin = device.type == "cuda"
-    loader_kw = dict(
-        num_workers=workers,
-        pin_memory=pin,
-        worker_init_fn=_worker_init if workers else None,
-        generator=torch.Generator(),
-        persistent_workers=False,
-    )
+    loader_kw = {
+        "num_workers": workers,
+        "pin_memory": pin,
+        "worker_init_fn": _worker_init if workers else None,
+        "generator": torch.Generator(),
+        "persistent_workers": False,
+    }
 
     def checkpoint():
         save_checkpoint(
@@ -827,7 +827,10 @@ def export_model(
     if cfg.get("compression"):
         gen.append(f"--compression {cfg['compression']}")
     P = ev["paper"]
-    acc = lambda p: f"{100 * ev['parts'][p]['accuracy']:.1f}" if ev["parts"][p].get("n") else "n/a"
+
+    def acc(p):
+        return f"{100 * ev['parts'][p]['accuracy']:.1f}" if ev["parts"][p].get("n") else "n/a"
+
     last = history[-1] if history else {}
     card = [
         f"# Model card: {name}",
@@ -840,7 +843,7 @@ def export_model(
         f"- generation: `{' '.join(gen)}` (manifest hash `{d.manifest['config_hash']}`, grasp6d {d.manifest.get('code_version')})",
         f"- full generation config: `{json.dumps(cfg, sort_keys=True)}`",
         f"- objects: {info_d['objects']} ({cfg['objects']}); grasps {info_d['grasps']}, images {info_d['images']}",
-        f"- labels: "
+        "- labels: "
         + ", ".join(f"{k} {v} ({100 * info_d['fractions'][k]:.1f} %)" for k, v in info_d["labels"].items()),
         "",
         "## Training",
@@ -958,7 +961,7 @@ def write_synthetic_dataset(
     }
     chash = hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:16]
     names = ["robust", "loose", "failed"]
-    entries, totals = [], {n: 0 for n in names}
+    entries, totals = [], dict.fromkeys(names, 0)
     for u in range(objects):
         rng = np.random.default_rng(np.random.SeedSequence([seed, u, 0x5A]))
         half = np.sort(rng.uniform([0.06, 0.02, 0.015], [0.1, 0.045, 0.03]))[::-1]
@@ -989,7 +992,7 @@ def write_synthetic_dataset(
             f.create_dataset("grasps/poses", data=poses)
             f.create_dataset("grasps/label", data=label)
             f.create_dataset("images/rotations", data=rotations)
-            f.create_dataset("images/depth", data=depth, chunks=(1,) + depth.shape[1:])
+            f.create_dataset("images/depth", data=depth, chunks=(1, *depth.shape[1:]))
             a["complete"] = 1
         os.replace(path.with_name(path.name + ".partial"), path)
         counts = {n: int((label == i).sum()) for i, n in enumerate(names)}

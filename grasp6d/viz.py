@@ -112,7 +112,7 @@ def draw_grasp_on_depth(
     poses, half, _ = hand.boxes(pose=grasp_world)
     s = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
     edges = [(a, b) for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
-    for T, h in zip(poses, half):
+    for T, h in zip(poses, half, strict=True):
         c = (T[:3, :3] @ (s * h).T).T + T[:3, 3]
         uv = project(camera, c)
         for a, b in edges:

@@ -38,11 +38,11 @@ def box_overlap(T1, h1, T2, h2):
     axes += [np.cross(A[:, i], B[:, j]) for i in range(3) for j in range(3)]
     c1, c2 = box_corners(T1, h1), box_corners(T2, h2)
     worst = np.inf
-    for a in axes:
-        n = np.linalg.norm(a)
+    for axis in axes:
+        n = np.linalg.norm(axis)
         if n < 1e-9:
             continue
-        a = a / n
+        a = axis / n
         p1, p2 = c1 @ a, c2 @ a
         worst = min(worst, min(p1.max(), p2.max()) - max(p1.min(), p2.min()))
     return worst

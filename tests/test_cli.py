@@ -9,7 +9,9 @@ from grasp6d import cli
 
 
 def run(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "grasp6d.cli", *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "grasp6d.cli", *args], capture_output=True, text=True, timeout=timeout, check=False
+    )
 
 
 @pytest.mark.parametrize(

@@ -68,7 +68,9 @@ def ambiguous(depth_fn, far, eps=1e-4):
 
 
 def rotations():
-    rz = lambda a: np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    def rz(a):
+        return np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+
     return np.concatenate([np.eye(3)[None], rz(0.3)[None], random_rotations(4, seed=11)])
 
 
@@ -86,7 +88,7 @@ def test_box_depth_is_exact_at_every_pixel(box, cam):
     assert img.shape == (len(R), cam.height, cam.width) and img.dtype == np.float32
     n_amb = 0
     for i in range(len(R)):
-        want, amb = ambiguous(lambda du, dv: box_depth(cam, R[i], half, du, dv), cam.far)
+        want, amb = ambiguous(lambda du, dv, cam=cam, i=i: box_depth(cam, R[i], half, du, dv), cam.far)
         n_amb += amb.sum()
         err = np.abs(img[i] - want)[~amb]
         assert err.max() < TOL, f"rotation {i}: worst {err.max():.2e} m"
@@ -101,7 +103,7 @@ def test_near_and_far_clip_the_box(box):
     for cam in (Camera(near=0.49), Camera(far=0.505), Camera.orthographic(near=0.49)):
         img = render_depth(obj, R, cam)
         for i in range(len(R)):
-            want, amb = ambiguous(lambda du, dv: box_depth(cam, R[i], half, du, dv), cam.far)
+            want, amb = ambiguous(lambda du, dv, cam=cam, i=i: box_depth(cam, R[i], half, du, dv), cam.far)
             assert (want < cam.far).sum() > 100
             assert np.abs(img[i] - want)[~amb].max() < TOL
 
@@ -169,7 +171,10 @@ def test_sphere_depth_matches_its_triangles_and_the_true_sphere(cam):
     # and the inscribed one (r_in, the nearest face plane), and no ray missing the outer one hits.
     o, d = world_rays(cam)
     A, B = (d * d).sum(1), (o * d).sum(1)
-    t_of = lambda r: (-B - np.sqrt(np.maximum(B * B - A * ((o * o).sum(1) - r**2), 0))) / A
+
+    def t_of(r):
+        return (-B - np.sqrt(np.maximum(B * B - A * ((o * o).sum(1) - r**2), 0))) / A
+
     outer_hit = (B * B - A * ((o * o).sum(1) - radius**2)) >= 0
     inner_hit = (B * B - A * ((o * o).sum(1) - r_in**2)) >= 0
     z = img.ravel()

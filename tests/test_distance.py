@@ -5,12 +5,13 @@ import fcl
 import numpy as np
 import pytest
 import trimesh
-from hypothesis import given, settings, strategies as st
+from conftest import box_corners
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import grasp6d
 from grasp6d.geometry import twist_matrix
-from conftest import box_corners
 
 
 def pose(t, rotvec=(0, 0, 0)):
@@ -24,7 +25,7 @@ def test_distance_to_a_slab_is_analytic(hand):
     # a wide slab 10 cm thick: the open hand below it, approaching along +z
     slab = grasp6d.Object.from_trimesh(trimesh.creation.box((0.6, 0.6, 0.1)))
     poses, half, _ = hand.boxes()
-    tip = max(box_corners(T, h)[:, 2].max() for T, h in zip(poses, half))  # fingertip height
+    tip = max(box_corners(T, h)[:, 2].max() for T, h in zip(poses, half, strict=True))  # fingertip height
     for gap in (0.003, 0.02, 0.1):
         P = pose([0.01, -0.02, -0.05 - tip - gap])
         d, g = grasp6d.hand_distance(hand, slab, P)
@@ -40,7 +41,7 @@ def fcl_distance(hand, obj, P):
     lo, hi = obj.bounds
     ob = fcl.CollisionObject(fcl.Box(*(hi - lo)), fcl.Transform())
     best = np.inf
-    for T, h in zip(*hand.boxes(pose=P)[:2]):
+    for T, h in zip(*hand.boxes(pose=P)[:2], strict=True):
         b = fcl.CollisionObject(fcl.Box(*(2 * h)), fcl.Transform(T[:3, :3], T[:3, 3]))
         best = min(best, fcl.distance(b, ob, fcl.DistanceRequest(), fcl.DistanceResult()))
     return best
@@ -69,7 +70,7 @@ def test_distance_matches_fcl_on_a_box(hand, box_object):
 def test_gradient_matches_central_differences(hand, obj_name, request):
     obj = request.getfixturevalue(obj_name)
     P = random_separated_poses(hand, obj, 12, seed=2)
-    d, g, ph, po = grasp6d.hand_distance(hand, obj, P, return_points=True)
+    _, g, ph, _ = grasp6d.hand_distance(hand, obj, P, return_points=True)
     eps = 2e-4
     checked = 0
     for k in range(len(P)):

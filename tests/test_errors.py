@@ -9,7 +9,7 @@ from grasp6d import _core
 
 def test_a_rust_panic_becomes_a_runtime_error():
     for _ in range(2):  # and the interpreter goes on working
-        with pytest.raises(RuntimeError, match="internal error.*deliberate test panic"):
+        with pytest.raises(RuntimeError, match=r"internal error.*deliberate test panic"):
             _core._panic_for_tests()
     assert grasp6d.Hand.default().command_max == 255
 

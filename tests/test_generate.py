@@ -2,7 +2,6 @@
 sample poses, and the paper's splits."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -14,10 +13,10 @@ import pytest
 import trimesh
 
 import grasp6d
-from grasp6d.dataset import GraspData, GraspDataset, make_splits, sample_pose, PARTS
+from grasp6d.dataset import PARTS, GraspData, GraspDataset, make_splits, sample_pose
 from grasp6d.generate import GenerateConfig, generate
 
-SMALL = dict(grasps_per_object=16, images_per_object=4, shakes=2, seed=7)
+SMALL = {"grasps_per_object": 16, "images_per_object": 4, "shakes": 2, "seed": 7}
 
 
 def shard_contents(root: Path) -> dict:
@@ -28,7 +27,7 @@ def shard_contents(root: Path) -> dict:
     for p in sorted((root / "shards").glob("*.h5")):
         with h5py.File(p, "r") as f:
             items = {}
-            f.visititems(lambda k, v: items.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
+            f.visititems(lambda k, v, items=items: items.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
             attrs = {k: v for k, v in f.attrs.items() if k != "seconds"}
             out[p.name] = (items, attrs)
     return out
@@ -229,7 +228,7 @@ def test_splits_do_not_leak(small_dataset):
         ds = GraspDataset(data, s, part)
         if len(ds):
             depth, pose, label = ds[len(ds) - 1]
-            assert tuple(depth.shape) == (1,) + cam_shape(data) and pose.shape == (6,) and int(label) in (0, 1)
+            assert tuple(depth.shape) == (1, *cam_shape(data)) and pose.shape == (6,) and int(label) in (0, 1)
 
 
 def cam_shape(data):

@@ -44,7 +44,7 @@ def test_open_hand_matches_hand_md(hand):
     np.testing.assert_allclose(hi, [0.0628, 0.0651, 0.0508], atol=1e-6)
     # distal pads: inner faces about 0.170 m apart (thumb vs fingers), pointing along +z
     pad = {}
-    for T, h, n in zip(poses, half, names):
+    for T, h, n in zip(poses, half, names, strict=True):
         if n.endswith("link_3"):
             assert T[:3, 0] @ [0, 0, 1] > 0.9995
             pad[n] = T[:3, :3] @ [0, h[1], 0] + T[:3, 3]
@@ -59,7 +59,7 @@ def test_hand_mesh_for_pictures(hand):
     assert np.abs(m_closed.vertices[:, 0]).max() <= np.abs(m_open.vertices[:, 0]).max() + 1e-9
     T = np.eye(4)
     T[:3, 3] = [1, 2, 3]
-    np.testing.assert_allclose(hand.mesh(pose=T).vertices, m_open.vertices + [1, 2, 3])
+    np.testing.assert_allclose(hand.mesh(pose=T).vertices, m_open.vertices + np.array([1, 2, 3]))
 
 
 def test_bad_hand_descriptions(tmp_path):

@@ -4,7 +4,6 @@ a convolutional and a pose stage, input normalisation, save/load without code, a
 import json
 import math
 
-import numpy as np
 import pytest
 import torch
 
@@ -18,7 +17,10 @@ def paper_model():
     return MixinCNN(ModelConfig.from_camera(Camera())).eval()
 
 
-def random_batch(n, cam=Camera(), seed=0, d=6):
+DEFAULT_CAMERA = Camera()
+
+
+def random_batch(n, cam=DEFAULT_CAMERA, seed=0, d=6):
     g = torch.Generator().manual_seed(seed)
     depth = cam.near + (cam.far - cam.near) * torch.rand(n, 1, cam.height, cam.width, generator=g)
     pose = torch.rand(n, d, generator=g)

@@ -48,7 +48,7 @@ def test_logit_gradient_matches_finite_differences(planner):
 def test_distance_gradient_matches_finite_differences(planner):
     checked = 0
     for g in start_g(planner, seed=1):
-        d, grad = planner.distance(g)
+        _, grad = planner.distance(g)
         fd = central(lambda x: planner.distance(x)[0], g, 2e-4)
         if np.linalg.norm(fd - grad) <= 1e-3 * np.linalg.norm(grad) + 2e-5:
             checked += 1
@@ -118,7 +118,7 @@ def test_workspace_penalty_and_its_gradient(planner):
 
 
 def test_batched_objective_equals_the_single_one(planner):
-    G = np.array(start_g(planner, seed=6) + [start_g(planner)[0] + np.array([0.3, 0.1, -0.2, 0, 0, 0])])
+    G = np.array([*start_g(planner, seed=6), start_g(planner)[0] + np.array([0.3, 0.1, -0.2, 0, 0, 0])])
     F, Gr, S, D = planner.objective_batch(G)
     for k, g in enumerate(G):
         f, grad = planner.objective(g)
@@ -132,7 +132,7 @@ def test_batched_bfgs_improves_every_start(planner):
     F0 = planner.objective_batch(G)[0]
     res = planner.plan_many(G)  # one batch
     assert len(res) == len(G)
-    for r, f0, g in zip(res, F0, G):
+    for r, f0, g in zip(res, F0, G, strict=True):
         assert r.objective >= -f0 - 1e-9 and r.iterations >= 1
         np.testing.assert_allclose(r.start, wrap(g), atol=1e-12)
         assert abs(r.objective + planner.objective(r.g)[0]) < 1e-6 * (1 + abs(r.objective))
@@ -144,6 +144,6 @@ def test_bad_starts_and_settings_are_refused(planner):
         planner.plan_batch(np.full((2, 6), np.nan))
     with pytest.raises(ValueError, match="shape"):
         planner.plan_batch(np.zeros((2, 5)))
-    for bad in (dict(step_translation=0.0), dict(workspace_weight=-1.0), dict(batch_max_iter=0), dict(method="Newton")):
+    for bad in ({"step_translation": 0.0}, {"workspace_weight": -1.0}, {"batch_max_iter": 0}, {"method": "Newton"}):
         with pytest.raises(ValueError):
             PlanConfig(**bad).validate()

@@ -4,10 +4,10 @@ tests on a box object, and FCL on a non-convex mesh)."""
 import fcl
 import numpy as np
 import pytest
+from conftest import box_overlap
 
 import grasp6d
 from grasp6d.sampling import DEFAULT_CLOSING
-from conftest import box_overlap
 
 TOL = 1e-5  # m: the core works in float32
 
@@ -24,18 +24,18 @@ def test_every_sampled_pose_is_qualified_on_a_box(hand, box_object):
     q_close = [hand.joint_angles(g) for g in DEFAULT_CLOSING]
     for P in poses:
         bp, bh, _ = hand.boxes(pose=P)
-        assert max(box_overlap(T, h, To, ho) for T, h in zip(bp, bh)) < TOL, "open hand touches the object"
+        assert max(box_overlap(T, h, To, ho) for T, h in zip(bp, bh, strict=True)) < TOL, "open hand touches the object"
         touched = False
         for q in q_close:
             bp, bh, _ = hand.boxes(q, pose=P)
-            touched |= max(box_overlap(T, h, To, ho) for T, h in zip(bp, bh)) > -TOL
+            touched |= max(box_overlap(T, h, To, ho) for T, h in zip(bp, bh, strict=True)) > -TOL
         assert touched, "the closing hand never touches the object"
 
 
 def fcl_collides(hand, obj_fcl, P, q=None):
     bp, bh, _ = hand.boxes(q, pose=P)
     req = fcl.CollisionRequest()
-    for T, h in zip(bp, bh):
+    for T, h in zip(bp, bh, strict=True):
         b = fcl.CollisionObject(fcl.Box(*(2 * h)), fcl.Transform(T[:3, :3], T[:3, 3]))
         if fcl.collide(b, obj_fcl, req, fcl.CollisionResult()):
             return True
@@ -80,7 +80,7 @@ def test_seeds_and_threads(hand, torus_object):
 
 
 def test_stats_and_errors(hand, box_object):
-    poses, st = grasp6d.sample_qualified_with_stats(hand, box_object, 50, seed=1)
+    _, st = grasp6d.sample_qualified_with_stats(hand, box_object, 50, seed=1)
     assert len(st.line) == 50 and st.line_qualified.sum() >= 50
     assert np.all(np.diff(st.line) >= 0) and 0 < st.yield_fraction < 1
     with pytest.warns(UserWarning, match="found only"):

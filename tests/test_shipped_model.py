@@ -55,7 +55,7 @@ def test_planning_from_a_failed_start_raises_the_score_and_ends_clear(model):
     hand, obj = grasp6d.Hand.default(), grasp6d.data.fixture_object("cylinder")
     P = grasp6d.sample_qualified(hand, obj, 40, seed=3)
     labels = robust_after_shakes(hand, obj, P, seed=0)["label"]
-    failed = [p for p, lab in zip(P, labels) if lab == "failed"][:3]
+    failed = [p for p, lab in zip(P, labels, strict=True) if lab == "failed"][:3]
     assert failed, labels
     camera = Camera.from_dict(model.config.camera)
     pl = Planner(model, hand, obj, render_depth(obj, np.eye(3)[None], camera=camera)[0], camera)
@@ -108,6 +108,7 @@ def test_demo_plans_with_the_shipped_model(tmp_path):
         capture_output=True,
         text=True,
         timeout=600,
+        check=False,
     )
     assert r.returncode == 0, r.stderr
     rows = json.loads((tmp_path / "demo.json").read_text())

@@ -53,7 +53,7 @@ def test_labels_and_names():
 def test_cylinder_wrap_is_robust_with_every_finger_in_contact(hand, cylinder):
     r = simulate(hand, cylinder, wrap_pose(), shakes=10, seed=0)
     assert r.names == ["robust"] and r.shakes_survived[0] == 10
-    touching = dict(zip(r.link_names, r.touching[0]))
+    touching = dict(zip(r.link_names, r.touching[0], strict=True))
     for f in ("finger_1", "finger_2", "thumb"):
         assert any(v for k, v in touching.items() if k.startswith(f)), f
     # a proximal blocked while closing, and the medial flexed after it (the finger wrapped)

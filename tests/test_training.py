@@ -2,8 +2,8 @@
 exact resume after a real SIGKILL, and clear errors. Uses a small synthetic dataset in the
 generate() layout (48x48 images, narrower layers) so that everything runs in seconds on 2 cores."""
 
+import itertools
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -27,7 +27,7 @@ from grasp6d.training import (
     write_synthetic_dataset,
 )
 
-SMALL_NET = dict(conv_channels=[16, 16, 16, 16], fc_hidden=[256, 64])
+SMALL_NET = {"conv_channels": [16, 16, 16, 16], "fc_hidden": [256, 64]}
 ARGS = [
     "--conv-channels",
     "16,16,16,16",
@@ -126,7 +126,7 @@ def test_grouped_sampler_shares_images_and_batches_equal_the_expanded_ones(data_
     la, _ = train_step(a, make_optimizer(a), depth, pose, label, image=image)
     lb, _ = train_step(b, make_optimizer(b), d_ref, p_ref, y_ref)
     assert la == pytest.approx(lb, rel=1e-5)
-    for (n, pa), pb in zip(a.named_parameters(), b.parameters()):
+    for (n, pa), pb in zip(a.named_parameters(), b.parameters(), strict=True):
         assert torch.allclose(pa, pb, atol=1e-6), n
 
 
@@ -134,7 +134,7 @@ def test_learning_rate_schedule():
     cfg = TrainConfig(data="", out="", lr=1e-3)
     lrs = [learning_rate(cfg, s, 1000) for s in range(1000)]
     assert lrs[0] < lrs[19] == pytest.approx(1e-3) and lrs[-1] == pytest.approx(2e-5)
-    assert all(a >= b for a, b in zip(lrs[20:], lrs[21:]))
+    assert all(a >= b for a, b in itertools.pairwise(lrs[20:]))
 
 
 @pytest.fixture(scope="module")
@@ -222,7 +222,9 @@ def test_killed_and_resumed_run_ends_with_the_same_weights(data_dir, tmp_path):
     p.wait(timeout=60)
     assert killed_at is not None, "the run ended before it could be killed"
     assert p.returncode == -signal.SIGKILL
-    r = subprocess.run(cli(data_dir, run, *common, "--workers", "1"), capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        cli(data_dir, run, *common, "--workers", "1"), capture_output=True, text=True, timeout=300, check=False
+    )
     assert r.returncode == 0, r.stderr
     assert "resuming" in r.stderr
     a, b = weights(ref), weights(run)
@@ -258,7 +260,9 @@ def test_stop_at_max_steps_then_resume_in_process(data_dir, tmp_path):
 
 
 def test_clear_errors(data_dir, tmp_path):
-    quiet = lambda m: None
+    def quiet(m):
+        return None
+
     with pytest.raises(FileNotFoundError, match="not a grasp6d dataset"):
         train(TrainConfig(data=str(tmp_path / "nothing"), out=str(tmp_path / "r0")), progress=False, log=quiet)
     empty = tmp_path / "empty"
@@ -293,6 +297,7 @@ def test_clear_errors(data_dir, tmp_path):
         capture_output=True,
         text=True,
         timeout=120,
+        check=False,
     )
     assert r.returncode == 2 and "not a grasp6d dataset" in r.stderr
 
