@@ -6,15 +6,43 @@ Long calls release the GIL; `threads=None` uses every core and never changes res
 """
 
 from collections.abc import Sequence
+from typing import TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = [
+    "SIM_FINGER_STOP_NAMES",
+    "SIM_INVALID_NAMES",
+    "SIM_LABEL_NAMES",
+    "Hand",
+    "ObjectShape",
+    "__version__",
+    "_panic_for_tests",
+    "camera_defaults",
+    "camera_fits",
+    "camera_pose",
+    "hand_distance",
+    "hand_intersects",
+    "project_points",
+    "render_depth",
+    "sample_qualified",
+    "sim_check_params",
+    "sim_convex_parts",
+    "sim_decomposition_defaults",
+    "sim_default_params",
+    "sim_is_cached",
+    "sim_replay",
+    "sim_set_convex_parts",
+    "simulate",
+]
 
 __version__: str
 
 def _panic_for_tests() -> None: ...
 
 # --- hand ---
+@final
 class Hand:
     @staticmethod
     def robotiq() -> Hand: ...
@@ -43,8 +71,9 @@ class Hand:
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.int64]]: ...
 
 # --- object ---
+@final
 class ObjectShape:
-    def __init__(self, vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> None: ...
+    def __new__(cls, vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> ObjectShape: ...
     @property
     def vertices(self) -> npt.NDArray[np.float64]: ...
     @property
@@ -95,7 +124,17 @@ def hand_intersects(
 # `camera` below is a dict as grasp6d.images.Camera.to_dict() gives it: width, height (pixels),
 # distance (m), projection ("perspective" | "orthographic"), fov (rad), window (m), near, far (m).
 # Conventions: grasp6d.images / rust/core/src/depth.rs.
-def camera_defaults() -> dict[str, int | float | str]: ...
+class _CameraDict(TypedDict):
+    width: int
+    height: int
+    distance: float
+    projection: str
+    fov: float
+    window: float
+    near: float
+    far: float
+
+def camera_defaults() -> _CameraDict: ...
 def render_depth(
     obj: ObjectShape,
     transforms: npt.NDArray[np.float64],
@@ -126,6 +165,13 @@ SIM_LABEL_NAMES: list[str]
 SIM_INVALID_NAMES: list[str]
 SIM_FINGER_STOP_NAMES: list[str]
 
+class _SimReplay(TypedDict):
+    times: npt.NDArray[np.float64]  # (T,) s
+    phase: npt.NDArray[np.int32]  # (T,) 0: closing, k: shake k
+    links: npt.NDArray[np.float64]  # (T, L, 4, 4)
+    object: npt.NDArray[np.float64]  # (T, 4, 4)
+    outcome: dict[str, npt.NDArray[np.generic] | list[str]]  # as `simulate` gives it, for one grasp
+
 def simulate(
     hand: Hand,
     obj: ObjectShape,
@@ -143,7 +189,7 @@ def sim_replay(
     index: int = 0,
     params: dict[str, float | int | bool | None] | None = None,
     decomposition: dict[str, float | int] | None = None,
-) -> dict[str, object]: ...
+) -> _SimReplay: ...
 def sim_default_params(hand: Hand) -> dict[str, float | int | bool | None]: ...
 def sim_check_params(hand: Hand, params: dict[str, float | int | bool | None] | None = None) -> None: ...
 def sim_decomposition_defaults() -> dict[str, float | int]: ...
