@@ -34,6 +34,7 @@ def read_rate(root: Path, seconds: float = 5.0, workers: int = 0, batch: int = 2
         n += len(y)
         if t0 is not None and time.perf_counter() - t0 > seconds:
             break
+    assert t0 is not None, "the loader ended within the warm-up"
     dt = time.perf_counter() - t0
     return {"samples_per_second": n / dt, "workers": workers, "batch": batch}
 

@@ -19,6 +19,7 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -128,7 +129,7 @@ def bench_depth(obj, camera, n_images: int, seed: int, min_time: float) -> dict:
     from .images import random_rotations, render_depth
 
     R = random_rotations(n_images, seed)
-    out = {"images": n_images, "image_size": list(camera.shape)}
+    out: dict[str, Any] = {"images": n_images, "image_size": list(camera.shape)}
     ours = render_depth(obj, R, camera)
     out["foreground_fraction"] = float((ours < camera.background).mean())
     T = np.ascontiguousarray(R)
@@ -210,7 +211,7 @@ def bench_queries(obj, n_poses: int, n_qualified: int, seed: int, min_time: floa
     h = Hand.default()
     hand, shape = core_hand(h), obj.shape
     P = random_poses(obj, n_poses, seed, reach=h.radius)
-    out = {"poses": n_poses, "qualified": n_qualified}
+    out: dict[str, Any] = {"poses": n_poses, "qualified": n_qualified}
     for label, threads in (("1_thread", 1), ("all_cores", None)):
         out[f"intersection_tests_per_s_{label}"], _ = _rate_sized(
             lambda n, threads=threads: lambda: _core.hand_intersects(hand, shape, P[:n], threads=threads),

@@ -9,6 +9,7 @@ import argparse
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -53,14 +54,17 @@ def main(argv=None) -> int:
     except FileNotFoundError:
         torch.manual_seed(0)
         model, note = MixinCNN(ModelConfig.from_camera(Camera())), "untrained model (no pretrained model found)"
+    assert model.config.camera is not None  # set by ModelConfig.__post_init__
     camera = Camera.from_dict(model.config.camera)
     hand, obj = Hand.default(), fixture_object(a.object)
     depth = render_depth(obj, np.eye(3)[None], camera=camera)[0]
     planner = Planner(model, hand, obj, depth, camera, config=PlanConfig())
     starts = encode(planner.C @ sample_qualified(hand, obj, a.starts, seed=0))
     planner.plan(starts[0])  # warm-up
-    res = {"model": note, "threads": 1}
-    for name, pl in [("cached_features", planner), ("full_network", FullNetworkPlanner(planner))]:
+    res: dict[str, Any] = {"model": note, "threads": 1}
+    # a FullNetworkPlanner stands in for a Planner (duck-typed)
+    planners: list[tuple[str, Any]] = [("cached_features", planner), ("full_network", FullNetworkPlanner(planner))]
+    for name, pl in planners:
         t0 = time.perf_counter()
         runs = [Planner.plan(pl, g) for g in starts]
         total = time.perf_counter() - t0

@@ -82,10 +82,10 @@ def run(
                 "mean_steps": float(res.steps.mean()) if len(poses) else 0.0,
             }
         )
-    labels = np.concatenate(labels) if labels else np.zeros(0, np.int8)
-    n = len(labels)
+    all_labels = np.concatenate(labels) if labels else np.zeros(0, np.int8)
+    n = len(all_labels)
     sim_core = split["setup"] + split["closing"] + split["shaking"]
-    counts = {nm: int((labels == i).sum()) for i, nm in enumerate(LABEL_NAMES)}
+    counts = {nm: int((all_labels == i).sum()) for i, nm in enumerate(LABEL_NAMES)}
     total_paper = sum(PAPER.values())
     return {
         "grasps": n,

@@ -20,6 +20,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -94,7 +95,7 @@ def compare(batch: int, device: torch.device, steps: int = 3, warmup: int = 1, s
         return float(loss.detach())
 
     batches = [tuple(t.to(device) for t in b) for b in make_batches(steps + warmup, batch, seed)]
-    times = {"grasp6d": [], "plain": [], "grasp6d_grouped": []}
+    times: dict[str, list[float]] = {"grasp6d": [], "plain": [], "grasp6d_grouped": []}
     image = torch.arange(batch, device=device) // group
     for k, (d, p, y) in enumerate(batches):
         for name in ("grasp6d", "plain", "grasp6d_grouped") if k % 2 == 0 else ("grasp6d_grouped", "plain", "grasp6d"):
@@ -109,7 +110,7 @@ def compare(batch: int, device: torch.device, steps: int = 3, warmup: int = 1, s
             _sync(device)
             if k >= warmup:
                 times[name].append(time.perf_counter() - t0)
-    res = {"batch": batch, "device": str(device), "steps": steps}
+    res: dict[str, Any] = {"batch": batch, "device": str(device), "steps": steps}
     for name, ts in times.items():
         res[name] = {"samples_per_second": batch * len(ts) / sum(ts), "median_step_seconds": statistics.median(ts)}
     res["speedup"] = res["grasp6d"]["samples_per_second"] / res["plain"]["samples_per_second"]
@@ -173,7 +174,7 @@ def main(argv=None) -> int:
         print("grasp6d bench train: --device cuda, but torch sees no CUDA GPU", file=sys.stderr)
         return 2
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    res = {"cores": cores, "torch": torch.__version__, "training": [], "loader": []}
+    res: dict[str, Any] = {"cores": cores, "torch": torch.__version__, "training": [], "loader": []}
     devices = [] if a.device == "cuda" else [("cpu", t) for t in (a.threads or [cores])]
     if a.device in ("auto", "cuda") and torch.cuda.is_available():
         devices.append(("cuda", None))

@@ -15,11 +15,15 @@ import os
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .generate import MANIFEST
 from .poses import ENCODINGS as ENCODING_DIMS
+
+if TYPE_CHECKING:
+    import h5py
 
 ROBUST, LOOSE, FAILED = "robust", "loose", "failed"
 
@@ -37,7 +41,7 @@ class GraspData:
             raise FileNotFoundError(f"{self.root} is not a grasp6d dataset (no {MANIFEST})")
         self.manifest = json.loads(path.read_text())
         self.objects = sorted(self.manifest["objects"], key=lambda o: o["unit"])
-        self._files: dict[int, object] = {}
+        self._files: dict[int, h5py.File] = {}
         self._pid = os.getpid()
         self._cache: dict[tuple[int, str], np.ndarray] = {}
 
@@ -248,7 +252,7 @@ def sample_pose(data: GraspData, i: int, image: int, grasp: int, encoding: str =
 try:
     from torch.utils.data import Dataset as _TorchDataset
 except ImportError:  # pragma: no cover - torch is a dependency, but keep reading usable without it
-    _TorchDataset = object
+    _TorchDataset = object  # type: ignore[misc,assignment]  # a plain base class when torch is absent
 
 
 class GraspDataset(_TorchDataset):

@@ -85,6 +85,7 @@ def run_planning(
 
     hand = Hand.default()
     model = load_model(model_path)
+    assert model.config.camera is not None  # set by ModelConfig.__post_init__
     camera = Camera.from_dict(model.config.camera)
     out.mkdir(parents=True, exist_ok=True)
     rows = []

@@ -26,8 +26,12 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import torch
 
 # ---------------------------------------------------------------------------------------------
 # Classifier evaluation (Table I)
@@ -178,7 +182,7 @@ def predict_part(
     grasps_per_image: int = 200,
     batch: int = 64,
     seed: int = 0,
-    device: str = "cpu",
+    device: str | torch.device = "cpu",
     progress=None,
 ) -> dict:
     """P(robust), labels and image ids of the drawn pairs of one part (see the module docstring)."""

@@ -71,7 +71,7 @@ def make_problems(hand, objects, n: int, seed: int, candidates: int = 300, max_t
     usable = [i for i, r in enumerate(robust) if len(r)]
     if not usable:
         raise ValueError("no robust grasp found on any object: nothing to make problems from")
-    problems = []
+    problems: list[Problem] = []
     k = 0
     while len(problems) < n and k < n * max_tries:
         i = usable[k % len(usable)]
@@ -124,7 +124,7 @@ def evaluate_planner(
     t0 = time.perf_counter()
     config = config or PlanConfig()
     probs = make_problems(hand, objects, problems, seed)
-    rows = {"start": [], "bfgs": [], "bfgs_no_barrier": [], "pipeline": []}
+    rows: dict[str, list[np.ndarray]] = {"start": [], "bfgs": [], "bfgs_no_barrier": [], "pipeline": []}
     seconds = []
     for j, pr in enumerate(tqdm(probs, desc="planning", disable=not progress)):
         obj = objects[pr.object_index]

@@ -42,6 +42,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import torch
@@ -151,6 +152,8 @@ class ModelConfig:
             raise ValueError(f"unknown activation {self.activation!r}; known: {sorted(ACTIVATIONS)}")
         if len(self.conv_channels) != len(self.conv_kernels) or not self.conv_channels:
             raise ValueError("conv_channels and conv_kernels must be non-empty lists of the same length")
+        if self.pose_offset is None or self.pose_scale is None or self.depth_offset is None or self.depth_scale is None:
+            raise ValueError("normalisation constants missing: pose_offset, pose_scale, depth_offset, depth_scale")
         if len(self.pose_offset) != self.pose_dim or len(self.pose_scale) != self.pose_dim:
             raise ValueError(f"pose normalisation needs {self.pose_dim} values for {self.encoding!r}")
         cam = self.camera or {}
@@ -184,6 +187,9 @@ class MixinCNN(nn.Module):
     depth: (B, 1, H, W) or (B, H, W) float metres; pose: (B, d) in the config's encoding (metres,
     radians). Normalisation happens inside."""
 
+    pose_offset: torch.Tensor  # buffers (registered in __init__)
+    pose_scale: torch.Tensor
+
     def __init__(self, config: ModelConfig | None = None):
         super().__init__()
         self.config = config or ModelConfig()
@@ -216,7 +222,7 @@ class MixinCNN(nn.Module):
     @property
     def fc_input_dim(self) -> int:
         """Input size of the FC stage (1806 for the paper's network)."""
-        return self.fc[0].in_features
+        return cast(nn.Linear, self.fc[0]).in_features
 
     def use_channels_last(self, on: bool = True) -> MixinCNN:
         """Channels-last convolutions (about 1.5x faster training on CPU here); same results up to
@@ -233,6 +239,7 @@ class MixinCNN(nn.Module):
             raise ValueError(
                 f"depth must have shape (B, 1, {c.image_height}, {c.image_width}) or (B, {c.image_height}, {c.image_width}), got {tuple(depth.shape)}"
             )
+        assert c.depth_offset is not None and c.depth_scale is not None  # set by ModelConfig.__post_init__
         return (depth - c.depth_offset) / c.depth_scale
 
     def normalise_pose(self, pose: torch.Tensor) -> torch.Tensor:

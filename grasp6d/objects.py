@@ -10,10 +10,14 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _core
+
+if TYPE_CHECKING:
+    import trimesh
 
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off")
 
@@ -26,7 +30,7 @@ class Object:
         self.name = name
         self.source = source
         self.scale = scale
-        self._mesh = None
+        self._mesh: trimesh.Trimesh | None = None
 
     @classmethod
     def from_arrays(

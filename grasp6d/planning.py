@@ -35,6 +35,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -139,7 +140,8 @@ class _NumpyHead:
             self.w0 = fc0.weight[:, F:].double().numpy()
         self.offset = model.pose_offset.double().numpy()
         self.scale = model.pose_scale.double().numpy()
-        self.layers = []  # ("linear", W, b) | ("relu",) | ("elu",) | ("softplus", beta, threshold)
+        # ("linear", W, b) | ("relu",) | ("elu",) | ("softplus", beta, threshold)
+        self.layers: list[tuple[Any, ...]] = []
         for m in list(model.fc)[1:]:
             if isinstance(m, nn.Linear):
                 self.layers.append(("linear", m.weight.detach().double().numpy(), m.bias.detach().double().numpy()))
@@ -164,7 +166,7 @@ class _NumpyHead:
     def batch(self, G: np.ndarray, with_grad: bool = True):
         """x1 (n,) and its gradient (n, 6) for G (n, 6)."""
         h = self.h0[None] + ((G - self.offset) / self.scale) @ self.w0.T
-        tape = []
+        tape: list[Any] = []  # per layer: None (linear), the relu mask, or its input
         for layer in self.layers:
             kind = layer[0]
             if kind == "linear":
@@ -251,7 +253,7 @@ class Planner:
         lo, hi = obj.bounds
         self.workspace_radius = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi)))) + self.config.workspace_margin
         self.evaluations = 0
-        self._last = None  # (g, x1, d) of the latest objective evaluation
+        self._last: tuple[np.ndarray, float, float] | None = None  # (g, x1, d) of the latest objective evaluation
 
     # --- pieces of the objective ----------------------------------------------------------------
     def logit(self, g, with_grad: bool = True, features=None):
@@ -380,7 +382,7 @@ class Planner:
                 g, f, grad = g_new, f_new, grad_new
                 record(g)
         else:
-            opts = {"maxiter": c.max_iter, "gtol": c.gtol}
+            opts: dict[str, Any] = {"maxiter": c.max_iter, "gtol": c.gtol}
             if c.method == "BFGS":
                 opts["hess_inv0"] = c.inverse_hessian0()
             r = minimize(self.objective, g0, jac=True, method=c.method, callback=record, options=opts)
@@ -669,7 +671,8 @@ def main(argv=None) -> int:
             camera = Camera.from_dict(json.loads(a.camera.read_text()))
             depth = np.load(a.depth)
         else:
-            camera = Camera.from_dict(model.config.camera) if getattr(model.config, "camera", None) else Camera()
+            stored = getattr(model.config, "camera", None)
+            camera = Camera.from_dict(stored) if stored else Camera()
             depth = render_depth(obj, R[None], camera=camera)[0]
         planner = Planner(
             model,

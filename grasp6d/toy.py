@@ -345,6 +345,7 @@ def run_toy(
                 best = r
                 if r["on_blob"] and not r["started_on_blob"] and len(r["trajectory"]) > 3:
                     break
+        assert best is not None  # the first try sets it
         res["figure"] = str(trajectory_figure(net, asc_M[0], best, Path(out) / "toy_trajectory.png"))
     return res
 

@@ -44,12 +44,16 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 from torch import nn
 
 from .generate import write_atomic
+
+if TYPE_CHECKING:
+    from .model import MixinCNN
 
 CHECKPOINT = "checkpoint.pt"
 SPLITS = "splits.json"
@@ -231,7 +235,7 @@ def make_optimizer(model: nn.Module, lr: float = 1e-3, weight_decay: float = 1e-
 
 
 def train_step(
-    model: nn.Module,
+    model: MixinCNN,
     optimizer: torch.optim.Optimizer,
     depth: torch.Tensor,
     pose: torch.Tensor,
@@ -443,7 +447,7 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
 
     workers = default_workers() if cfg.workers is None else cfg.workers
     pin = device.type == "cuda"
-    loader_kw = {
+    loader_kw: dict[str, Any] = {
         "num_workers": workers,
         "pin_memory": pin,
         "worker_init_fn": _worker_init if workers else None,
@@ -506,7 +510,9 @@ def train(cfg: TrainConfig, progress: bool = True, log=None) -> dict:
                 loss, correct = train_step(
                     model,
                     opt,
-                    *(t.to(device, non_blocking=pin) for t in (depth, pose, label)),
+                    depth.to(device, non_blocking=pin),
+                    pose.to(device, non_blocking=pin),
+                    label.to(device, non_blocking=pin),
                     image=image.to(device, non_blocking=pin),
                 )
                 if not math.isfinite(loss):
