@@ -588,7 +588,7 @@ pub fn render_depth(obj: &ObjectShape, transforms: &[f64], n: usize, cam: &Camer
 /// [`render_depth`] with a chosen [`Traversal`] (for benchmarks and cross-checks).
 pub fn render_depth_with(obj: &ObjectShape, transforms: &[f64], n: usize, cam: &Camera, traversal: Traversal) -> Result<Vec<f32>> {
     cam.validate()?;
-    if !(n == 3 || n == 4) || transforms.len() % (n * n) != 0 {
+    if !(n == 3 || n == 4) || !transforms.len().is_multiple_of(n * n) {
         return Err(Error::Invalid(format!("transforms must be (k, 3, 3) or (k, 4, 4), got {} values for n = {n}", transforms.len())));
     }
     let images: Vec<ImageRays> = transforms

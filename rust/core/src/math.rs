@@ -44,7 +44,7 @@ pub fn pose_from_rows(m: &[f64]) -> Result<Pose> {
 
 /// Parses `n` consecutive row-major 4x4 transforms.
 pub fn poses_from_rows(m: &[f64]) -> Result<Vec<Pose>> {
-    if m.len() % 16 != 0 {
+    if !m.len().is_multiple_of(16) {
         return Err(Error::Invalid(format!("poses must be (n, 4, 4); got {} values", m.len())));
     }
     m.chunks_exact(16).enumerate().map(|(i, c)| pose_from_rows(c).map_err(|e| Error::Invalid(format!("pose {i}: {e}")))).collect()

@@ -235,6 +235,7 @@ fn outcomes_dict<'py>(py: Python<'py>, out: &[GraspOutcome], num_links: usize) -
 /// Simulates grasps of one object; returns a dict of per-grasp arrays (see grasp6d.simulation).
 #[pyfunction]
 #[pyo3(signature = (hand, obj, poses, seed, params=None, decomposition=None, threads=None))]
+#[allow(clippy::too_many_arguments)] // one argument per parameter of the Python function
 fn simulate<'py>(
     py: Python<'py>,
     hand: &PyHand,

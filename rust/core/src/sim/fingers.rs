@@ -76,11 +76,7 @@ impl Coupling {
 
     /// The unobstructed angles (deg) at command g, clamped to the joint limits.
     pub fn table(&self, g: f64) -> [f64; 3] {
-        let mut a = [0.0; 3];
-        for k in 0..3 {
-            a[k] = crate::math::interp(g, &self.table[k].0, &self.table[k].1).clamp(self.lower[k], self.upper[k]);
-        }
-        a
+        std::array::from_fn(|k| crate::math::interp(g, &self.table[k].0, &self.table[k].1).clamp(self.lower[k], self.upper[k]))
     }
 
     /// The distal curl from (gs, th3s) evaluated at g.
@@ -171,6 +167,7 @@ impl FingerController {
     /// `threshold_deg` beyond the distance its command moved in the last step: a joint motor
     /// in a time-stepped simulation trails a moving command by up to one step of its motion
     /// (Klamp't's 0.04 deg then applies as such to a still command).
+    #[allow(clippy::too_many_arguments)] // the controller's settings and one tick's measurements: a struct would only be unpacked here
     pub fn tick(
         &mut self,
         dt: f64,

@@ -289,7 +289,7 @@ impl<'a> Simulator<'a> {
                 stop = Some(invalid);
                 break;
             }
-            if replay.is_some() && steps % p.record_every == 0 {
+            if replay.is_some() && steps.is_multiple_of(p.record_every) {
                 record(&w, &mut replay, steps as f32 * p.dt, 0, Vector::ZERO);
             }
             let ob = &w.bodies[w.object];
@@ -368,7 +368,7 @@ impl<'a> Simulator<'a> {
                         break 'shakes;
                     }
                     palm_now = *d * (0.5 * (1.0 - (omega * t1).cos()));
-                    if replay.is_some() && steps % p.record_every == 0 {
+                    if replay.is_some() && steps.is_multiple_of(p.record_every) {
                         record(&w, &mut replay, steps as f32 * p.dt, 1 + i as u32, palm_now);
                     }
                     let com = w.bodies[w.object].center_of_mass();
@@ -404,7 +404,7 @@ impl<'a> Simulator<'a> {
         out.object_final = w.pose(w.object);
         out.steps = steps;
         out.sim_time = steps as f32 * p.dt;
-        if let Some(r) = replay.as_deref_mut() {
+        if let Some(r) = replay {
             if r.times.last() != Some(&out.sim_time) {
                 let phase = if out.closing_time >= out.sim_time { 0 } else { p.shakes.min(survived + 1) };
                 record(&w, &mut Some(r), out.sim_time, phase, palm_now);
@@ -436,10 +436,11 @@ impl<'a> Simulator<'a> {
         }
         let (v, om) = w.max_speeds();
         out.max_speed = out.max_speed.max(v);
-        if !(v <= p.max_speed) {
+        // a NaN speed is a runaway too (the limits are validated finite)
+        if v.is_nan() || v > p.max_speed {
             return Some((InvalidKind::RunawaySpeed, format!("runaway speed {v:.1} m/s (limit {}) at t = {t:.3} s", p.max_speed)));
         }
-        if !(om <= p.max_angular_speed) {
+        if om.is_nan() || om > p.max_angular_speed {
             return Some((InvalidKind::RunawaySpin, format!("runaway spin {om:.1} rad/s (limit {}) at t = {t:.3} s", p.max_angular_speed)));
         }
         if let Some(d) = dists.iter().flatten().copied().reduce(f32::min) {

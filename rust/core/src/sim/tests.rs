@@ -136,18 +136,18 @@ fn unobstructed_closing_reproduces_the_coupling_table() {
         (240.0, [70.0, 90.0, -55.0]),
     ] {
         let (_, a) = series.iter().find(|(g, _)| g[0] >= gq).unwrap();
-        for f in 0..3 {
+        for (f, af) in a.iter().enumerate() {
             for k in 0..3 {
-                assert!((a[f][k] - want[k]).abs() < 1.0, "g {gq} finger {f} joint {k}: {} vs {}", a[f][k], want[k]);
+                assert!((af[k] - want[k]).abs() < 1.0, "g {gq} finger {f} joint {k}: {} vs {}", af[k], want[k]);
             }
         }
         println!("g = {gq}: table {want:?}, simulated (finger 1) {:?}", a[0].map(|x| (x * 100.0).round() / 100.0));
     }
     let (g, a) = series.last().unwrap();
     assert_eq!(g[0], 255.0);
-    for f in 0..3 {
+    for (f, af) in a.iter().enumerate() {
         for (k, want) in [70.0, 90.0, -55.0].into_iter().enumerate() {
-            assert!((a[f][k] - want).abs() < 0.2, "final finger {f} joint {k}: {}", a[f][k]);
+            assert!((af[k] - want).abs() < 0.2, "final finger {f} joint {k}: {}", af[k]);
         }
     }
 }

@@ -148,7 +148,7 @@ impl HandRig {
                     Vector::new(link.inertia_diag[0] as f32, link.inertia_diag[1] as f32, link.inertia_diag[2] as f32),
                     ip.rotation,
                 );
-                if !(link.mass > 0.0) {
+                if link.mass.is_nan() || link.mass <= 0.0 {
                     return Err(Error::Hand(format!("phalanx {} needs a positive mass to be simulated", link.name)));
                 }
                 let b = bodies.insert(RigidBodyBuilder::dynamic().pose(poses[li]).additional_mass_properties(mp).can_sleep(false));
@@ -443,10 +443,10 @@ impl<'r> GraspWorld<'r> {
     pub fn phalanx_contacts(&self, dists: &[Option<f32>], within: f32) -> [[bool; 3]; NUM_FINGERS] {
         let mut out = [[false; 3]; NUM_FINGERS];
         for (f, rf) in self.rig.fingers.iter().enumerate() {
-            for k in 0..3 {
+            out[f] = std::array::from_fn(|k| {
                 let i = self.rig.boxes.iter().position(|b| b.collider == rf.colliders[k]).expect("rig collider");
-                out[f][k] = dists[i].is_some_and(|d| d <= within);
-            }
+                dists[i].is_some_and(|d| d <= within)
+            });
         }
         out
     }
@@ -455,9 +455,7 @@ impl<'r> GraspWorld<'r> {
     pub fn finger_angles(&self) -> [[f32; 3]; NUM_FINGERS] {
         let mut out = [[0.0; 3]; NUM_FINGERS];
         for (f, rf) in self.rig.fingers.iter().enumerate() {
-            for k in 0..3 {
-                out[f][k] = self.joint_angle(&rf.joints[k]);
-            }
+            out[f] = std::array::from_fn(|k| self.joint_angle(&rf.joints[k]));
         }
         out
     }
