@@ -5,16 +5,44 @@ vectors (J,) float64 radians. Core errors raise ValueError; a Rust panic raises 
 Long calls release the GIL; `threads=None` uses every core and never changes results.
 """
 
-from typing import Optional, Sequence
+from collections.abc import Sequence
+from typing import TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = [
+    "SIM_FINGER_STOP_NAMES",
+    "SIM_INVALID_NAMES",
+    "SIM_LABEL_NAMES",
+    "Hand",
+    "ObjectShape",
+    "__version__",
+    "_panic_for_tests",
+    "camera_defaults",
+    "camera_fits",
+    "camera_pose",
+    "hand_distance",
+    "hand_intersects",
+    "project_points",
+    "render_depth",
+    "sample_qualified",
+    "sim_check_params",
+    "sim_convex_parts",
+    "sim_decomposition_defaults",
+    "sim_default_params",
+    "sim_is_cached",
+    "sim_replay",
+    "sim_set_convex_parts",
+    "simulate",
+]
 
 __version__: str
 
 def _panic_for_tests() -> None: ...
 
 # --- hand ---
+@final
 class Hand:
     @staticmethod
     def robotiq() -> Hand: ...
@@ -43,8 +71,9 @@ class Hand:
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.int64]]: ...
 
 # --- object ---
+@final
 class ObjectShape:
-    def __init__(self, vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> None: ...
+    def __new__(cls, vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> ObjectShape: ...
     @property
     def vertices(self) -> npt.NDArray[np.float64]: ...
     @property
@@ -71,37 +100,47 @@ def sample_qualified(
     n: int,
     seed: int,
     step: float = 0.005,
-    closing: Optional[Sequence[float]] = None,
+    closing: Sequence[float] | None = None,
     offset_fraction: float = 0.5,
     max_lines: int = 200_000,
-    threads: Optional[int] = None,
+    threads: int | None = None,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
 def hand_distance(
     hand: Hand,
     obj: ObjectShape,
     poses: npt.NDArray[np.float64],
-    q: Optional[npt.NDArray[np.float64]] = None,
-    threads: Optional[int] = None,
+    q: npt.NDArray[np.float64] | None = None,
+    threads: int | None = None,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 def hand_intersects(
     hand: Hand,
     obj: ObjectShape,
     poses: npt.NDArray[np.float64],
-    g: Optional[Sequence[float]] = None,
-    threads: Optional[int] = None,
+    g: Sequence[float] | None = None,
+    threads: int | None = None,
 ) -> npt.NDArray[np.bool_]: ...
 
 # --- depth ---
 # `camera` below is a dict as grasp6d.images.Camera.to_dict() gives it: width, height (pixels),
 # distance (m), projection ("perspective" | "orthographic"), fov (rad), window (m), near, far (m).
 # Conventions: grasp6d.images / rust/core/src/depth.rs.
-def camera_defaults() -> dict[str, int | float | str]: ...
+class _CameraDict(TypedDict):
+    width: int
+    height: int
+    distance: float
+    projection: str
+    fov: float
+    window: float
+    near: float
+    far: float
+
+def camera_defaults() -> _CameraDict: ...
 def render_depth(
     obj: ObjectShape,
     transforms: npt.NDArray[np.float64],
     camera: dict[str, int | float | str],
     *,
-    threads: Optional[int] = None,
+    threads: int | None = None,
     traversal: str = "tiles",
 ) -> npt.NDArray[np.float32]: ...
 def camera_pose(camera: dict[str, int | float | str]) -> npt.NDArray[np.float64]: ...
@@ -126,14 +165,21 @@ SIM_LABEL_NAMES: list[str]
 SIM_INVALID_NAMES: list[str]
 SIM_FINGER_STOP_NAMES: list[str]
 
+class _SimReplay(TypedDict):
+    times: npt.NDArray[np.float64]  # (T,) s
+    phase: npt.NDArray[np.int32]  # (T,) 0: closing, k: shake k
+    links: npt.NDArray[np.float64]  # (T, L, 4, 4)
+    object: npt.NDArray[np.float64]  # (T, 4, 4)
+    outcome: dict[str, npt.NDArray[np.generic] | list[str]]  # as `simulate` gives it, for one grasp
+
 def simulate(
     hand: Hand,
     obj: ObjectShape,
     poses: npt.NDArray[np.float64],
     seed: int,
-    params: Optional[dict[str, float | int | bool | None]] = None,
-    decomposition: Optional[dict[str, float | int]] = None,
-    threads: Optional[int] = None,
+    params: dict[str, float | int | bool | None] | None = None,
+    decomposition: dict[str, float | int] | None = None,
+    threads: int | None = None,
 ) -> dict[str, npt.NDArray[np.generic] | list[str]]: ...
 def sim_replay(
     hand: Hand,
@@ -141,18 +187,18 @@ def sim_replay(
     pose: npt.NDArray[np.float64],
     seed: int,
     index: int = 0,
-    params: Optional[dict[str, float | int | bool | None]] = None,
-    decomposition: Optional[dict[str, float | int]] = None,
-) -> dict[str, object]: ...
+    params: dict[str, float | int | bool | None] | None = None,
+    decomposition: dict[str, float | int] | None = None,
+) -> _SimReplay: ...
 def sim_default_params(hand: Hand) -> dict[str, float | int | bool | None]: ...
-def sim_check_params(hand: Hand, params: Optional[dict[str, float | int | bool | None]] = None) -> None: ...
+def sim_check_params(hand: Hand, params: dict[str, float | int | bool | None] | None = None) -> None: ...
 def sim_decomposition_defaults() -> dict[str, float | int]: ...
 def sim_convex_parts(
-    obj: ObjectShape, decomposition: Optional[dict[str, float | int]] = None
+    obj: ObjectShape, decomposition: dict[str, float | int] | None = None
 ) -> list[npt.NDArray[np.float64]]: ...
 def sim_set_convex_parts(
-    obj: ObjectShape, parts: Sequence[npt.NDArray[np.float64]], decomposition: Optional[dict[str, float | int]] = None
+    obj: ObjectShape, parts: Sequence[npt.NDArray[np.float64]], decomposition: dict[str, float | int] | None = None
 ) -> int: ...
-def sim_is_cached(obj: ObjectShape, decomposition: Optional[dict[str, float | int]] = None) -> bool: ...
+def sim_is_cached(obj: ObjectShape, decomposition: dict[str, float | int] | None = None) -> bool: ...
 
 # --- end simulation ---

@@ -19,6 +19,7 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -74,8 +75,8 @@ def _rates(fns: dict, count: int, min_time: float) -> dict:
     each counts. Alternating keeps a side-by-side comparison fair on a machine whose load varies."""
     for fn in fns.values():
         fn()
-    best = {k: np.inf for k in fns}
-    spent = {k: 0.0 for k in fns}
+    best = dict.fromkeys(fns, np.inf)
+    spent = dict.fromkeys(fns, 0.0)
     while True:
         for k, fn in fns.items():
             t0 = time.perf_counter()
@@ -130,7 +131,7 @@ def bench_depth(obj, camera, n_images: int, seed: int, min_time: float) -> dict:
     from .images import random_rotations, render_depth
 
     R = random_rotations(n_images, seed)
-    out = {"images": n_images, "image_size": list(camera.shape)}
+    out: dict[str, Any] = {"images": n_images, "image_size": list(camera.shape)}
     ours = render_depth(obj, R, camera)
     out["foreground_fraction"] = float((ours < camera.background).mean())
     T = np.ascontiguousarray(R)
@@ -212,13 +213,17 @@ def bench_queries(obj, n_poses: int, n_qualified: int, seed: int, min_time: floa
     h = Hand.default()
     hand, shape = core_hand(h), obj.shape
     P = random_poses(obj, n_poses, seed, reach=h.radius)
-    out = {"poses": n_poses, "qualified": n_qualified}
+    out: dict[str, Any] = {"poses": n_poses, "qualified": n_qualified}
     for label, threads in (("1_thread", 1), ("all_cores", None)):
         out[f"intersection_tests_per_s_{label}"], _ = _rate_sized(
-            lambda n: lambda: _core.hand_intersects(hand, shape, P[:n], threads=threads), n_poses, min_time
+            lambda n, threads=threads: lambda: _core.hand_intersects(hand, shape, P[:n], threads=threads),
+            n_poses,
+            min_time,
         )
         out[f"distance_queries_per_s_{label}"], _ = _rate_sized(
-            lambda n: lambda: _core.hand_distance(hand, shape, P[:n], threads=threads), n_poses, min_time
+            lambda n, threads=threads: lambda: _core.hand_distance(hand, shape, P[:n], threads=threads),
+            n_poses,
+            min_time,
         )
         out[f"qualified_poses_per_s_{label}"] = _qualified_rate(hand, shape, n_qualified, seed, threads, min_time)
     out["intersecting_fraction"] = float(np.mean(_core.hand_intersects(hand, shape, P)))
@@ -303,7 +308,7 @@ def main(argv=None) -> int:
     report = {
         "benchmark": "geometry",
         "object": source,
-        "triangles": int(len(obj.faces)),
+        "triangles": len(obj.faces),
         "radius_m": float(obj.radius),
         "camera": camera.to_dict(),
         "cores": os.cpu_count(),

@@ -27,8 +27,12 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import torch
 
 # ---------------------------------------------------------------------------------------------
 # Classifier evaluation (Table I)
@@ -106,7 +110,7 @@ def binary_metrics(
     cal = calibration_bins(p, y)
     return {
         "n": n,
-        "groups": int(len(np.unique(groups))),
+        "groups": len(np.unique(groups)),
         "objects": n_obj,
         "robust_fraction": float(y.mean()),
         "accuracy": float(correct.mean()),
@@ -179,7 +183,7 @@ def predict_part(
     grasps_per_image: int = 200,
     batch: int = 64,
     seed: int = 0,
-    device: str = "cpu",
+    device: str | torch.device = "cpu",
     progress=None,
 ) -> dict:
     """P(robust), labels and image ids of the drawn pairs of one part (see the module docstring)."""
@@ -213,7 +217,10 @@ def predict_part(
                 objects.append(np.full(len(g), i))
             if progress is not None:
                 progress(len(chunk))
-    cat = lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt)
+
+    def cat(xs, dt):
+        return np.concatenate(xs) if xs else np.zeros(0, dt)
+
     return {
         "p": cat(probs, np.float32),
         "y": cat(labels, np.int64),

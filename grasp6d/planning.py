@@ -35,6 +35,8 @@ from __future__ import annotations
 import functools
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from threadpoolctl import ThreadpoolController
@@ -158,7 +160,8 @@ class _NumpyHead:
             self.w0 = fc0.weight[:, F:].double().numpy()
         self.offset = model.pose_offset.double().numpy()
         self.scale = model.pose_scale.double().numpy()
-        self.layers = []  # ("linear", W, b) | ("relu",) | ("elu",) | ("softplus", beta, threshold)
+        # ("linear", W, b) | ("relu",) | ("elu",) | ("softplus", beta, threshold)
+        self.layers: list[tuple[Any, ...]] = []
         for m in list(model.fc)[1:]:
             if isinstance(m, nn.Linear):
                 self.layers.append(("linear", m.weight.detach().double().numpy(), m.bias.detach().double().numpy()))
@@ -183,7 +186,7 @@ class _NumpyHead:
     def batch(self, G: np.ndarray, with_grad: bool = True):
         """x1 (n,) and its gradient (n, 6) for G (n, 6)."""
         h = self.h0[None] + ((G - self.offset) / self.scale) @ self.w0.T
-        tape = []
+        tape: list[Any] = []  # per layer: None (linear), the relu mask, or its input
         for layer in self.layers:
             kind = layer[0]
             if kind == "linear":
@@ -203,7 +206,7 @@ class _NumpyHead:
         if not with_grad:
             return s, None
         gh = np.ones((len(G), 1))
-        for layer, t in zip(reversed(self.layers), reversed(tape)):
+        for layer, t in zip(reversed(self.layers), reversed(tape), strict=True):
             kind = layer[0]
             if kind == "linear":
                 gh = gh @ layer[1]
@@ -229,7 +232,7 @@ def rpy_jacobian(rpy) -> np.ndarray:
     rpy = np.asarray(rpy, dtype=np.float64)
     p, y = rpy[..., 1], rpy[..., 2]
     cz, sz, cy, sy = np.cos(y), np.sin(y), np.cos(p), np.sin(p)
-    E = np.zeros(rpy.shape[:-1] + (3, 3))
+    E = np.zeros((*rpy.shape[:-1], 3, 3))
     E[..., 0, 0], E[..., 1, 0], E[..., 2, 0] = cz * cy, sz * cy, -sy  # Rz Ry e_x
     E[..., 0, 1], E[..., 1, 1] = -sz, cz  # Rz e_y
     E[..., 2, 2] = 1.0  # e_z
@@ -270,7 +273,7 @@ class Planner:
         lo, hi = obj.bounds
         self.workspace_radius = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi)))) + self.config.workspace_margin
         self.evaluations = 0
-        self._last = None  # (g, x1, d) of the latest objective evaluation
+        self._last: tuple[np.ndarray, float, float] | None = None  # (g, x1, d) of the latest objective evaluation
 
     # --- pieces of the objective ----------------------------------------------------------------
     def logit(self, g, with_grad: bool = True, features=None):
@@ -384,7 +387,7 @@ class Planner:
             # objective does not get worse (the barrier's gradient varies by orders of magnitude)
             g, it, ok, lr = g0.copy(), 0, False, c.lr
             f, grad = self.objective(g)
-            for it in range(1, c.max_iter + 1):
+            for it in range(1, c.max_iter + 1):  # noqa: B007 - `it` is the iteration count, read after the loop
                 if np.linalg.norm(grad) < c.gtol:
                     ok = True
                     break
@@ -400,7 +403,7 @@ class Planner:
                 g, f, grad = g_new, f_new, grad_new
                 record(g)
         else:
-            opts = {"maxiter": c.max_iter, "gtol": c.gtol}
+            opts: dict[str, Any] = {"maxiter": c.max_iter, "gtol": c.gtol}
             if c.method == "BFGS":
                 opts["hess_inv0"] = c.inverse_hessian0()
             r = minimize(self.objective, g0, jac=True, method=c.method, callback=record, options=opts)
@@ -576,7 +579,8 @@ def robust_after_shakes(hand, obj, poses_object, seed: int = 0, shakes: int = 10
 def _start_from_json(path, planner: Planner) -> np.ndarray:
     import json
 
-    d = json.loads(open(path).read())
+    with open(path) as fh:
+        d = json.loads(fh.read())
     if "g" in d:
         return np.asarray(d["g"], dtype=np.float64)
     if "pose_camera" in d:
@@ -588,7 +592,7 @@ def _start_from_json(path, planner: Planner) -> np.ndarray:
     )
 
 
-def plan_figure(planner: Planner, result: PlanResult, path) -> "Path":
+def plan_figure(planner: Planner, result: PlanResult, path) -> Path:
     """The depth image with the planned hand's outline on it, the hand before and after on the
     object, and the score along the optimisation."""
     from .viz import _plt, draw_grasp, draw_grasp_on_depth, save_figure
@@ -624,7 +628,7 @@ def plan_figure(planner: Planner, result: PlanResult, path) -> "Path":
     if planner.config.barrier:
         a, e = planner.config.alpha, planner.config.eps
         ax.plot([t[1] - a / max(e + t[2], 1e-12) for t in result.trajectory], marker=".", label="objective f")
-        ax.set_ylim(min(min(s), -10), max(s) + 1)
+        ax.set_ylim(min(*s, -10), max(s) + 1)
     ax.set_xlabel("iteration")
     ax.legend()
     ax.set_title(f"{planner.config.method}: {result.iterations} iterations, {1000 * result.seconds:.0f} ms", fontsize=9)
@@ -689,7 +693,8 @@ def main(argv=None) -> int:
             camera = Camera.from_dict(json.loads(a.camera.read_text()))
             depth = np.load(a.depth)
         else:
-            camera = Camera.from_dict(model.config.camera) if getattr(model.config, "camera", None) else Camera()
+            stored = getattr(model.config, "camera", None)
+            camera = Camera.from_dict(stored) if stored else Camera()
             depth = render_depth(obj, R[None], camera=camera)[0]
         planner = Planner(
             model,

@@ -96,7 +96,9 @@ def test_every_import_of_the_package_is_declared():
     assert len(files) > 10
     found = third_party(files)
     assert {"numpy", "torch", "safetensors"} <= {d for d, *_ in found}
-    missing = [f"{where}: import {module} (distribution {dist})" for dist, module, where, _ in found if dist not in deps]
+    missing = [
+        f"{where}: import {module} (distribution {dist})" for dist, module, where, _ in found if dist not in deps
+    ]
     assert not missing, "imports that pyproject.toml does not declare:\n" + "\n".join(missing)
 
 
@@ -136,7 +138,9 @@ def test_fixtures_ship_inside_the_package():
     assert len(list((fixtures / "data" / "shards").glob("*.h5"))) >= 5
 
 
-@pytest.mark.skipif(not os.environ.get("GRASP6D_REQUIRE_INSTALLED"), reason="only where CI asks for the installed wheel")
+@pytest.mark.skipif(
+    not os.environ.get("GRASP6D_REQUIRE_INSTALLED"), reason="only where CI asks for the installed wheel"
+)
 def test_the_tests_run_against_the_installed_wheel():
     repo = TESTS.parent
     assert not PACKAGE.is_relative_to(repo), f"grasp6d was imported from the source tree ({PACKAGE})"
