@@ -1,14 +1,22 @@
-"""Pose encodings for the CNN (docs/architecture.md: the paper's (x, y, z, roll, pitch, yaw), camera frame).
+"""The pose conventions with their derivatives, written down once (docs/architecture.md).
 
-The Euler convention, written down once: roll, pitch, yaw are the URDF / extrinsic-xyz angles,
-R = Rz(yaw) @ Ry(pitch) @ Rx(roll), each wrapped into [0, 2 pi) as the paper fed them. Pitch from
-the matrix lies in [-pi/2, pi/2] before wrapping. Other encodings: "quat" (x, y, z, qw, qx, qy, qz
-with qw >= 0) and "6d" (x, y, z and the first two columns of R, Zhou et al. 2019).
+* A pose is a 4x4 float64 homogeneous transform; a grasp pose is the hand frame in the object frame.
+* Twists: gradients with respect to a pose are taken with respect to a twist xi = (v, w) applied on
+  the left in the object frame, T' = exp(xi^) T to first order, so a point p moves by v + w x p
+  (`twist_matrix`).
+* The CNN's pose input (paper IV.A) in the image's camera frame: "rpy" (x, y, z, roll, pitch, yaw)
+  with the URDF / extrinsic-xyz Euler angles, R = Rz(yaw) @ Ry(pitch) @ Rx(roll), each wrapped into
+  [0, 2 pi) as the paper fed them (pitch from a matrix lies in [-pi/2, pi/2] before wrapping);
+  "quat" (x, y, z, qw, qx, qy, qz with qw >= 0); "6d" (x, y, z and the first two columns of R,
+  Zhou et al. 2019). `rpy_jacobian` relates roll, pitch, yaw rates to the angular velocity.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+# scipy's Rotation is imported where the "quat" encoding needs it: scipy.spatial takes about a
+# second to import, and the paper's "rpy" encoding never needs it.
 
 TAU = 2 * np.pi
 ENCODINGS = {"rpy": 6, "quat": 7, "6d": 9}
@@ -56,7 +64,7 @@ def encode(T, encoding: str = "rpy") -> np.ndarray:
         return np.concatenate([t, matrix_to_rpy(R)], axis=-1)
     if encoding == "6d":
         return np.concatenate([t, R[..., :, 0], R[..., :, 1]], axis=-1)
-    from scipy.spatial.transform import Rotation
+    from scipy.spatial.transform import Rotation  # cost: see the module's imports
 
     flat = R.reshape(-1, 3, 3)
     q = Rotation.from_matrix(flat).as_quat()[:, [3, 0, 1, 2]]  # scipy: (x, y, z, w)
@@ -80,8 +88,45 @@ def decode(f, encoding: str = "rpy") -> np.ndarray:
         b /= np.linalg.norm(b, axis=-1, keepdims=True)
         T[..., :3, 0], T[..., :3, 1], T[..., :3, 2] = a, b, np.cross(a, b)
     else:
-        from scipy.spatial.transform import Rotation
+        from scipy.spatial.transform import Rotation  # cost: see the module's imports
 
         q = f[..., 3:7].reshape(-1, 4)[:, [1, 2, 3, 0]]
         T[..., :3, :3] = Rotation.from_quat(q).as_matrix().reshape((*f.shape[:-1], 3, 3))
+    return T
+
+
+def wrap(g) -> np.ndarray:
+    """A copy of rpy features g (..., 6) with the angles wrapped into [0, 2 pi)."""
+    g = np.array(g, dtype=np.float64)
+    g[..., 3:] = np.mod(g[..., 3:], TAU)
+    return g
+
+
+def rpy_jacobian(rpy) -> np.ndarray:
+    """E (..., 3, 3): the spatial angular velocity of R = Rz(y) Ry(p) Rx(r) is E @ d(r, p, y)."""
+    rpy = np.asarray(rpy, dtype=np.float64)
+    p, y = rpy[..., 1], rpy[..., 2]
+    cz, sz, cy, sy = np.cos(y), np.sin(y), np.cos(p), np.sin(p)
+    E = np.zeros((*rpy.shape[:-1], 3, 3))
+    E[..., 0, 0], E[..., 1, 0], E[..., 2, 0] = cz * cy, sz * cy, -sy  # Rz Ry e_x
+    E[..., 0, 1], E[..., 1, 1] = -sz, cz  # Rz e_y
+    E[..., 2, 2] = 1.0  # e_z
+    return E
+
+
+def twist_matrix(xi) -> np.ndarray:
+    """The 4x4 transform of a twist xi = (v, w) in the first-order convention of the gradients
+    (p -> R p + v): rotation exp(w^) by Rodrigues' formula, translation v. (Not the SE(3)
+    exponential, whose translation is V(w) v; the two agree to first order.)"""
+    xi = np.asarray(xi, dtype=np.float64)
+    v, w = xi[:3], xi[3:]
+    th = np.linalg.norm(w)
+    K = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+    if th < 1e-12:
+        R = np.eye(3) + K
+    else:
+        R = np.eye(3) + np.sin(th) / th * K + (1 - np.cos(th)) / th**2 * K @ K
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = v
     return T

@@ -26,36 +26,34 @@ from pathlib import Path
 import numpy as np
 
 from . import _core
-from ._checks import as_poses, as_seed, as_threads
+from ._internal.checks import as_count, as_poses, as_seed, as_threads
+from .geometry.hand import Hand, core_hand
+from .labels import FAILED, FINGER_STOP_NAMES, INVALID, INVALID_NAMES, LABEL_NAMES, LOOSE, ROBUST
+from .objects.mesh import core_object
 
-#: Label values and names. 0 failed and 1 robust are the paper's classifier labels.
-LABEL_NAMES: tuple[str, ...] = tuple(_core.SIM_LABEL_NAMES)
-FAILED, ROBUST, LOOSE, INVALID = range(4)
-#: Codes of `invalid_code` (0: valid).
-INVALID_NAMES: tuple[str, ...] = tuple(_core.SIM_INVALID_NAMES)
-#: Codes of `finger_stop`: why each finger stopped closing.
-FINGER_STOP_NAMES: tuple[str, ...] = tuple(_core.SIM_FINGER_STOP_NAMES)
-
-
-def _hand(hand) -> _core.Hand:
-    core = getattr(hand, "core", hand)
-    if not isinstance(core, _core.Hand):
-        raise TypeError(f"hand must be a grasp6d.Hand or a grasp6d._core.Hand, got {type(hand).__name__}")
-    return core
-
-
-def _shape(obj) -> _core.ObjectShape:
-    core = getattr(obj, "shape", obj)
-    if not isinstance(core, _core.ObjectShape):
-        raise TypeError(f"obj must be a grasp6d.Object or a grasp6d._core.ObjectShape, got {type(obj).__name__}")
-    return core
+__all__ = [
+    "BOOL_PARAMS",
+    "FAILED",
+    "FINGER_STOP_NAMES",
+    "INVALID",
+    "INVALID_NAMES",
+    "LABEL_NAMES",
+    "LOOSE",
+    "ROBUST",
+    "Replay",
+    "SimulationResult",
+    "check_overrides",
+    "decomposition_defaults",
+    "default_params",
+    "replay",
+    "robust_after_shakes",
+    "simulate",
+]
 
 
 def default_params(hand=None) -> dict:
     """Every simulation parameter with its default (SI units; see rust/core/src/sim/params.rs)."""
-    from .hand import Hand
-
-    return dict(_core.sim_default_params(_hand(hand if hand is not None else Hand.default())))
+    return dict(_core.sim_default_params(core_hand(hand if hand is not None else Hand.default())))
 
 
 def decomposition_defaults() -> dict:
@@ -158,31 +156,12 @@ def _check_params(params: dict) -> dict:
     return out
 
 
-def parse_overrides(items) -> dict:
-    """Parameter overrides from command-line `NAME=VALUE` strings (numbers, true/false, none):
-    the `--param` of `grasp6d bench sim` and `--sim` of `grasp6d generate`. Names and values are
-    checked by `simulate`."""
-    words = {"none": None, "true": True, "false": False}
-    out = {}
-    for it in items or []:
-        if "=" not in it:
-            raise ValueError(f"a simulation parameter wants NAME=VALUE, got {it!r}")
-        k, v = it.split("=", 1)
-        try:
-            out[k] = words[v.lower()] if v.lower() in words else (int(v) if v.lstrip("-").isdigit() else float(v))
-        except ValueError:
-            raise ValueError(f"simulation parameter {k}: {v!r} is not a number, true, false or none") from None
-    return out
-
-
 def check_overrides(params: dict, hand=None) -> None:
     """Raises ValueError naming the first unknown or out-of-range simulation parameter in
     `params` (the checks `simulate` makes), without simulating anything."""
-    from .hand import Hand
-
     if "shakes" in params or "record_every" in params:
         raise ValueError("shakes (and record_every) are arguments of their own, not simulation overrides")
-    _core.sim_check_params(_hand(hand if hand is not None else Hand.default()), _check_params(params))
+    _core.sim_check_params(core_hand(hand if hand is not None else Hand.default()), _check_params(params))
 
 
 def simulate(
@@ -207,22 +186,20 @@ def simulate(
     (`decomposition_defaults()`), computed once per object and kept in memory; with `cache_dir`
     they are also saved there and read back by later runs. `threads`: None for every core.
     """
-    core_hand, shape = _hand(hand), _shape(obj)
+    the_hand, shape = core_hand(hand), core_object(obj)
     poses = as_poses(poses)
-    if isinstance(shakes, bool) or not isinstance(shakes, (int, np.integer)) or shakes < 0:
-        raise ValueError(f"shakes must be a non-negative integer, got {shakes!r}")
-    params = _check_params(dict(params, shakes=int(shakes)))
+    params = _check_params(dict(params, shakes=as_count(shakes, "shakes")))
     if cache_dir is not None:
         _cache_parts(shape, decomposition, cache_dir)
     d = _core.simulate(
-        core_hand, shape, poses, as_seed(seed), params=params, decomposition=decomposition, threads=as_threads(threads)
+        the_hand, shape, poses, as_seed(seed), params=params, decomposition=decomposition, threads=as_threads(threads)
     )
-    return _result(d, core_hand, params)
+    return _result(d, the_hand, params)
 
 
-def _result(d: dict, core_hand: _core.Hand, params: dict) -> SimulationResult:
+def _result(d: dict, the_hand: _core.Hand, params: dict) -> SimulationResult:
     kw = {f.name: d[f.name] for f in fields(SimulationResult) if f.name in d}
-    return SimulationResult(labels=d["label"], link_names=list(core_hand.link_names), params=params, **kw)
+    return SimulationResult(labels=d["label"], link_names=list(the_hand.link_names), params=params, **kw)
 
 
 @dataclass
@@ -254,20 +231,41 @@ def replay(
 ) -> Replay:
     """Simulates one grasp as grasp `index` of a `simulate` batch with the same seed (hence the
     same outcome) and records every link pose and the object pose every `record_every` steps.
-    Turn it into a picture with `grasp6d.replay.save_gif` or `save_strip`."""
-    core_hand, shape = _hand(hand), _shape(obj)
+    Turn it into a picture with `grasp6d.viz.animation.save_gif` or `save_strip`."""
+    the_hand, shape = core_hand(hand), core_object(obj)
     pose = as_poses(pose, "pose")
     if len(pose) != 1:
         raise ValueError(f"replay takes one pose, got {len(pose)}")
-    if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
-        raise ValueError(f"index must be a non-negative integer, got {index!r}")
+    index = as_count(index, "index")
     params = _check_params(dict(params, shakes=int(shakes), record_every=int(record_every)))
-    d = _core.sim_replay(core_hand, shape, pose, as_seed(seed), int(index), params=params, decomposition=decomposition)
+    d = _core.sim_replay(the_hand, shape, pose, as_seed(seed), index, params=params, decomposition=decomposition)
     return Replay(
         times=d["times"],
         phase=d["phase"],
         links=d["links"],
         object=d["object"],
-        outcome=_result(d["outcome"], core_hand, params),
-        link_names=list(core_hand.link_names),
+        outcome=_result(d["outcome"], the_hand, params),
+        link_names=list(the_hand.link_names),
     )
+
+
+def robust_after_shakes(hand, obj, poses_object, seed: int = 0, shakes: int = 10, threads=None) -> dict:
+    """Simulates grasps (hand poses in the object frame): labels, and whether each holds after
+    1 shake and after all `shakes` (the paper's "robust under one shake" and "under ten")."""
+    res = simulate(
+        hand,
+        obj,
+        np.asarray(poses_object, dtype=np.float64).reshape(-1, 4, 4),
+        shakes=shakes,
+        seed=seed,
+        threads=threads,
+    )
+    labels = np.asarray(res.labels)
+    survived = np.asarray(res.shakes_survived)
+    held = (labels == ROBUST) | (labels == LOOSE)
+    return {
+        "label": [res.label_names[i] for i in labels],
+        "robust_1": (held & (survived >= 1)) | (labels == ROBUST),
+        "robust_all": labels == ROBUST,
+        "shakes_survived": survived,
+    }

@@ -5,7 +5,7 @@
 #   2. ruff (lint, format), rustfmt, clippy -D warnings
 #   3. cargo test (the Rust core)
 #   4. the wheel, built by maturin and installed (not an editable checkout)
-#   5. mypy on the package, stubtest of grasp6d._core against the installed extension
+#   5. mypy on the package and the benchmarks, stubtest of grasp6d._core against the installed extension
 #   6. pytest from outside the source tree, against the installed package
 #   7. grasp6d demo from the installed wheel, in an empty folder
 # Arguments are passed to pytest. GRASP6D_KEEP=1 keeps the scratch folder.
@@ -23,8 +23,8 @@ make_venv "$WORK/venv"
 BIN="$WORK/venv/bin"
 
 step "ruff"
-"$BIN/ruff" check grasp6d tests
-"$BIN/ruff" format --check grasp6d tests
+"$BIN/ruff" check grasp6d tests benchmarks
+"$BIN/ruff" format --check grasp6d tests benchmarks
 step "rustfmt"
 cargo fmt --all --check
 step "clippy"

@@ -1,10 +1,29 @@
-"""Shared fixtures: the default hand, simple objects, and exact geometry used as independent truth."""
+"""Shared fixtures: the default hand, simple objects, exact geometry used as independent truth,
+and the source checkout's benchmarks."""
+
+import importlib
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 
 import grasp6d
+
+#: The benchmarks folder of the source checkout these tests belong to (absent elsewhere: the
+#: benchmarks are not installed with the package).
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+def benchmark(name: str):
+    """The module benchmarks.<name> of the source checkout; skips where there is none. The
+    checkout goes at the end of sys.path, so that grasp6d stays the package under test."""
+    if not (BENCHMARKS / "__init__.py").is_file():
+        pytest.skip("no source checkout beside the tests: the benchmarks are not installed with the package")
+    if str(BENCHMARKS.parent) not in sys.path:
+        sys.path.append(str(BENCHMARKS.parent))
+    return importlib.import_module(f"benchmarks.{name}")
 
 
 @pytest.fixture(scope="session")

@@ -1,17 +1,29 @@
 """The command line: every command answers --help, unknown commands fail clearly, the demo runs."""
 
+import os
 import subprocess
 import sys
 
 import pytest
+from conftest import BENCHMARKS
 
 from grasp6d import cli
-from grasp6d.data import OBJECTS
+from grasp6d._internal.shipped import OBJECTS_DIR as OBJECTS
+from grasp6d.cli import bench
+
+HAS_BENCHMARKS = (BENCHMARKS / "__init__.py").is_file()
 
 
 def run(*args, timeout=300):
+    # the benchmarks of the source checkout beside the tests, wherever the package is installed
+    env = {**os.environ, bench.ENV: str(BENCHMARKS)} if HAS_BENCHMARKS else None
     return subprocess.run(
-        [sys.executable, "-m", "grasp6d.cli", *args], capture_output=True, text=True, timeout=timeout, check=False
+        [sys.executable, "-m", "grasp6d.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+        env=env,
     )
 
 
@@ -23,6 +35,8 @@ def run(*args, timeout=300):
     + [["bench", b] for b in cli.BENCHES],
 )
 def test_every_command_has_help(args):
+    if args[0] == "bench" and not HAS_BENCHMARKS:
+        pytest.skip("no source checkout beside the tests: the benchmarks are not installed with the package")
     r = run(*args, "--help")
     assert r.returncode == 0, r.stderr
     assert "usage" in r.stdout.lower()
@@ -67,3 +81,9 @@ def test_export_refuses_a_missing_run(tmp_path):
     )
     assert r.returncode == 2 and "grasp6d export:" in r.stderr
     assert not (tmp_path / "m").exists()
+
+
+def test_bench_without_a_source_checkout_says_so(monkeypatch, capsys):
+    monkeypatch.setattr(bench, "benchmarks_folder", lambda: None)
+    assert cli.main(["bench", "sim", "--help"]) == 2
+    assert "source checkout" in capsys.readouterr().err

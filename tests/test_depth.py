@@ -1,7 +1,7 @@
 """Depth images: exact depths of a box and a sphere against independent numpy raycasts, the camera
 conventions (pose, projection, fixed metric scale), determinism and clear errors.
 
-The truth here is built from the documented conventions alone (grasp6d.images docstring), never
+The truth here is built from the documented conventions alone (grasp6d.geometry.depth docstring), never
 from the Rust code: pixel (u, v) has its centre at (u, v), the optical axis at ((W-1)/2, (H-1)/2),
 perspective focal length (W/2)/tan(fov/2), orthographic scale W/window; camera at (0, 0, distance)
 looking along world -z with image x = world +x and image y = world -y; depth = camera-frame z.
@@ -12,11 +12,12 @@ import json
 import numpy as np
 import pytest
 import trimesh
+from conftest import benchmark
 from scipy.spatial import cKDTree
 
 import grasp6d
 from grasp6d import _core
-from grasp6d.images import Camera, camera_pose, object_in_camera, project, random_rotations, render_depth
+from grasp6d.geometry.depth import Camera, camera_pose, object_in_camera, project, random_rotations, render_depth
 
 TOL = 1e-5  # m, the issue's tolerance on every pixel
 CAMERAS = [Camera(), Camera.orthographic(), Camera(width=96, height=64, fov=0.9, distance=0.4)]
@@ -396,7 +397,7 @@ def test_bad_inputs_raise_clear_errors(box):
 
 
 def test_bench_geometry_runs_small(tmp_path, capsys):
-    from grasp6d import bench_geometry
+    bench_geometry = benchmark("bench_geometry")
 
     out = tmp_path / "bench.json"
     assert (
@@ -414,8 +415,7 @@ def test_bench_geometry_runs_small(tmp_path, capsys):
 
 
 def test_fixture_is_the_generated_knot():
-    from grasp6d.bench_geometry import FIXTURE, knot_mesh
-
+    FIXTURE, knot_mesh = benchmark("bench_geometry").FIXTURE, benchmark("bench_geometry").knot_mesh
     stored = trimesh.load(FIXTURE, process=False)
     fresh = knot_mesh()
     assert len(stored.faces) == 16384 and stored.is_watertight

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import grasp6d
-from grasp6d.geometry import twist_matrix
+from grasp6d.poses import twist_matrix
 
 
 def pose(t, rotvec=(0, 0, 0)):

@@ -29,7 +29,7 @@ def test_bad_pose_arrays(hand, box_object, poses, match):
 
 
 def test_poses_need_no_copy_when_contiguous(hand, box_object):
-    from grasp6d._checks import as_poses
+    from grasp6d._internal.checks import as_poses
 
     P = np.tile(np.eye(4), (3, 1, 1))
     assert as_poses(P) is P

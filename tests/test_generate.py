@@ -13,8 +13,8 @@ import pytest
 import trimesh
 
 import grasp6d
-from grasp6d.dataset import PARTS, GraspData, GraspDataset, make_splits, sample_pose
-from grasp6d.generate import GenerateConfig, generate
+from grasp6d.dataset import PARTS, DatasetFolder, GenerateConfig, generate, make_splits, sample_pose
+from grasp6d.training import PairDataset
 
 SMALL = {"grasps_per_object": 16, "images_per_object": 4, "shakes": 2, "seed": 7}
 
@@ -54,7 +54,7 @@ def test_manifest_and_info(small_dataset):
     m = json.loads((small_dataset / "manifest.json").read_text())
     assert m["units"] == m["done"] == 3 and len(m["objects"]) == 3
     assert m["grasps"] == 3 * SMALL["grasps_per_object"] and m["images"] == 3 * SMALL["images_per_object"]
-    info = GraspData(small_dataset).info()
+    info = DatasetFolder(small_dataset).info()
     assert sum(info["labels"].values()) == info["grasps"]
     assert abs(sum(info["fractions"].values()) - 1) < 1e-9
 
@@ -73,7 +73,7 @@ def test_rerun_is_a_no_op_and_other_configs_are_refused(small_dataset):
 
 
 def test_simulation_settings_are_recorded_and_checked(small_dataset, tmp_path):
-    from grasp6d.generate import main
+    from grasp6d.cli.generate import main
 
     # the manifest records every simulation parameter, so other settings are another dataset
     m = json.loads((small_dataset / "manifest.json").read_text())
@@ -95,7 +95,8 @@ def test_simulation_settings_are_recorded_and_checked(small_dataset, tmp_path):
         (["dt=abc"], "not a number"),
     ]:
         with pytest.raises(ValueError, match=why):
-            from grasp6d.simulation import check_overrides, parse_overrides
+            from grasp6d.cli.options import parse_overrides
+            from grasp6d.simulation import check_overrides
 
             check_overrides(parse_overrides(bad))
         assert (
@@ -193,7 +194,7 @@ def test_broken_meshes_are_skipped(tmp_path):
 def test_shards_record_locations_without_this_machines_paths(tmp_path):
     import h5py
 
-    from grasp6d.sources import discover
+    from grasp6d.objects import discover
 
     src = tmp_path / "meshes"
     (src / "sub").mkdir(parents=True)
@@ -217,7 +218,7 @@ def test_shards_record_locations_without_this_machines_paths(tmp_path):
 
 
 def test_sample_pose_is_the_grasp_seen_from_the_camera(small_dataset):
-    data = GraspData(small_dataset)
+    data = DatasetFolder(small_dataset)
     cam = data.camera
     hand = grasp6d.Hand.default()
     for i in range(len(data)):
@@ -228,17 +229,17 @@ def test_sample_pose_is_the_grasp_seen_from_the_camera(small_dataset):
                 T_cam = grasp6d.poses.decode(f)
                 R = np.eye(4)
                 R[:3, :3] = data.rotations(i)[image]
-                back = np.linalg.inv(R) @ grasp6d.images.camera_pose(cam) @ T_cam
+                back = np.linalg.inv(R) @ grasp6d.geometry.depth.camera_pose(cam) @ T_cam
                 np.testing.assert_allclose(back, data.poses(i)[grasp], atol=1e-9)
                 # the object point nearest the hand projects onto the object in the image
                 _, _, _, po = grasp6d.hand_distance(hand, obj, data.poses(i)[grasp], return_points=True)
-                u, v = np.round(grasp6d.images.project(cam, R[:3, :3] @ po[0])).astype(int)
+                u, v = np.round(grasp6d.geometry.depth.project(cam, R[:3, :3] @ po[0])).astype(int)
                 patch = data.depth(i, image)[max(v - 1, 0) : v + 2, max(u - 1, 0) : u + 2]
                 assert (patch < cam.background).any(), (i, image, grasp)
 
 
 def test_splits_do_not_leak(small_dataset):
-    data = GraspData(small_dataset)
+    data = DatasetFolder(small_dataset)
     s = make_splits(data, seed=3, min_robust=0)
     assert not set(s.seen) & set(s.unseen)
     assert sorted(s.seen + s.unseen) == list(range(len(data)))
@@ -252,7 +253,7 @@ def test_splits_do_not_leak(small_dataset):
             assert (lab == failed).sum() <= (lab == robust).sum()
     assert make_splits(data, seed=3, min_robust=0).to_json() == s.to_json()
     for part in PARTS:
-        ds = GraspDataset(data, s, part)
+        ds = PairDataset(data, s, part)
         if len(ds):
             depth, pose, label = ds[len(ds) - 1]
             assert tuple(depth.shape) == (1, *cam_shape(data)) and pose.shape == (6,) and int(label) in (0, 1)
@@ -270,7 +271,7 @@ def test_ray_executor_gives_the_same_dataset(small_dataset, tmp_path):
 
 def test_compressed_shards_read_the_same(small_dataset, tmp_path):
     generate(GenerateConfig(objects="procedural:3", **SMALL, compression="lzf"), tmp_path, workers=1, progress=False)
-    a, b = GraspData(small_dataset), GraspData(tmp_path)
+    a, b = DatasetFolder(small_dataset), DatasetFolder(tmp_path)
     for i in range(len(a)):
         k = len(a.rotations(i))
         order = np.arange(k)[::-1]

@@ -72,7 +72,7 @@ def test_bad_hand_descriptions(tmp_path):
 
 
 def test_shipped_files_are_the_embedded_hand():
-    from grasp6d.hand import HAND_DIR
+    from grasp6d.geometry.hand import HAND_DIR
 
     a, b = grasp6d.Hand.load(HAND_DIR / "robotiq_3f.urdf"), grasp6d.Hand.default()
     assert a.joint_names == b.joint_names

@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from grasp6d.images import Camera
+from grasp6d import Camera
 from grasp6d.model import MixinCNN, ModelConfig, load_model, save_model
 
 

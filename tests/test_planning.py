@@ -6,10 +6,10 @@ import pytest
 import torch
 
 import grasp6d
-from grasp6d.images import Camera, render_depth
+from grasp6d import Camera, render_depth
 from grasp6d.model import MixinCNN, ModelConfig
-from grasp6d.planning import PlanConfig, Planner, wrap
-from grasp6d.poses import encode
+from grasp6d.planning import PlanConfig, Planner
+from grasp6d.poses import encode, wrap
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +18,7 @@ def planner():
     cam = Camera()
     model = MixinCNN(ModelConfig.from_camera(cam)).double()
     hand = grasp6d.Hand.default()
-    obj = grasp6d.data.fixture_object("bottle")
+    obj = grasp6d.objects.fixture_object("bottle")
     R = grasp6d.random_rotations(1, seed=3)[0]
     depth = render_depth(obj, R[None], camera=cam)[0]
     return Planner(model, hand, obj, depth, cam, rotation=R)

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import grasp6d
-from grasp6d.data import DATA_DIR, MODEL_DIR, default_model_path
-from grasp6d.images import Camera
-from grasp6d.model import load_model
+from grasp6d import Camera
+from grasp6d._internal.shipped import DATA_DIR, MODEL_DIR, OBJECTS_DIR
+from grasp6d.model import default_model_path, load_model
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +31,7 @@ def test_it_is_the_papers_network_and_loads_as_weights_only(model):
 
 
 def test_it_reproduces_its_card_on_the_fixture_data(model):
-    from grasp6d.training import fixture_check
+    from grasp6d.evaluation.model_card import fixture_check
 
     stated = model.info["fixture_check"]
     card = (MODEL_DIR / "model.md").read_text()
@@ -48,11 +48,12 @@ def test_it_reproduces_its_card_on_the_fixture_data(model):
 
 
 def test_planning_from_a_failed_start_raises_the_score_and_ends_clear(model):
-    from grasp6d.images import render_depth
-    from grasp6d.planning import Planner, robust_after_shakes
+    from grasp6d import render_depth
+    from grasp6d.planning import Planner
     from grasp6d.poses import encode
+    from grasp6d.simulation import robust_after_shakes
 
-    hand, obj = grasp6d.Hand.default(), grasp6d.data.fixture_object("cylinder")
+    hand, obj = grasp6d.Hand.default(), grasp6d.objects.fixture_object("cylinder")
     P = grasp6d.sample_qualified(hand, obj, 40, seed=3)
     labels = robust_after_shakes(hand, obj, P, seed=0)["label"]
     failed = [p for p, lab in zip(P, labels, strict=True) if lab == "failed"][:3]
@@ -66,13 +67,14 @@ def test_planning_from_a_failed_start_raises_the_score_and_ends_clear(model):
 
 
 def test_planned_grasps_are_robust_more_often_than_their_starts(model):
-    from grasp6d.evaluation_planner import make_problems
-    from grasp6d.images import render_depth
-    from grasp6d.planning import Planner, robust_after_shakes
+    from grasp6d import render_depth
+    from grasp6d.evaluation.planner_study import make_problems
+    from grasp6d.planning import Planner
     from grasp6d.poses import encode
+    from grasp6d.simulation import robust_after_shakes
 
     hand = grasp6d.Hand.default()
-    objects = [grasp6d.data.fixture_object(n) for n in ("bottle", "box", "cylinder", "cone")]
+    objects = [grasp6d.objects.fixture_object(n) for n in ("bottle", "box", "cylinder", "cone")]
     problems = make_problems(hand, objects, 12, seed=0, candidates=120)
     camera = Camera.from_dict(model.config.camera)
     starts, planned = 0, 0
@@ -101,7 +103,7 @@ def test_demo_plans_with_the_shipped_model(tmp_path):
             "--starts",
             "2",
             "--objects",
-            str(grasp6d.data.OBJECTS / "box.ply"),
+            str(OBJECTS_DIR / "box.ply"),
             "--json",
             str(tmp_path / "demo.json"),
         ],

@@ -11,7 +11,6 @@ from hypothesis import strategies as st
 
 import grasp6d
 from grasp6d import _core
-from grasp6d.replay import save_gif, save_strip
 from grasp6d.simulation import (
     FAILED,
     INVALID,
@@ -23,6 +22,7 @@ from grasp6d.simulation import (
     replay,
     simulate,
 )
+from grasp6d.viz.animation import save_gif, save_strip
 
 
 @pytest.fixture(scope="module")

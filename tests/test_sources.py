@@ -6,8 +6,8 @@ import pytest
 import trimesh
 
 import grasp6d
-from grasp6d.procedural import KINDS, MAX_SIZE, MIN_SIZE, make_mesh
-from grasp6d.sources import PSB_SCALE, discover, read_cla
+from grasp6d.objects.procedural import KINDS, MAX_SIZE, MIN_SIZE, make_mesh
+from grasp6d.objects.sources import PSB_SCALE, discover, read_cla
 
 
 def test_procedural_objects_are_deterministic_watertight_and_graspable():
@@ -64,7 +64,7 @@ def test_mesh_folders_and_bad_sources(tmp_path):
     trimesh.creation.box((0.05, 0.05, 0.05)).export(tmp_path / "a" / "cube.stl")
     trimesh.creation.icosphere(radius=0.03).export(tmp_path / "ball.ply")
     assert sorted(r.name for r in discover(tmp_path)) == ["a_cube", "ball"]
-    assert [r.name for r in discover("fixtures")] == [p.stem for p in grasp6d.data.fixture_object_paths()]
+    assert [r.name for r in discover("fixtures")] == [p.stem for p in grasp6d.objects.fixture_object_paths()]
     with pytest.raises(FileNotFoundError):
         discover(tmp_path / "missing")
     with pytest.raises(ValueError, match="procedural"):

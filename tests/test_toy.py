@@ -8,7 +8,17 @@ import numpy as np
 import pytest
 import torch
 
-from grasp6d.toy import ToyConfig, ToyNet, ascend, ascent_success, main, random_matrices, toy_error, train_toy, value_at
+from grasp6d.cli.toy import main
+from grasp6d.evaluation.toy import (
+    ToyConfig,
+    ToyNet,
+    ascend,
+    ascent_success,
+    random_matrices,
+    toy_error,
+    train_toy,
+    value_at,
+)
 
 
 def test_matrices_and_cell_convention():
@@ -71,7 +81,7 @@ def test_ascent_ends_on_a_blob_from_most_starts(trained, tmp_path):
     t = run["trajectory"]
     assert t.shape[1] == 2 and np.all((t >= 0) & (t <= 20))
     assert run["scores"][-1] >= run["scores"][0]  # ascent never ends lower than it started
-    from grasp6d.toy import trajectory_figure
+    from grasp6d.evaluation.toy import trajectory_figure
 
     png = trajectory_figure(net, mats[0], run, tmp_path / "fig.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -14,18 +14,10 @@ import numpy as np
 import pytest
 import torch
 
-from grasp6d.dataset import GraspData, GraspDataset, Splits, make_splits
-from grasp6d.images import Camera
+from grasp6d import Camera
+from grasp6d.dataset import DatasetFolder, Splits, make_splits, write_synthetic_dataset
 from grasp6d.model import load_model
-from grasp6d.training import (
-    CHECKPOINT,
-    EpochSampler,
-    TrainConfig,
-    learning_rate,
-    load_checkpoint,
-    train,
-    write_synthetic_dataset,
-)
+from grasp6d.training import CHECKPOINT, EpochSampler, PairDataset, TrainConfig, learning_rate, load_checkpoint, train
 
 SMALL_NET = {"conv_channels": [16, 16, 16, 16], "fc_hidden": [256, 64]}
 ARGS = [
@@ -62,17 +54,17 @@ def data_dir(tmp_path_factory):
 
 
 def test_synthetic_dataset_reads_like_a_generated_one(data_dir):
-    data = GraspData(data_dir)
+    data = DatasetFolder(data_dir)
     assert len(data) == 10 and data.camera.width == 48
     s = make_splits(data)
     assert len(s.seen) == 9 and len(s.unseen) == 1
-    ds = GraspDataset(data, s, "train")
+    ds = PairDataset(data, s, "train")
     depth, pose, label = ds[0]
     assert depth.shape == (1, 48, 48) and pose.shape == (6,) and label.dtype == torch.int64
 
 
 def test_every_part_is_balanced_per_object(data_dir):
-    data = GraspData(data_dir)
+    data = DatasetFolder(data_dir)
     s = make_splits(data)
     robust = data.label_code("robust")
     for part in ("grasp_train", "grasp_test", "grasp_unseen"):
@@ -83,8 +75,8 @@ def test_every_part_is_balanced_per_object(data_dir):
 
 
 def test_epoch_sampler_is_a_pass_over_the_grasps_and_restarts_anywhere(data_dir):
-    data = GraspData(data_dir)
-    ds = GraspDataset(data, make_splits(data), "train")
+    data = DatasetFolder(data_dir)
+    ds = PairDataset(data, make_splits(data), "train")
     s = EpochSampler(ds, seed=3, epoch=0)
     order = s.order()
     assert len(order) == sum(len(g) for g in ds.grasps)
@@ -98,12 +90,11 @@ def test_epoch_sampler_is_a_pass_over_the_grasps_and_restarts_anywhere(data_dir)
 
 
 def test_grouped_sampler_shares_images_and_batches_equal_the_expanded_ones(data_dir):
-    from grasp6d.dataset import ImageBatches, as_batch
     from grasp6d.model import MixinCNN, ModelConfig
-    from grasp6d.training import make_optimizer, train_step
+    from grasp6d.training import ImageBatches, as_batch, make_optimizer, train_step
 
-    data = GraspData(data_dir)
-    ds = GraspDataset(data, make_splits(data), "train")
+    data = DatasetFolder(data_dir)
+    ds = PairDataset(data, make_splits(data), "train")
     order = EpochSampler(ds, seed=3, epoch=0, group=8).order()
     pairs = np.array([ds.locate(int(k)) for k in order])
     assert len(order) == sum(len(g) for g in ds.grasps)
@@ -177,9 +168,9 @@ def test_training_lowers_the_loss_and_beats_chance(data_dir, trained_run):
     assert len((run / "metrics.jsonl").read_text().splitlines()) == 12
     assert (run / "metrics.csv").read_text().splitlines()[0].startswith("epoch,step,lr,train_loss")
     splits = Splits.from_json((run / "splits.json").read_text())
-    assert splits.unseen == make_splits(GraspData(data_dir)).unseen
+    assert splits.unseen == make_splits(DatasetFolder(data_dir)).unseen
     m = load_model(run)
-    assert m.config.provenance["data_hash"] == GraspData(data_dir).manifest["config_hash"]
+    assert m.config.provenance["data_hash"] == DatasetFolder(data_dir).manifest["config_hash"]
     assert (m.config.provenance["data"], m.config.provenance["run"]) == (data_dir.name, "run")  # names, not paths
     assert m.info["epoch"] == 12
     state = load_checkpoint(run / CHECKPOINT)  # weights-only loading
@@ -195,7 +186,7 @@ def weights(run: Path) -> dict:
 
 
 def cli(data_dir, run, *extra):
-    return [sys.executable, "-m", "grasp6d.training", "--data", str(data_dir), "--out", str(run), *ARGS, *extra]
+    return [sys.executable, "-m", "grasp6d.cli", "train", "--data", str(data_dir), "--out", str(run), *ARGS, *extra]
 
 
 def test_killed_and_resumed_run_ends_with_the_same_weights(data_dir, tmp_path):
@@ -294,7 +285,16 @@ def test_clear_errors(data_dir, tmp_path):
         with pytest.raises(RuntimeError, match="no CUDA GPU"):
             train(TrainConfig(**{**base, "device": "cuda"}), progress=False, log=quiet)
     r = subprocess.run(
-        [sys.executable, "-m", "grasp6d.training", "--data", str(tmp_path / "nothing"), "--out", str(tmp_path / "r4")],
+        [
+            sys.executable,
+            "-m",
+            "grasp6d.cli",
+            "train",
+            "--data",
+            str(tmp_path / "nothing"),
+            "--out",
+            str(tmp_path / "r4"),
+        ],
         capture_output=True,
         text=True,
         timeout=120,
@@ -307,7 +307,7 @@ def test_clear_errors(data_dir, tmp_path):
 
 
 def test_metrics_against_brute_force():
-    from grasp6d.evaluation import binary_metrics, calibration_bins, roc_auc
+    from grasp6d.model.measure import binary_metrics, calibration_bins, roc_auc
 
     rng = np.random.default_rng(0)
     y = rng.integers(0, 2, 300)
@@ -328,7 +328,8 @@ def test_metrics_against_brute_force():
 
 
 def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_path, capsys):
-    from grasp6d.evaluation import PAPER_CLASSIFIER, classifier_main
+    from grasp6d.cli.evaluate import classifier as classifier_main
+    from grasp6d.evaluation.paper import TABLE_I as PAPER_CLASSIFIER
 
     cfg, _ = trained_run
     out = tmp_path / "eval.json"
@@ -360,27 +361,27 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     # no path of this machine: the run's folder and file, the dataset's folder name
     assert res["model"] == f"{Path(cfg.out).name}/model.safetensors" and res["data"] == data_dir.name
     assert not any(Path(res[k]).is_absolute() for k in ("model", "data", "figure"))
-    data = GraspData(data_dir)
+    data = DatasetFolder(data_dir)
     splits = Splits.from_json((Path(cfg.out) / "splits.json").read_text())
     held = []
     for part, m in res["parts"].items():
-        ds = GraspDataset(data, splits, part)
+        ds = PairDataset(data, splits, part)
         assert m["n"] == len(ds), part  # --images 0 --grasps-per-image 0: every pair of the part
         for k in ("precision", "recall", "roc_auc", "ece", "accuracy_ci95"):
             assert k in m
         if part != "train":
             held.append(m["accuracy"])
     assert min(held) > 0.6, held
-    # the same figure through the training loader's path (GraspDataset -> model.forward)
+    # the same figure through the training loader's path (PairDataset -> model.forward)
     from grasp6d.training import predict
 
     model = load_model(cfg.out)
-    ds = GraspDataset(data, splits, "unseen")
+    ds = PairDataset(data, splits, "unseen")
     p, y = predict(model, torch.utils.data.DataLoader(ds, batch_size=256), "cpu")
     assert res["parts"]["unseen"]["accuracy"] == pytest.approx(float(((p >= 0.5) == (y == 1)).mean()), abs=1e-9)
     # shipping it: float16 weights + model card; the shipped file reproduces the card's figures
-    from grasp6d.evaluation import classifier_splits, evaluate_classifier
-    from grasp6d.training import export_model
+    from grasp6d.evaluation.classifier import classifier_splits, evaluate_classifier
+    from grasp6d.evaluation.model_card import export_model
 
     check = write_synthetic_dataset(
         tmp_path / "check",
@@ -402,7 +403,7 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     again = evaluate_classifier(shipped, data, sp, images=0, grasps_per_image=0)
     for part, m in again.items():
         assert abs(m["accuracy"] - res["parts"][part]["accuracy"]) < 0.01, part  # float16 weights: within 1 point
-    from grasp6d.training import fixture_check
+    from grasp6d.evaluation.model_card import fixture_check
 
     fc = shipped.info["fixture_check"]
     assert fc["pairs"] > 0 and fc["objects"] == 3
@@ -410,7 +411,7 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
 
 
 def test_evaluate_on_other_data_counts_every_object_unseen(trained_run, tmp_path, capsys):
-    from grasp6d.evaluation import classifier_main
+    from grasp6d.cli.evaluate import classifier as classifier_main
 
     cfg, _ = trained_run
     other = write_synthetic_dataset(

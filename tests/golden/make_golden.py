@@ -90,9 +90,9 @@ def dataset(work: Path) -> dict:
 def geometry() -> dict:
     """Qualified sampling, simulation, procedural meshes and depth images, through the API."""
     import grasp6d
-    from grasp6d.data import fixture_object
-    from grasp6d.images import Camera, object_in_camera
-    from grasp6d.procedural import make_mesh
+    from grasp6d.geometry.depth import object_in_camera
+    from grasp6d.objects import fixture_object
+    from grasp6d.objects.procedural import make_mesh
 
     hand, box, bottle = grasp6d.Hand.default(), fixture_object("box"), fixture_object("bottle")
     poses = grasp6d.sample_qualified(hand, box, 30, seed=1)
@@ -107,7 +107,7 @@ def geometry() -> dict:
         "images": {
             "random_rotations": array_hash(R),
             "render_depth": array_hash(grasp6d.render_depth(bottle, R)),
-            "object_in_camera": array_hash(object_in_camera(R, Camera())),
+            "object_in_camera": array_hash(object_in_camera(R, grasp6d.Camera())),
         },
     }
 
@@ -124,19 +124,20 @@ def model_and_planning(work: Path) -> dict:
     import torch
 
     import grasp6d
-    from grasp6d.data import DATA_DIR, default_model_path, fixture_object
-    from grasp6d.dataset import GraspData, make_splits
-    from grasp6d.evaluation import classifier_splits, evaluate_classifier
-    from grasp6d.evaluation_planner import make_problems
-    from grasp6d.images import Camera
-    from grasp6d.model import load_model
-    from grasp6d.planning import PlanConfig, Planner, robust_after_shakes
+    from grasp6d._internal.shipped import DATA_DIR
+    from grasp6d.dataset import DatasetFolder, make_splits
+    from grasp6d.evaluation.classifier import classifier_splits, evaluate_classifier
+    from grasp6d.evaluation.planner_study import make_problems
+    from grasp6d.model import default_model_path, load_model
+    from grasp6d.objects import fixture_object
+    from grasp6d.planning import PlanConfig, Planner
     from grasp6d.poses import encode
+    from grasp6d.simulation import robust_after_shakes
 
     out: dict = {}
     hand, bottle = grasp6d.Hand.default(), fixture_object("bottle")
     model = load_model(default_model_path())
-    camera = Camera.from_dict(model.config.camera)
+    camera = grasp6d.Camera.from_dict(model.config.camera)
     depth = grasp6d.render_depth(bottle, grasp6d.random_rotations(3, seed=7), camera=camera)
     with torch.no_grad():
         logits = model(torch.from_numpy(depth)[:, None], torch.from_numpy(fixed_poses()).float())
@@ -144,7 +145,7 @@ def model_and_planning(work: Path) -> dict:
 
     image = grasp6d.render_depth(bottle, np.eye(3)[None], camera=camera)[0]
     planner = Planner(model, hand, bottle, image, camera)
-    starts = encode(planner.C @ grasp6d.sample_qualified(hand, bottle, 4, seed=0))
+    starts = encode(planner.object_in_camera @ grasp6d.sample_qualified(hand, bottle, 4, seed=0))
     plans = {"BFGS": [planner.plan(starts[0])], "batch": planner.plan_batch(starts)}
     for k, method in ((1, "gradient"), (2, "L-BFGS-B")):
         config = PlanConfig(method=method, max_iter=10)
@@ -159,11 +160,11 @@ def model_and_planning(work: Path) -> dict:
     problems = make_problems(hand, objects, 3, seed=0, candidates=60)
     out["planning_problems"] = [[p.object_index, array_hash(p.start), array_hash(p.rotation)] for p in problems]
 
-    data = GraspData(DATA_DIR)
+    data = DatasetFolder(DATA_DIR)
     splits, _ = classifier_splits(None, model, data)
     out["classifier_splits"] = json_hash(json.loads(splits.to_json()))
     out["table_i"] = json_hash(evaluate_classifier(model, data, splits, images=6, grasps_per_image=10))
-    ds = GraspData(work / "ds")
+    ds = DatasetFolder(work / "ds")
     out["dataset_splits"] = json_hash(json.loads(make_splits(ds, seed=0, min_robust=1).to_json()))
     out["training"] = training(work)
     return out
@@ -174,15 +175,15 @@ def training(work: Path) -> dict:
     grasps per image: the weights, the metrics (timings excepted) and outputs on fixed inputs."""
     import torch
 
-    from grasp6d.dataset import GraspData, make_splits
-    from grasp6d.images import Camera
+    from grasp6d import Camera
+    from grasp6d.dataset import DatasetFolder, make_splits, write_synthetic_dataset
     from grasp6d.model import load_model
-    from grasp6d.training import TrainConfig, train, write_synthetic_dataset
+    from grasp6d.training import TrainConfig, train
 
     root = write_synthetic_dataset(
         work / "syn", objects=5, grasps_per_object=60, images_per_object=6, camera=Camera(width=48, height=48)
     )
-    data = GraspData(root)
+    data = DatasetFolder(root)
     out: dict = {"splits": json_hash(json.loads(make_splits(data).to_json()))}
     depth = torch.from_numpy(np.stack([data.depth(0, j) for j in range(3)]))
     for group in (1, 4):
@@ -216,7 +217,7 @@ def training(work: Path) -> dict:
 
 def toy() -> dict:
     """Fifteen training steps of the toy problem's network."""
-    from grasp6d.toy import ToyConfig, train_toy
+    from grasp6d.evaluation.toy import ToyConfig, train_toy
 
     net, _ = train_toy(ToyConfig(steps=15))
     return {k: array_hash(v.detach().numpy()) for k, v in sorted(net.state_dict().items())}

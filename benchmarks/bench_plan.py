@@ -1,0 +1,167 @@
+"""`grasp6d bench plan`: the time of one BFGS run to convergence (target <= 50 ms with the image
+features cached) and of 64 starts (target <= 1 s), side by side with the same optimisation
+re-running the whole network at every step, as the paper's did, and the 64 starts as one
+vectorised batch (`Planner.plan_batch`). It runs in the environment's thread settings, which it
+prints; `--busy 1` keeps a core busy meanwhile, as another job on a shared machine would."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import multiprocessing as mp
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from threadpoolctl import threadpool_info
+
+from grasp6d.geometry.depth import Camera, render_depth
+from grasp6d.geometry.hand import Hand
+from grasp6d.geometry.sampling import sample_qualified
+from grasp6d.model import MixinCNN, ModelConfig, default_model_path, load_model
+from grasp6d.objects import fixture_object
+from grasp6d.planning import PlanConfig, Planner
+from grasp6d.poses import encode
+
+
+class FullNetworkPlanner:
+    """The same objective with the convolutional stage re-run at every evaluation."""
+
+    def __init__(self, planner):
+        self.p = planner
+
+    def __getattr__(self, name):
+        return getattr(self.p, name)
+
+    def logit(self, g, with_grad=True, features=None):
+        with torch.no_grad() if not with_grad else torch.enable_grad():
+            f = self.p.model.features(self.p.depth)
+        return self.p.logit(g, with_grad, features=f)
+
+
+def _spin() -> None:
+    while True:
+        pass
+
+
+@contextlib.contextmanager
+def busy_cores(n: int):
+    """`n` processes that each keep a core busy (another job on a shared machine), for the run."""
+    procs = [mp.get_context("spawn").Process(target=_spin, daemon=True) for _ in range(n)]
+    for p in procs:
+        p.start()
+    try:
+        time.sleep(0.5 if n else 0.0)  # let them start
+        yield
+    finally:
+        for p in procs:
+            p.terminate()
+            p.join()
+
+
+def thread_settings() -> dict:
+    """The threads the benchmark runs with: BLAS (per library, outside the planner, which runs
+    BLAS on one thread), torch's intra-op threads, and the Rust core's rayon pool."""
+    blas = {
+        f"{i['internal_api']} ({i['prefix']})": i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"
+    }
+    return {
+        "blas": blas,
+        "blas_in_planner": 1,
+        "torch": torch.get_num_threads(),
+        "rayon": int(os.environ.get("RAYON_NUM_THREADS") or os.cpu_count() or 1),
+        "cores": os.cpu_count(),
+    }
+
+
+def _runs(runs) -> dict:
+    return {
+        "starts": len(runs),
+        "iterations_median": float(np.median([r.iterations for r in runs])),
+        "evaluations_median": float(np.median([r.evaluations for r in runs])),
+    }
+
+
+def measure(planner, starts, busy: int) -> dict:
+    """One-by-one runs with cached features and with the whole network per step, and the batch."""
+    res: dict[str, Any] = {}
+    # a FullNetworkPlanner stands in for a Planner (duck-typed)
+    planners: list[tuple[str, Any]] = [("cached_features", planner), ("full_network", FullNetworkPlanner(planner))]
+    one_by_one = {}
+    with busy_cores(busy):
+        for name, pl in planners:
+            t0 = time.perf_counter()
+            runs = one_by_one[name] = [Planner.plan(pl, g) for g in starts]
+            total = time.perf_counter() - t0
+            res[name] = {"one_run_ms": 1000 * float(np.median([r.seconds for r in runs])), "all_starts_s": total}
+            res[name] |= _runs(runs)
+        t0 = time.perf_counter()
+        batch = planner.plan_batch(starts)
+        total = time.perf_counter() - t0
+    gap = [b.objective - r.objective for b, r in zip(batch, one_by_one["cached_features"], strict=True)]
+    res["batched"] = {"all_starts_s": total, **_runs(batch), "objective_vs_one_by_one": float(np.median(gap))}
+    return res
+
+
+def print_report(res: dict, starts: int) -> None:
+    c, f, b, th = res["cached_features"], res["full_network"], res["batched"], res["threads"]
+    blas = ", ".join(f"{k}: {v}" for k, v in th["blas"].items()) or "none found"
+    print(
+        f"planning benchmark, {res['model']}, fixture object {res['object']!r}, {th['cores']} cores, {res['busy_processes']} kept busy"
+    )
+    print(f"threads: BLAS {blas} (1 inside the planner); torch {th['torch']}; rayon {th['rayon']}")
+    print(f"{'':24}{'one BFGS run (median)':>24}{f'{starts} starts':>14}{'iterations':>12}")
+    print(
+        f"{'cached image features':<24}{c['one_run_ms']:>21.1f} ms{c['all_starts_s']:>12.2f} s{c['iterations_median']:>12.0f}"
+    )
+    print(
+        f"{'whole network per step':<24}{f['one_run_ms']:>21.1f} ms{f['all_starts_s']:>12.2f} s{f['iterations_median']:>12.0f}"
+    )
+    print(
+        f"{'all starts as one batch':<24}{'':>24}{b['all_starts_s']:>12.2f} s{b['iterations_median']:>12.0f}"
+        f"   (objective minus one-by-one's, median: {b['objective_vs_one_by_one']:+.3f})"
+    )
+    print(
+        f"targets: one run <= 50 ms, 64 starts <= 1 s; speed-up of caching: {f['one_run_ms'] / max(c['one_run_ms'], 1e-9):.1f}x"
+    )
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="grasp6d bench plan", description=__doc__)
+    ap.add_argument("--model", type=Path)
+    ap.add_argument("--object", default="bottle", help="fixture object (default %(default)s)")
+    ap.add_argument("--starts", type=int, default=64)
+    ap.add_argument("--threads", type=int, help="torch threads (default: the environment's, as a user would run it)")
+    ap.add_argument(
+        "--busy", type=int, default=0, help="processes that keep a core busy during the run (default %(default)s)"
+    )
+    ap.add_argument("--json", type=Path)
+    a = ap.parse_args(argv)
+    if a.threads is not None:
+        torch.set_num_threads(a.threads)
+    try:
+        model, note = load_model(a.model or default_model_path()), "trained model"
+    except FileNotFoundError:
+        torch.manual_seed(0)
+        model, note = MixinCNN(ModelConfig.from_camera(Camera())), "untrained model (no pretrained model found)"
+    assert model.config.camera is not None  # set by ModelConfig.__post_init__
+    camera = Camera.from_dict(model.config.camera)
+    hand, obj = Hand.default(), fixture_object(a.object)
+    depth = render_depth(obj, np.eye(3)[None], camera=camera)[0]
+    planner = Planner(model, hand, obj, depth, camera, config=PlanConfig())
+    starts = encode(planner.object_in_camera @ sample_qualified(hand, obj, a.starts, seed=0))
+    planner.plan(starts[0])  # warm-up
+    res: dict[str, Any] = {"model": note, "object": a.object, "busy_processes": a.busy, "threads": thread_settings()}
+    res |= measure(planner, starts, a.busy)
+    print_report(res, a.starts)
+    if a.json:
+        a.json.write_text(json.dumps(res, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

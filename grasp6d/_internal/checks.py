@@ -1,0 +1,50 @@
+"""Input checks shared by the public functions: clear errors before anything reaches Rust."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def as_poses(poses, name: str = "poses") -> np.ndarray:
+    """Returns `poses` as a C-contiguous float64 (n, 4, 4) array (a single (4, 4) becomes n = 1).
+
+    Raises ValueError naming the problem (shape, non-finite entries). No copy when the input is
+    already contiguous float64."""
+    a = np.asarray(poses)
+    if a.dtype.kind not in "fiu":
+        raise ValueError(f"{name} must be numeric, got dtype {a.dtype}")
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.shape == (4, 4):
+        a = a[None]
+    if a.ndim != 3 or a.shape[1:] != (4, 4):
+        raise ValueError(f"{name} must have shape (n, 4, 4) or (4, 4), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        bad = int(np.flatnonzero(~np.isfinite(a).reshape(len(a), -1).all(axis=1))[0])
+        raise ValueError(f"{name}[{bad}] has non-finite entries")
+    return a
+
+
+def as_count(value, name: str) -> int:
+    """A non-negative integer (a number of grasps, images or shakes; an index)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+    return int(value)
+
+
+def as_seed(seed) -> int:
+    """A seed as a non-negative 64-bit integer."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"seed must be an integer, got {seed!r}")
+    seed = int(seed)
+    if not 0 <= seed < 2**64:
+        raise ValueError(f"seed must be in [0, 2**64), got {seed}")
+    return seed
+
+
+def as_threads(threads) -> int | None:
+    """None (all cores) or a positive thread count."""
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise ValueError(f"threads must be None or a positive integer, got {threads!r}")
+    return int(threads)

@@ -1,0 +1,92 @@
+"""Seeds: every random choice comes from a generator derived from (seed, stream, item index), so
+results never depend on the thread count, the worker count or the order of completion.
+
+`seed_sequence(seed, stream, index)` is the one derivation; `rng` gives its numpy generator and
+`item_seed` a 63-bit integer seed (for the Rust core and `random_rotations`). A stream is one use
+of randomness: a salt that keeps it apart from the others, and the order of the entropy words
+after the seed. Each stream keeps the words it had when it was introduced, so that every dataset
+and model made before can be made again bit for bit:
+
+    layout        entropy words
+    seed          [seed]
+    salt          [seed, salt]
+    index,salt    [seed, index, salt]
+    salt,index    [seed, salt, index]
+    seed32        [seed mod 2**32, seed // 2**32, index, salt]
+
+The Rust core derives its own per-item generators the same way: `Rng::for_item(seed, stream,
+index)` (rust/core/src/rng.rs), xoshiro256** seeded through SplitMix64 from
+``seed ^ stream * 0xD6E8FEB86659FD93``, then ``index * 0xA0761D6478BD642F``. Its streams are a
+sampling line (`STREAM` in sampling.rs, 0x5A4D504C; index: the line) and a simulated grasp's
+shakes (`SHAKE_STREAM` in sim/protocol.rs, 0x5348414B; index: the grasp in its batch). The seeds it
+gets for a dataset unit are `item_seed(seed, "unit-sample", unit)` and `"unit-simulate"`.
+
+torch draws from `torch.manual_seed(seed)`, set before a network is built (training: weights and
+dropout; the toy problem).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Stream:
+    salt: int
+    layout: str  #: see the module docstring
+    use: str
+
+
+#: Every stream of the package, by name.
+STREAMS: dict[str, Stream] = {
+    "rotations": Stream(0, "seed", "random_rotations(k, seed): image orientations, uniform on SO(3)"),
+    "procedural": Stream(0x6F626A, "index,salt", "a procedural object's shape (index: the object)"),
+    "unit-sample": Stream(0x706D6173, "seed32", "a dataset unit's qualified sampling (index: the unit)"),
+    "unit-simulate": Stream(0x756D6973, "seed32", "a dataset unit's simulated shakes (index: the unit)"),
+    "unit-images": Stream(0x67616D69, "seed32", "a dataset unit's image orientations (index: the unit)"),
+    "synthetic": Stream(0x5A, "index,salt", "a synthetic test object, its grasps and images (index: the unit)"),
+    "split-objects": Stream(0x5EED, "salt", "the seen / unseen split of the objects"),
+    "split-seen": Stream(1, "salt,index", "a seen object's image and grasp splits (index: the object)"),
+    "split-unseen": Stream(2, "salt,index", "an unseen object's balanced grasps (index: the object)"),
+    "epoch": Stream(0x7EA1, "index,salt", "a training epoch's sample order (index: the epoch)"),
+    "part-draws": Stream(0xC1A5, "index,salt", "the images and grasps drawn to measure a part (index: the part)"),
+    "bootstrap": Stream(0xB007, "salt", "bootstrap intervals of an accuracy"),
+    "planning-problems": Stream(0x9B, "salt", "the planning study's problems"),
+    "planning-uniform": Stream(0xBA5E, "salt", "the planning study's uniform random poses"),
+    "toy-train": Stream(0x70E, "salt", "the toy problem's training matrices"),
+    "toy-test": Stream(0x7E57, "salt", "the toy problem's test and ascent matrices"),
+    "toy-ascent": Stream(0xA5C, "salt", "the toy problem's ascent starts"),
+    "toy-figure": Stream(0xF16, "salt", "the toy problem's figure's starts"),
+}
+
+
+def seed_sequence(seed: int, stream: str, index: int | None = None) -> np.random.SeedSequence:
+    """numpy's SeedSequence of `stream` (a name of STREAMS) for item `index` under `seed`."""
+    s = STREAMS[stream]
+    seed = int(seed)
+    if s.layout == "seed":
+        return np.random.SeedSequence(seed)
+    if s.layout == "salt":
+        if index is not None:
+            raise ValueError(f"stream {stream!r} takes no item index")
+        return np.random.SeedSequence([seed, s.salt])
+    if index is None:
+        raise ValueError(f"stream {stream!r} needs an item index")
+    words = {
+        "index,salt": [seed, int(index), s.salt],
+        "salt,index": [seed, s.salt, int(index)],
+        "seed32": [seed & 0xFFFFFFFF, seed >> 32, int(index), s.salt],
+    }[s.layout]
+    return np.random.SeedSequence(words)
+
+
+def rng(seed: int, stream: str, index: int | None = None) -> np.random.Generator:
+    """The numpy generator of `stream` for item `index` under `seed`."""
+    return np.random.default_rng(seed_sequence(seed, stream, index))
+
+
+def item_seed(seed: int, stream: str, index: int | None = None) -> int:
+    """A 63-bit integer seed of `stream` for item `index` under `seed` (for the Rust core)."""
+    return int(seed_sequence(seed, stream, index).generate_state(1, np.uint64)[0] >> np.uint64(1))

@@ -1,0 +1,17 @@
+"""The files shipped inside the package: grasp6d/fixtures links to the repository's fixtures/
+(the hand description, a few object meshes, a small dataset of them, the pretrained model)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+FIXTURES = Path(__file__).resolve().parent.parent / "fixtures"
+#: The RobotiQ 3-finger hand: robotiq_3f.urdf and robotiq_3f.hand.json (docs/hand.md).
+HAND_DIR = FIXTURES / "hand"
+#: Six small meshes (bottle, box, cone, cylinder, knot16k, torus).
+OBJECTS_DIR = FIXTURES / "objects"
+#: A small dataset of those meshes (`grasp6d generate --objects fixtures`), which the shipped model
+#: never saw: its model card states the model's figures on it, and a test checks them.
+DATA_DIR = FIXTURES / "data"
+#: The pretrained model: model.safetensors, its config, card and calibration figure.
+MODEL_DIR = FIXTURES / "model"

@@ -1,0 +1,63 @@
+"""`grasp6d dataset info DIR` and `grasp6d dataset show DIR`: a dataset's summary, and one
+training sample drawn as a person would check it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..dataset.reader import DatasetFolder
+from ..dataset.splits import PARTS, make_splits
+from ..training.samples import PairDataset
+from ..viz.figures import sample_figure
+from .options import fail
+
+
+def info(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="grasp6d dataset info", description="Summarise a dataset folder.")
+    ap.add_argument("root", type=Path)
+    ap.add_argument("--json", type=Path, help="write the summary as JSON")
+    a = ap.parse_args(argv)
+    try:
+        summary = DatasetFolder(a.root).info()
+    except FileNotFoundError as e:
+        return fail("dataset info", e)
+    print(f"dataset {summary['root']} (config {summary['config_hash']}, grasp6d {summary['code_version']})")
+    print(
+        f"  objects {summary['objects']} of {summary['units']} ({summary['skipped']} skipped), shards {summary['shards']}, {summary['bytes'] / 1e6:.1f} MB"
+    )
+    print(f"  grasps {summary['grasps']}, images {summary['images']}")
+    for k, v in summary["labels"].items():
+        print(f"  {k:<8} {v:>10}  {100 * summary['fractions'][k]:5.1f} %")
+    if a.json:
+        a.json.write_text(json.dumps(summary, indent=2))
+    return 0
+
+
+def show(argv=None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="grasp6d dataset show",
+        description="Draw one sample: its depth image with the grasp on it, beside hand and object.",
+    )
+    ap.add_argument("root", type=Path)
+    ap.add_argument("--sample", type=int, default=0, help="index into the training part (seed 0 splits)")
+    ap.add_argument("--part", default="train", choices=sorted(PARTS))
+    ap.add_argument("--min-robust", type=int, default=10, help="objects need this many robust grasps (the paper: 10)")
+    ap.add_argument("--out", type=Path, default=Path("sample.png"))
+    a = ap.parse_args(argv)
+    data = DatasetFolder(a.root)
+    ds = PairDataset(data, make_splits(data, min_robust=a.min_robust), a.part)
+    if not 0 <= a.sample < len(ds):
+        print(
+            f"grasp6d dataset show: sample {a.sample} is outside the {a.part!r} part ({len(ds)} samples)",
+            file=sys.stderr,
+        )
+        return 2
+    i, image, grasp = ds.locate(a.sample)
+    path = sample_figure(data, i, image, grasp, a.out)
+    print(
+        f"object {data.objects[i]['name']}, image {image}, grasp {grasp} ({data.label_names[data.labels(i)[grasp]]}) -> {path}"
+    )
+    return 0

@@ -1,0 +1,62 @@
+"""`grasp6d demo`: the project's main job on a fresh machine.
+
+With the shipped pretrained model: on each fixture object, render its top-down depth image, plan
+grasps from qualified starts by optimising the learned score (BFGS), simulate the start and the
+planned grasp, print a table (object, start label, planned label, score, time) and write
+before/after pictures. Without a model: sample qualified grasps and draw them beside the depth
+image (the geometry half of the pipeline).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..evaluation.demo import run, run_planning
+from ..model.files import default_model_path
+from ..objects.sources import fixture_object_paths
+from .options import parser
+
+
+def print_table(rows: list[dict], cols: list[str]) -> None:
+    widths = [max(len(c), *(len(str(r.get(c, ""))) for r in rows)) for c in cols]
+    print("  ".join(c.ljust(w) for c, w in zip(cols, widths, strict=True)))
+    for r in rows:
+        print("  ".join(str(r.get(c, "")).ljust(w) for c, w in zip(cols, widths, strict=True)))
+
+
+def main(argv=None) -> int:
+    ap = parser("demo", __doc__)
+    ap.add_argument(
+        "--out", type=Path, default=Path("grasp6d-demo"), help="folder for the pictures (default: %(default)s)"
+    )
+    ap.add_argument("--objects", type=Path, nargs="*", help="mesh files (default: the fixture objects)")
+    ap.add_argument(
+        "--grasps", type=int, default=200, help="qualified grasps sampled per object (default: %(default)s)"
+    )
+    ap.add_argument("--pictures", type=int, default=5, help="grasps drawn per object (default: %(default)s)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", type=Path, help="also write the summary as JSON here")
+    ap.add_argument("--model", type=Path, help="model file (default: the shipped pretrained model, if any)")
+    ap.add_argument("--starts", type=int, default=8, help="planning starts per object (default: %(default)s)")
+    ap.add_argument(
+        "--geometry-only", action="store_true", help="skip planning: qualified grasps and depth images only"
+    )
+    a = ap.parse_args(argv)
+    objects = a.objects or fixture_object_paths()
+    model = a.model
+    if model is None and not a.geometry_only:
+        try:
+            model = default_model_path()
+        except FileNotFoundError as e:
+            print(f"{e}\nrunning the geometry demo instead")
+    if model is not None and not a.geometry_only:
+        rows = run_planning(a.out, objects, model, a.starts, a.seed)
+        print_table(rows, ["object", "start_label", "planned_label", "start_score", "score", "distance_mm", "seconds"])
+    else:
+        rows = run(a.out, objects, a.grasps, a.pictures, a.seed)
+        print_table(rows, ["object", "faces", "qualified", "lines", "qualified_per_line", "sample_seconds"])
+    print(f"pictures written to {a.out.resolve()}/")
+    if a.json:
+        a.json.write_text(json.dumps(rows, indent=2))
+    return 0

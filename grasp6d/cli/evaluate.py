@@ -1,0 +1,131 @@
+"""`grasp6d evaluate classifier` and `grasp6d evaluate planner`: the paper's Table I and its
+planning study, beside its numbers."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+from ..dataset.reader import DatasetFolder
+from ..evaluation import classifier as table_i
+from ..evaluation.planner_study import evaluate_planner, table_text
+from ..model.files import default_model_path, load_model, model_path
+from ..objects.sources import discover
+from ..planning import PlanConfig
+from .options import fail, parser
+from .plan import add_barrier_options
+
+CLASSIFIER = """`grasp6d evaluate classifier --model RUN --data DIR`: the paper's Table I (IV.A).
+
+Prints the 2x2 accuracy on seen objects (image split train/test x grasp split train/test) and the
+accuracy on unseen objects beside the paper's, with precision and recall of the robust class, ROC
+AUC and expected calibration error, and writes a calibration figure (PNG).
+
+A part is every (image, grasp) pair of its objects (balanced robust against failed grasps, as in
+training). `--images` images are drawn at random from the part's images and each is paired with
+its object's grasps of the part (at most `--grasps-per-image`, drawn at random), so the figures
+estimate the part's accuracy without bias. 95 % intervals: a bootstrap over the part's objects
+and over the drawn images. The splits are the ones training recorded (RUN/splits.json); on data
+other than its training data every eligible object counts as unseen.
+"""
+
+PLANNER = """`grasp6d evaluate planner --objects SRC`: the paper's planning study (IV.B).
+
+Problems: robust grasps on unseen objects, the hand pulled back along its approach axis and its
+orientation perturbed, kept only if still qualified; the object seen in a random orientation.
+Each problem is optimised with BFGS and the result simulated: the fraction robust under one shake
+and under ten. Also: the same problems without the barrier, the starts themselves, uniform random
+poses, and the full pipeline from random qualified starts (the best predicted kept).
+"""
+
+
+def _classifier_parser() -> argparse.ArgumentParser:
+    ap = parser("evaluate classifier", CLASSIFIER)
+    ap.add_argument("--model", required=True, type=Path, help="a run folder of `grasp6d train` or a .safetensors model")
+    ap.add_argument("--data", required=True, type=Path, help="dataset folder")
+    ap.add_argument("--json", type=Path, help="write the results as JSON")
+    ap.add_argument("--figure", type=Path, help="calibration PNG (default: beside --json, or ./calibration.png)")
+    ap.add_argument("--images", type=int, default=500, help="images drawn per part (0: all; default %(default)s)")
+    ap.add_argument("--grasps-per-image", type=int, default=200, help="grasps paired with each image at most (0: all)")
+    ap.add_argument("--batch", type=int, default=64, help="images per forward pass")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--threads", type=int, help="torch threads (default: all cores)")
+    ap.add_argument("--no-progress", action="store_true")
+    return ap
+
+
+def _open(a: argparse.Namespace):
+    """The model file, the model and the dataset of the options, checked against each other."""
+    if a.device.startswith("cuda") and not torch.cuda.is_available():
+        raise RuntimeError(f"--device {a.device} asked for, but torch sees no CUDA GPU")
+    path = model_path(a.model)
+    model = load_model(path, device=a.device)
+    data = DatasetFolder(a.data)
+    if len(data) == 0:
+        raise ValueError(f"dataset {a.data} has no objects")
+    c = model.config
+    if (data.camera.height, data.camera.width) != (c.image_height, c.image_width):
+        raise ValueError(
+            f"the model takes {c.image_height}x{c.image_width} images; {a.data} has "
+            f"{data.camera.height}x{data.camera.width}"
+        )
+    if c.camera and c.camera != data.camera.to_dict():
+        print(f"warning: {a.data} was rendered with another camera than the model's training data", file=sys.stderr)
+    return path, model, data
+
+
+def classifier(argv=None) -> int:
+    a = _classifier_parser().parse_args(argv)
+    torch.set_num_threads(a.threads or torch.get_num_threads())
+    try:
+        path, model, data = _open(a)
+        splits, mode = table_i.classifier_splits(a.model, model, data)
+        parts = table_i.evaluate_classifier(
+            model, data, splits, a.images, a.grasps_per_image, a.batch, a.seed, a.device, progress=not a.no_progress
+        )
+    except (ValueError, FileNotFoundError, RuntimeError) as e:
+        return fail("evaluate classifier", e)
+    if not any(m.get("n") for m in parts.values()):
+        return fail("evaluate classifier", ValueError(f"no balanced robust/failed pairs to evaluate in {a.data}"))
+    print(table_i.table_i_text(parts, mode))
+    fig = a.figure or (a.json.with_suffix(".calibration.png") if a.json else Path("calibration.png"))
+    table_i.calibration_figure(parts, fig, title=f"{path.parent.name}/{path.name} on {a.data.name}")
+    print(f"calibration figure -> {fig}")
+    if a.json:
+        settings = {"images_per_part": a.images, "grasps_per_image": a.grasps_per_image, "seed": a.seed}
+        res = table_i.evaluation_record(parts, mode, path, data, a.data, fig, a.json, **settings)
+        a.json.parent.mkdir(parents=True, exist_ok=True)
+        a.json.write_text(json.dumps(res, indent=1))
+    return 0
+
+
+def planner(argv=None) -> int:
+    ap = parser("evaluate planner", PLANNER)
+    ap.add_argument("--model", type=Path, help="model file or run (default: the shipped model)")
+    ap.add_argument("--objects", required=True, help="object source of UNSEEN objects (see grasp6d generate --objects)")
+    ap.add_argument("--problems", type=int, default=100)
+    ap.add_argument("--random-starts", type=int, default=16, help="starts of the full pipeline per problem")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--figures", type=Path, help="folder for before/after pictures (Fig. 8)")
+    add_barrier_options(ap)
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--no-progress", action="store_true")
+    a = ap.parse_args(argv)
+    try:
+        model = load_model(a.model or default_model_path())
+        objects = [r.load() for r in discover(a.objects)]
+        config = PlanConfig(alpha=a.alpha, eps=a.eps)
+        res = evaluate_planner(
+            model, objects, a.problems, a.seed, a.random_starts, a.figures, progress=not a.no_progress, config=config
+        )
+    except (ValueError, FileNotFoundError) as e:
+        return fail("evaluate planner", e)
+    print(table_text(res))
+    if a.json:
+        a.json.write_text(json.dumps(res, indent=2))
+    return 0

@@ -1,0 +1,47 @@
+"""Options and messages shared by several commands."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def parse_overrides(items) -> dict:
+    """Simulation parameter overrides from command-line `NAME=VALUE` strings (numbers, true/false,
+    none): `--sim` of `grasp6d generate` and `--param` of `grasp6d bench sim`. Names and values
+    are checked by `grasp6d.simulate`."""
+    words = {"none": None, "true": True, "false": False}
+    out = {}
+    for it in items or []:
+        if "=" not in it:
+            raise ValueError(f"a simulation parameter wants NAME=VALUE, got {it!r}")
+        k, v = it.split("=", 1)
+        try:
+            out[k] = words[v.lower()] if v.lower() in words else (int(v) if v.lstrip("-").isdigit() else float(v))
+        except ValueError:
+            raise ValueError(f"simulation parameter {k}: {v!r} is not a number, true, false or none") from None
+    return out
+
+
+def int_list(text: str) -> list[int]:
+    """An argparse type: comma-separated positive integers."""
+    try:
+        v = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+    if not v or min(v) < 1:
+        raise argparse.ArgumentTypeError(f"expected positive integers, got {text!r}")
+    return v
+
+
+def fail(command: str, error: Exception) -> int:
+    """Reports an error of `grasp6d <command>` on stderr; the exit status 2."""
+    print(f"grasp6d {command}: {error}", file=sys.stderr)
+    return 2
+
+
+def parser(command: str, description: str | None) -> argparse.ArgumentParser:
+    """The parser of `grasp6d <command>`, its description printed as written."""
+    return argparse.ArgumentParser(
+        prog=f"grasp6d {command}", description=description, formatter_class=argparse.RawDescriptionHelpFormatter
+    )

@@ -1,0 +1,289 @@
+"""Dataset generation (paper III): for every object, qualified grasps, their simulated labels, and
+depth images at random object orientations, written as one shard per object (`schema`).
+
+Each object is a deterministic work unit: its generators derive from (seed, object index), so the
+shard is the same whatever the executor, the worker count or the order of completion. Killing the
+run at any moment and rerunning the same command resumes it: whole shards made with the same
+configuration are kept, partial or corrupt ones are redone, and nothing is doubled. The manifest
+is rebuilt from the shards after every unit.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import sys
+import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from tqdm import tqdm
+
+from .._internal import seeds
+from .._internal.io import write_atomic
+from ..geometry.depth import Camera, random_rotations, render_depth
+from ..geometry.hand import Hand
+from ..geometry.sampling import sample_qualified_with_stats
+from ..objects.sources import ObjectRef, discover, portable_text
+from ..simulation import check_overrides, default_params, simulate
+from .schema import (
+    MANIFEST,
+    NONDETERMINISTIC,
+    SHARDS,
+    config_hash,
+    read_shard_summary,
+    shard_attrs,
+    shard_name,
+    write_manifest,
+    write_shard,
+)
+
+
+@dataclass
+class GenerateConfig:
+    """Everything that determines a dataset's content (its hash names the dataset)."""
+
+    objects: str  #: source string (see grasp6d.objects.discover)
+    scale: float | None = None  #: object scale (default: 0.3 for PSB folders, else 1)
+    grasps_per_object: int = 1000  #: qualified grasps sampled and simulated per object
+    images_per_object: int = 100  #: depth images per object (the paper: 1000)
+    seed: int = 0
+    shakes: int = 10
+    camera: dict = field(default_factory=dict)  #: grasp6d.Camera fields (defaults if empty)
+    sampling: dict = field(default_factory=dict)  #: extra keyword arguments of sample_qualified
+    #: extra keyword arguments of simulate (the manifest records them all, defaults resolved)
+    simulation: dict = field(default_factory=dict)
+    compression: str | None = None  #: None, "lzf" or "gzip" (images and poses)
+
+    def to_dict(self) -> dict:
+        """The configuration with the camera and every simulation parameter resolved: a dataset
+        made under other simulation defaults has another hash, so a resume never mixes labels of
+        two physics settings."""
+        d = asdict(self)
+        d["camera"] = Camera(**self.camera).to_dict()
+        sim = {k: v for k, v in default_params(Hand.default()).items() if k not in ("shakes", "record_every")}
+        d["simulation"] = {**sim, **self.simulation}
+        return d
+
+    def hash(self) -> str:
+        return config_hash(self.to_dict())
+
+    def validate(self) -> None:
+        for name in ("grasps_per_object", "images_per_object", "shakes"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 0:
+                raise ValueError(f"{name} must be a non-negative integer, got {v!r}")
+        if self.compression not in (None, "lzf", "gzip"):
+            raise ValueError(f"compression must be None, 'lzf' or 'gzip', got {self.compression!r}")
+        check_overrides(self.simulation)
+
+
+def _skip_file(final: Path) -> Path:
+    return final.with_name(final.stem + ".skip.json")
+
+
+def _skip_record(final: Path, unit: int, ref: ObjectRef, reason: str, chash: str) -> dict:
+    """Records an object that cannot be loaded (with its reason), so that a resume skips it too."""
+    record = {"unit": unit, "name": ref.name, "reason": reason, "config_hash": chash}
+    write_atomic(_skip_file(final), json.dumps(record))
+    return {"unit": unit, "name": ref.name, "skipped": reason}
+
+
+#: The arguments of `run_unit` before its thread count: (config, unit, object reference, out folder).
+_Unit = tuple[dict, int, dict, str]
+
+
+def run_unit(cfg_dict: dict, unit: int, ref_dict: dict, out: str, threads: int | None) -> dict:
+    """Makes one shard (or a skip record for an object that cannot be loaded). Runs in a worker."""
+    cfg = GenerateConfig(**cfg_dict)
+    chash = cfg.hash()
+    ref = ObjectRef(**ref_dict)
+    final = Path(out) / SHARDS / shard_name(unit, ref.name)
+    t0 = time.perf_counter()
+    try:
+        obj = ref.load()
+    except Exception as e:  # a broken mesh is skipped with its reason, never crashing the run
+        return _skip_record(final, unit, ref, portable_text(f"{type(e).__name__}: {e}", cfg.objects), chash)
+    hand = Hand.default()
+    t1 = time.perf_counter()
+    sample_seed = seeds.item_seed(cfg.seed, "unit-sample", unit)
+    poses, stats = sample_qualified_with_stats(
+        hand, obj, cfg.grasps_per_object, seed=sample_seed, threads=threads, **cfg.sampling
+    )
+    t2 = time.perf_counter()
+    res = simulate(
+        hand,
+        obj,
+        poses,
+        shakes=cfg.shakes,
+        seed=seeds.item_seed(cfg.seed, "unit-simulate", unit),
+        threads=threads,
+        **cfg.simulation,
+    )
+    arrays = {k: v for k, v in res.arrays().items() if k not in NONDETERMINISTIC}
+    t3 = time.perf_counter()
+    camera = Camera(**cfg.camera)
+    rotations = random_rotations(cfg.images_per_object, seed=seeds.item_seed(cfg.seed, "unit-images", unit))
+    depth = render_depth(obj, rotations, camera=camera, threads=threads)
+    t4 = time.perf_counter()
+    seconds = {"load": t1 - t0, "sample": t2 - t1, "simulate": t3 - t2, "render": t4 - t3}
+    seconds["simulate_cpu"] = float(res.cpu_seconds.sum())
+    # the object reference with its location as a dataset records it (relative to the source
+    # named by the config, or in the package's fixtures): no path of this machine
+    ref_attrs = {**ref.to_dict(), "location": ref.portable_location(cfg.objects)}
+    attrs = shard_attrs(chash, unit, ref_attrs, res.label_names, camera.to_dict(), seconds)
+    attrs |= {"sampling_lines": int(stats.lines), "sampling_positions": int(stats.line_positions.sum())}
+    grasps = {"line": stats.line, **arrays}
+    write_shard(final, attrs, obj, poses, grasps, rotations, depth, cfg.compression)
+    summary = read_shard_summary(final, chash)
+    assert summary is not None, f"shard {final} did not read back"
+    return summary
+
+
+def _is_skipped(final: Path, chash: str) -> dict | None:
+    """The skip record of a unit made with `chash`, if there is one."""
+    skip = _skip_file(final)
+    if skip.exists():
+        record = json.loads(skip.read_text())
+        if record.get("config_hash") == chash:
+            return record
+    return None
+
+
+def build_manifest(out: Path, cfg: GenerateConfig, refs) -> dict:
+    """Scans the shards (the source of truth) and writes the manifest atomically."""
+    chash = cfg.hash()
+    objects, skipped = [], []
+    for unit, ref in enumerate(refs):
+        final = out / SHARDS / shard_name(unit, ref.name)
+        s = read_shard_summary(final, chash) if final.exists() else None
+        if s is not None:
+            objects.append(s)
+        elif (record := _is_skipped(final, chash)) is not None:
+            skipped.append(record)
+    return write_manifest(out, cfg.to_dict(), len(refs), objects, skipped)
+
+
+def pending_units(out: Path, cfg: GenerateConfig, refs) -> list[int]:
+    """Units with no whole shard (or skip record) for this configuration; removes leftovers
+    (partial files, shards from a half-finished write or another configuration)."""
+    chash = cfg.hash()
+    shard_dir = out / SHARDS
+    for p in shard_dir.glob("*.partial"):
+        p.unlink()
+    todo = []
+    for unit, ref in enumerate(refs):
+        final = shard_dir / shard_name(unit, ref.name)
+        if final.exists() and read_shard_summary(final, chash) is not None:
+            continue
+        if _is_skipped(final, chash) is not None:
+            continue
+        if final.exists():
+            final.unlink()  # corrupt or stale: redo
+        todo.append(unit)
+    return todo
+
+
+class _Progress:
+    """After each unit: the manifest rebuilt, the skip reported, the bar moved."""
+
+    def __init__(self, out: Path, cfg: GenerateConfig, refs, done: int, counts: dict, show: bool):
+        self.out, self.cfg, self.refs, self.counts = out, cfg, refs, dict(counts)
+        self.grasps, self.t0 = 0, time.perf_counter()
+        self.bar = (
+            tqdm(total=len(refs), initial=done, unit="obj", desc="generate", dynamic_ncols=True) if show else None
+        )
+
+    def __call__(self, summary: dict) -> None:
+        if "skipped" in summary:
+            print(f"skipped object {summary['unit']} ({summary['name']}): {summary['skipped']}", file=sys.stderr)
+        else:
+            self.grasps += summary["grasps"]
+            for k, v in summary["labels"].items():
+                self.counts[k] = self.counts.get(k, 0) + v
+        build_manifest(self.out, self.cfg, self.refs)
+        if self.bar is not None:
+            rate = self.grasps / max(time.perf_counter() - self.t0, 1e-9)
+            self.bar.update(1)
+            self.bar.set_postfix({**self.counts, "grasps/s": f"{rate:.0f}"}, refresh=False)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _check_resumable(out: Path, cfg: GenerateConfig) -> None:
+    old = out / MANIFEST
+    if old.exists():
+        prev = json.loads(old.read_text())
+        if prev.get("config_hash") != cfg.hash():
+            raise ValueError(
+                f"{out} holds a dataset made with another configuration (hash {prev.get('config_hash')}, now {cfg.hash()}); "
+                "use another --out, or the same options as before to resume"
+            )
+
+
+def generate(
+    cfg: GenerateConfig,
+    out: Path,
+    workers: int | None = None,
+    executor: str = "local",
+    progress: bool = True,
+    ray_address: str | None = None,
+) -> dict:
+    """Generates (or resumes) the dataset of `cfg` in `out`; returns the manifest."""
+    cfg.validate()
+    out = Path(out)
+    (out / SHARDS).mkdir(parents=True, exist_ok=True)
+    _check_resumable(out, cfg)
+    refs = discover(cfg.objects, cfg.scale)
+    if not refs:
+        raise ValueError(f"no objects in {cfg.objects!r}")
+    todo = pending_units(out, cfg, refs)
+    manifest = build_manifest(out, cfg, refs)
+    if not todo:
+        return manifest
+    if executor not in ("local", "ray"):
+        raise ValueError(f"executor must be 'local' or 'ray', got {executor!r}")
+    workers = workers or os.cpu_count() or 1
+    threads = 1 if workers > 1 else None  # one Rust thread per worker process, or all cores
+    done = _Progress(out, cfg, refs, len(refs) - len(todo), manifest["labels"], progress)
+    units: list[_Unit] = [(asdict(cfg), u, refs[u].to_dict(), str(out)) for u in todo]
+    try:
+        if executor == "ray":
+            _run_ray(units, done, ray_address)
+        elif workers == 1:
+            for unit in units:
+                done(run_unit(*unit, threads))
+        else:
+            _run_processes(units, done, workers, threads)
+    finally:
+        done.close()
+    return build_manifest(out, cfg, refs)
+
+
+def _run_processes(units: list[_Unit], done: Callable[[dict], None], workers: int, threads: int | None) -> None:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        futures = {pool.submit(run_unit, *unit, threads) for unit in units}
+        while futures:
+            finished, futures = wait(futures, return_when=FIRST_COMPLETED)
+            for f in finished:
+                done(f.result())
+
+
+def _run_ray(units: list[_Unit], done: Callable[[dict], None], address: str | None) -> None:
+    try:
+        import ray  # the optional extra grasp6d[ray]
+    except ImportError as e:
+        raise RuntimeError("the Ray executor needs the extra: pip install 'grasp6d[ray]'") from e
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    remote = ray.remote(num_cpus=1)(run_unit)
+    pending = [remote.remote(*unit, 1) for unit in units]
+    while pending:
+        ready, pending = ray.wait(pending, num_returns=1)
+        for r in ready:
+            done(ray.get(r))

@@ -1,0 +1,102 @@
+"""The project's main job on a fresh machine (`grasp6d demo`): the whole pipeline on a few objects.
+
+With a model: on each object, render its top-down depth image, plan grasps from qualified starts
+by optimising the learned score (BFGS), simulate the start and the planned grasp, and draw them
+(`run_planning`). Without one: sample qualified grasps and draw them beside the depth image, the
+geometry half of the pipeline (`run`).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..geometry.depth import Camera, render_depth
+from ..geometry.hand import Hand
+from ..geometry.sampling import sample_qualified_with_stats
+from ..model.files import load_model
+from ..objects.mesh import Object
+from ..planning import Planner
+from ..poses import encode
+from ..simulation import robust_after_shakes
+from ..viz.figures import grasps_figure, plan_figure
+
+
+def pick_diverse(poses: np.ndarray, k: int) -> np.ndarray:
+    """Indices of k poses spread apart (farthest-point order on approach directions)."""
+    if len(poses) <= k:
+        return np.arange(len(poses))
+    z = poses[:, :3, 2]
+    chosen = [0]
+    d = np.full(len(poses), np.inf)
+    for _ in range(k - 1):
+        d = np.minimum(d, np.linalg.norm(z - z[chosen[-1]], axis=1))
+        chosen.append(int(np.argmax(d)))
+    return np.array(chosen)
+
+
+def run(out: Path, objects: list[Path], grasps: int = 200, pictures: int = 5, seed: int = 0) -> list[dict]:
+    """Runs the demo on `objects`, writing `<out>/<object>.png`; returns one summary per object."""
+    hand = Hand.default()
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for path in objects:
+        obj = Object.load(path)
+        t0 = time.perf_counter()
+        poses, stats = sample_qualified_with_stats(hand, obj, grasps, seed=seed)
+        t_sample = time.perf_counter() - t0
+        cam = Camera()
+        depth = render_depth(obj, np.eye(3)[None], camera=cam)[0]
+        idx = pick_diverse(poses, pictures)
+        titles = [f"qualified grasp {i}" for i in idx]
+        png = grasps_figure(
+            hand, obj, poses[idx], out / f"{obj.name}.png", depth=depth, background=cam.far, titles=titles
+        )
+        rows.append(
+            {
+                "object": obj.name,
+                "faces": len(obj.faces),
+                "qualified": len(poses),
+                "lines": int(stats.lines),
+                "qualified_per_line": round(stats.qualified_per_line, 2),
+                "sample_seconds": round(t_sample, 4),
+                "picture": str(png),
+            }
+        )
+    return rows
+
+
+def run_planning(
+    out: Path, objects: list[Path], model_path, starts: int = 8, seed: int = 0, simulate: bool = True
+) -> list[dict]:
+    """Plans, simulates and draws one grasp per object with the learned model."""
+    hand = Hand.default()
+    model = load_model(model_path)
+    assert model.config.camera is not None  # set by ModelConfig.__post_init__
+    camera = Camera.from_dict(model.config.camera)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for path in objects:
+        obj = Object.load(path)
+        depth = render_depth(obj, np.eye(3)[None], camera=camera)[0]
+        planner = Planner(model, hand, obj, depth, camera)
+        poses, _ = sample_qualified_with_stats(hand, obj, starts, seed=seed)
+        results = planner.plan_many(encode(planner.object_in_camera @ poses))
+        best = planner.best(results)
+        row = {
+            "object": obj.name,
+            "start_score": round(best.start_score, 2),
+            "score": round(best.score, 2),
+            "distance_mm": round(1000 * best.distance, 1),
+            "seconds": round(sum(r.seconds for r in results), 3),
+        }
+        if simulate:
+            sim = robust_after_shakes(
+                hand, obj, np.stack([planner.pose_object(best.start), best.pose_object]), seed=seed
+            )
+            row["start_label"], row["planned_label"] = sim["label"]
+        row["picture"] = str(plan_figure(planner, best, out / f"{obj.name}-plan.png"))
+        rows.append(row)
+    return rows

@@ -1,0 +1,192 @@
+"""Shipping a trained run: float16 weights and a model card (the data's generation, the training
+command and settings, Table I beside the paper's, and the figures on data it never saw)."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import torch
+
+from ..dataset.reader import DatasetFolder
+from ..model.files import load_model, save_model
+from ..model.network import MixinCNN
+from ..training.config import TrainConfig
+from ..training.loop import TRAIN_CONFIG
+from .classifier import classifier_splits, evaluate_classifier
+
+
+def fixture_check(model: MixinCNN, data: str | Path, threads: int | None = 1) -> dict:
+    """The model's figures on a dataset it never saw (every pair of every object, all unseen):
+    what a shipped model's card states about the fixture data and what a test recomputes."""
+    d = DatasetFolder(data)
+    splits, mode = classifier_splits(None, model, d)
+    if threads:
+        torch.set_num_threads(threads)
+    m = evaluate_classifier(model, d, splits, images=0, grasps_per_image=0, progress=False)["unseen"]
+    return {
+        "data": Path(data).name,
+        "config_hash": d.manifest["config_hash"],
+        "objects": m.get("objects"),
+        "pairs": m["n"],
+        "accuracy": m["accuracy"],
+        "roc_auc": m["roc_auc"],
+        "precision": m["precision"],
+        "recall": m["recall"],
+        "mode": mode,
+    }
+
+
+def _train_command(tc: dict) -> str:
+    """The training command of a run's train_config.json, its folders as placeholders: the
+    command is what matters, not this machine's paths."""
+    argv = list(tc.get("argv", [])[1:])
+    if argv[:1] == ["train"]:  # run through the `grasp6d` dispatcher
+        argv = argv[1:]
+    argv = ["DATA" if a == str(tc.get("data")) else "RUN" if a == str(tc.get("out")) else a for a in argv]
+    return " ".join(["grasp6d", "train", *argv])
+
+
+def _generate_command(cfg: dict) -> str:
+    gen = [
+        "grasp6d generate",
+        f"--objects {cfg['objects']}",
+        "--out DATA",
+        f"--grasps-per-object {cfg.get('grasps_per_object')}",
+        f"--images-per-object {cfg.get('images_per_object')}",
+        f"--seed {cfg.get('seed')}",
+        f"--shakes {cfg.get('shakes')}",
+    ]
+    if cfg.get("compression"):
+        gen.append(f"--compression {cfg['compression']}")
+    return " ".join(gen)
+
+
+def export_model(
+    run: str | Path,
+    data: str | Path,
+    evaluation: str | Path,
+    dest: str | Path,
+    name: str = "mixin_cnn",
+    check_data: str | Path | None = None,
+    notes: str = "",
+) -> dict:
+    """Writes ``dest/<name>.safetensors`` (float16 weights, config and provenance inside),
+    ``dest/<name>.json`` and ``dest/<name>.md``, the model card, with the Table I figures of
+    `evaluation` (the JSON of `grasp6d evaluate classifier`) beside the paper's. Returns the paths."""
+    run, dest = Path(run), Path(dest)
+    model = load_model(run)
+    d = DatasetFolder(data)
+    if model.config.provenance.get("data_hash") != d.manifest["config_hash"]:
+        raise ValueError(
+            f"{run} was not trained on {data} (data hash {model.config.provenance.get('data_hash')} vs {d.manifest['config_hash']})"
+        )
+    ev = json.loads(Path(evaluation).read_text())
+    tc = json.loads((run / TRAIN_CONFIG).read_text())
+    history = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines() if x.strip()]
+    dest.mkdir(parents=True, exist_ok=True)
+    info = {
+        "epochs": len(history),
+        "train_command": _train_command(tc),
+        "data_manifest_hash": d.manifest["config_hash"],
+        "evaluation": {
+            p: {k: m.get(k) for k in ("accuracy", "accuracy_ci95", "precision", "recall", "roc_auc", "ece", "n")}
+            for p, m in ev["parts"].items()
+        },
+    }
+    if check_data is not None:  # measured on the weights as shipped: rounded to float16 (load_model casts back)
+        shipped = copy.deepcopy(model)
+        shipped.load_state_dict({k: v.half().float() for k, v in model.state_dict().items()})
+        info["fixture_check"] = fixture_check(shipped, check_data)
+    path = save_model(model, dest / f"{name}.safetensors", metadata=info, dtype=torch.float16)
+    card = model_card(name, path.name, d, ev, tc, history, info, notes)
+    (dest / f"{name}.md").write_text(card)
+    return {"model": str(path), "config": str(path.with_suffix(".json")), "card": str(dest / f"{name}.md")}
+
+
+def model_card(
+    name: str, weights: str, d: DatasetFolder, ev: dict, tc: dict, history: list, info: dict, notes: str = ""
+) -> str:
+    """The model card's Markdown."""
+    lines = [
+        f"# Model card: {name}",
+        "",
+        "The paper's mix-in CNN (Zhou & Hauser IV.A) trained by this project's pipeline on data it generated.",
+        f"Weights: `{weights}` (safetensors, float16; `grasp6d.model.load_model` loads it without executing code).",
+        "",
+        *_data_section(d),
+        "",
+        *_training_section(info, tc, history),
+        "",
+        *_table_section(ev),
+    ]
+    fc = info.get("fixture_check")
+    if fc:
+        lines += [
+            "",
+            "## On the fixture data (objects it never saw)",
+            "",
+            f"`{fc['data']}` (config `{fc['config_hash']}`): {fc['objects']} objects, {fc['pairs']} balanced pairs: accuracy "
+            f"{100 * fc['accuracy']:.1f} %, ROC AUC {fc['roc_auc']:.3f}, precision {100 * fc['precision']:.1f} %, recall "
+            f"{100 * fc['recall']:.1f} % (float16 weights as shipped; `tests/test_shipped_model.py` recomputes these).",
+        ]
+    if notes:
+        lines += ["", "## Notes", "", notes.strip()]
+    return "\n".join(lines) + "\n"
+
+
+def _data_section(d: DatasetFolder) -> list[str]:
+    info_d, cfg = d.info(), d.manifest["config"]
+    return [
+        "## Data",
+        "",
+        f"- generation: `{_generate_command(cfg)}` (manifest hash `{d.manifest['config_hash']}`, grasp6d {d.manifest.get('code_version')})",
+        f"- full generation config: `{json.dumps(cfg, sort_keys=True)}`",
+        f"- objects: {info_d['objects']} ({cfg['objects']}); grasps {info_d['grasps']}, images {info_d['images']}",
+        "- labels: "
+        + ", ".join(f"{k} {v} ({100 * info_d['fractions'][k]:.1f} %)" for k, v in info_d["labels"].items()),
+    ]
+
+
+def _training_section(info: dict, tc: dict, history: list) -> list[str]:
+    last = history[-1] if history else {}
+    return [
+        "## Training",
+        "",
+        f"- command: `{info['train_command']}`",
+        f"- settings: `{json.dumps({k: tc[k] for k in TrainConfig.RESULT_FIELDS if k in tc}, sort_keys=True)}`",
+        f"- epochs: {len(history)}, steps {last.get('step')}, last train loss {last.get('train_loss', float('nan')):.4f}",
+    ]
+
+
+def _table_section(ev: dict) -> list[str]:
+    P = ev["paper"]
+
+    def acc(p):
+        return f"{100 * ev['parts'][p]['accuracy']:.1f}" if ev["parts"][p].get("n") else "n/a"
+
+    lines = [
+        "## Table I (accuracy %, paper in brackets)",
+        "",
+        f"Evaluation: `grasp6d evaluate classifier` ({ev['mode']}; {ev['images_per_part']} images per part, "
+        f"at most {ev['grasps_per_image']} grasps per image, seed {ev['seed']}).",
+        "",
+        "| | grasp train | grasp test |",
+        "|---|---|---|",
+        f"| image train | {acc('train')} ({P['train']}) | {acc('image_train/grasp_test')} ({P['image_train/grasp_test']}) |",
+        f"| image test | {acc('image_test/grasp_train')} ({P['image_test/grasp_train']}) | {acc('image_test/grasp_test')} ({P['image_test/grasp_test']}) |",
+        "",
+        f"Unseen objects: {acc('unseen')} % (paper {P['unseen']} %).",
+        "",
+        "| part | pairs | accuracy | 95 % CI | precision | recall | ROC AUC | ECE |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for p, m in ev["parts"].items():
+        if m.get("n"):
+            ci = m.get("accuracy_ci95_objects") or m["accuracy_ci95"]
+            lines.append(
+                f"| {p} | {m['n']} | {100 * m['accuracy']:.1f} | {100 * ci[0]:.1f}-{100 * ci[1]:.1f} | {100 * m['precision']:.1f} | "
+                f"{100 * m['recall']:.1f} | {m['roc_auc']:.3f} | {m['ece']:.3f} |"
+            )
+    return lines

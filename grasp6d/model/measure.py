@@ -1,0 +1,154 @@
+"""Measuring the classifier on a part of a dataset (training after each epoch, and evaluation):
+its predictions on drawn (image, grasp) pairs and the metrics of binary classification.
+
+How a part is measured: a part is every (image, grasp) pair of its objects (balanced robust vs
+failed grasps, as in training). `images` images are drawn at random from the part's images (all if
+fewer) and each is paired with its object's grasps of the part (at most `grasps_per_image`, drawn
+at random): every pair of the part then has the same chance to be counted, so the figures estimate
+the part's accuracy without bias, and each image's convolutional features are computed once.
+95 % intervals: a bootstrap over the part's objects (the spread from object to object) and over the
+drawn images (the sampling noise of the evaluation itself).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import torch
+from scipy.stats import rankdata
+
+from .._internal import seeds
+from ..dataset.reader import DatasetFolder
+from ..dataset.splits import PARTS, Splits, part_pairs
+from ..labels import LABEL_NAMES, ROBUST, ROBUST_CLASS
+from ..poses import encode
+from .network import MixinCNN
+
+
+def predict_part(
+    model: MixinCNN,
+    data: DatasetFolder,
+    splits: Splits,
+    part: str,
+    images: int = 500,
+    grasps_per_image: int = 200,
+    batch: int = 64,
+    seed: int = 0,
+    device: str | torch.device = "cpu",
+    progress: Callable[[int], object] | None = None,
+) -> dict:
+    """P(robust), labels, image ids and objects of the drawn pairs of one part (see the module
+    docstring)."""
+    pairs, gr = part_pairs(data, splits, part)
+    rng = seeds.rng(seed, "part-draws", list(PARTS).index(part))
+    if images and len(pairs) > images:
+        pairs = [pairs[k] for k in np.sort(rng.choice(len(pairs), size=images, replace=False))]
+    robust, enc = data.label_code(LABEL_NAMES[ROBUST]), model.config.encoding
+    probs, labels, groups, objects = [], [], [], []
+    model.eval()
+    with torch.no_grad():
+        for b0 in range(0, len(pairs), batch):
+            chunk = pairs[b0 : b0 + batch]
+            depth = torch.from_numpy(np.stack([data.depth(i, j) for i, j in chunk]))[:, None].to(device)
+            feats = model.features(depth)
+            for k, (i, j) in enumerate(chunk):
+                g = gr[i]
+                if grasps_per_image and len(g) > grasps_per_image:
+                    g = np.sort(rng.choice(g, size=grasps_per_image, replace=False))
+                T = data.object_in_camera(i)[j] @ data.poses(i)[g]  # the grasps in image j's camera frame
+                pose = torch.from_numpy(encode(T, enc).astype(np.float32)).to(device)
+                p = torch.softmax(model.head(feats[k : k + 1], pose), 1)[:, ROBUST_CLASS]
+                probs.append(p.float().cpu().numpy())
+                labels.append((data.labels(i)[g] == robust).astype(np.int64))
+                groups.append(np.full(len(g), b0 + k))
+                objects.append(np.full(len(g), i))
+            if progress is not None:
+                progress(len(chunk))
+
+    def cat(xs, dt):
+        return np.concatenate(xs) if xs else np.zeros(0, dt)
+
+    return {
+        "p": cat(probs, np.float32),
+        "y": cat(labels, np.int64),
+        "group": cat(groups, np.int64),
+        "object": cat(objects, np.int64),
+        "images": len(pairs),
+    }
+
+
+def roc_auc(p: np.ndarray, y: np.ndarray) -> float:
+    """Area under the ROC curve (Mann-Whitney U with tied scores counted half); NaN with one class."""
+    y = np.asarray(y).astype(bool)
+    n1, n0 = int(y.sum()), int((~y).sum())
+    if n1 == 0 or n0 == 0:
+        return float("nan")
+    r = rankdata(np.asarray(p, dtype=np.float64))
+    return float((r[y].sum() - n1 * (n1 + 1) / 2) / (n1 * n0))
+
+
+def calibration_bins(p: np.ndarray, y: np.ndarray, bins: int = 10) -> dict:
+    """Reliability table over equal-width bins of P(robust): counts, mean prediction, observed rate,
+    and the expected calibration error (count-weighted |observed - predicted|)."""
+    p, y = np.asarray(p, dtype=np.float64), np.asarray(y).astype(np.float64)
+    k = np.clip((p * bins).astype(int), 0, bins - 1)
+    count = np.bincount(k, minlength=bins)
+    mean_p = np.bincount(k, weights=p, minlength=bins) / np.maximum(count, 1)
+    rate = np.bincount(k, weights=y, minlength=bins) / np.maximum(count, 1)
+    ece = float((count * np.abs(rate - mean_p)).sum() / max(count.sum(), 1))
+    return {
+        "edges": np.linspace(0, 1, bins + 1).tolist(),
+        "count": count.tolist(),
+        "mean_predicted": mean_p.tolist(),
+        "observed": rate.tolist(),
+        "ece": ece,
+    }
+
+
+def _bootstrap_ci(correct: np.ndarray, groups: np.ndarray, seed: int, boot: int) -> list[float]:
+    g = np.unique(groups, return_inverse=True)[1]
+    per_c, per_n = np.bincount(g, weights=correct), np.bincount(g).astype(np.float64)
+    rng = seeds.rng(seed, "bootstrap")
+    draws = rng.integers(0, len(per_n), size=(boot, len(per_n)))
+    return [float(x) for x in np.quantile(per_c[draws].sum(1) / per_n[draws].sum(1), [0.025, 0.975])]
+
+
+def binary_metrics(
+    p: np.ndarray,
+    y: np.ndarray,
+    groups: np.ndarray | None = None,
+    objects: np.ndarray | None = None,
+    seed: int = 0,
+    boot: int = 500,
+) -> dict:
+    """Accuracy (threshold 0.5), precision and recall of the robust class, ROC AUC, calibration, and
+    95 % bootstrap intervals of the accuracy over `groups` (images: the sampling noise of this
+    evaluation) and over `objects` (the spread from object to object; with >= 2 objects)."""
+    p, y = np.asarray(p, dtype=np.float64), np.asarray(y).astype(int)
+    n = len(y)
+    if n == 0:
+        return {"n": 0}
+    pred = (p >= 0.5).astype(int)
+    tp, fp = int(((pred == 1) & (y == 1)).sum()), int(((pred == 1) & (y == 0)).sum())
+    fn, tn = int(((pred == 0) & (y == 1)).sum()), int(((pred == 0) & (y == 0)).sum())
+    correct = (pred == y).astype(np.float64)
+    groups = np.arange(n) if groups is None else np.asarray(groups)
+    n_obj = 0 if objects is None else len(np.unique(objects))
+    cal = calibration_bins(p, y)
+    return {
+        "n": n,
+        "groups": len(np.unique(groups)),
+        "objects": n_obj,
+        "robust_fraction": float(y.mean()),
+        "accuracy": float(correct.mean()),
+        "accuracy_ci95": _bootstrap_ci(correct, groups, seed, boot),
+        "accuracy_ci95_objects": _bootstrap_ci(correct, np.asarray(objects), seed, boot) if n_obj >= 2 else None,
+        "precision": tp / (tp + fp) if tp + fp else float("nan"),
+        "recall": tp / (tp + fn) if tp + fn else float("nan"),
+        "roc_auc": roc_auc(p, y),
+        "ece": cal["ece"],
+        "mean_predicted": float(p.mean()),
+        "confusion": {"tp": tp, "fp": fp, "fn": fn, "tn": tn},
+        "calibration": cal,
+    }

@@ -1,0 +1,80 @@
+"""The planner's settings and results."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+METHODS = ("BFGS", "L-BFGS-B", "gradient")
+
+
+@dataclass
+class PlanConfig:
+    """Optimisation settings (`barrier=False` drops the collision term). The barrier's defaults
+    make the penalty alpha / eps = 500 at contact (the paper: "about 500, compared to common values
+    of 2 to 4 for x1"), 5 at 1 mm and 0.5 at 1 cm. Two additions to the paper: BFGS starts from a
+    scaled inverse Hessian (translation and rotation differ in units, and the barrier's steep
+    gradient would otherwise make scipy's first trial step far too long), and a workspace bound (a
+    quadratic penalty once the palm is farther from the object than any qualified grasp can be),
+    because the barrier alone rewards flying away wherever the network is flat."""
+
+    alpha: float = 5e-3
+    eps: float = 1e-5
+    barrier: bool = True
+    method: str = "BFGS"
+    max_iter: int = 100
+    gtol: float = 1e-4
+    batch_max_iter: int = 30  #: plan_batch's iterations at most
+    max_step_translation: float = 0.01  #: plan_batch: longest first trial step, translation (m)
+    max_step_rotation: float = 0.2  #: plan_batch: longest first trial step, rotation (rad)
+    #: plan_batch also stops a start whose objective improved by less than ftol * (1 + |f|) in an iteration
+    ftol: float = 1e-7
+    lr: float = 1e-4  #: gradient ascent's first step (halved when it overshoots; the paper notes that it spends its effort on translation)
+    step_translation: float = 1e-5  #: BFGS initial inverse Hessian, translation (m^2 per unit objective)
+    step_rotation: float = 1e-3  #: BFGS initial inverse Hessian, rotation (rad^2 per unit objective)
+    workspace_margin: float = 0.15  #: m beyond the object's bounding sphere the palm may go freely
+    workspace_weight: float = 1e4  #: penalty per m^2 beyond it (1 at 1 cm)
+    batched: bool = True  #: plan_many with BFGS: all starts as one vectorised batch (else scipy, one by one)
+    threads: int | None = 1  #: Rust threads for a batch's distances (1: one core; None: all)
+
+    def inverse_hessian0(self) -> np.ndarray:
+        """BFGS's initial inverse Hessian (6, 6): step_translation and step_rotation on the diagonal."""
+        return np.diag([self.step_translation] * 3 + [self.step_rotation] * 3)
+
+    def validate(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if not (self.alpha >= 0 and self.eps > 0 and self.max_iter >= 1 and self.batch_max_iter >= 1 and self.lr > 0):
+            raise ValueError("need alpha >= 0, eps > 0, max_iter >= 1, batch_max_iter >= 1, lr > 0")
+        if not (
+            self.step_translation > 0
+            and self.step_rotation > 0
+            and self.workspace_margin > 0
+            and self.workspace_weight >= 0
+        ):
+            raise ValueError("need step_translation, step_rotation, workspace_margin > 0 and workspace_weight >= 0")
+
+
+@dataclass
+class PlanResult:
+    """One optimisation: start and final poses (camera and object frames), score, distance."""
+
+    start: np.ndarray  #: (6,) start g
+    g: np.ndarray  #: (6,) final g, angles in [0, 2 pi)
+    pose_camera: np.ndarray  #: (4, 4) final hand pose in the camera frame
+    pose_object: np.ndarray  #: (4, 4) final hand pose in the object frame
+    score: float  #: final robust logit x1
+    start_score: float
+    distance: float  #: final signed distance (m)
+    objective: float  #: final f(g)
+    iterations: int
+    evaluations: int
+    seconds: float
+    success: bool  #: the optimiser's own convergence flag
+    trajectory: list = field(default_factory=list)  #: (g, x1, d) per iteration
+
+    def to_dict(self) -> dict:
+        d = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items() if k != "trajectory"}
+        d["trajectory"] = [{"g": g.tolist(), "score": s, "distance": dd} for g, s, dd in self.trajectory]
+        return d
