@@ -7,7 +7,7 @@ import pytest
 from conftest import box_overlap
 
 import grasp6d
-from grasp6d.sampling import DEFAULT_CLOSING
+from grasp6d.geometry.sampling import DEFAULT_CLOSING
 
 TOL = 1e-5  # m: the core works in float32
 
@@ -96,3 +96,12 @@ def test_stats_and_errors(hand, box_object):
         grasp6d.sample_qualified(hand, box_object, 5, seed=-2)
     with pytest.raises(ValueError, match="threads"):
         grasp6d.sample_qualified(hand, box_object, 5, threads=0)
+
+
+def test_the_default_closing_commands_are_the_cores(hand, box_object):
+    # DEFAULT_CLOSING restates the core's default (the extension does not export it): the same grasps
+    np.testing.assert_array_equal(
+        grasp6d.sample_qualified(hand, box_object, 30, seed=4),
+        grasp6d.sample_qualified(hand, box_object, 30, seed=4, closing=DEFAULT_CLOSING),
+    )
+    assert grasp6d.geometry.sampling_defaults()["closing"] == DEFAULT_CLOSING
