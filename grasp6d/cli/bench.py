@@ -17,14 +17,18 @@ from pathlib import Path
 ENV = "GRASP6D_BENCHMARKS"
 
 
+def _is_checkout(folder: Path) -> bool:
+    """Whether `folder` is the benchmarks/ folder of a grasp6d source checkout."""
+    root = folder.parent
+    return (folder / "__init__.py").is_file() and (root / "pyproject.toml").is_file() and (root / "grasp6d").is_dir()
+
+
 def benchmarks_folder() -> Path | None:
     """The `benchmarks/` folder of a source checkout, or None."""
-    candidates = []
-    if os.environ.get(ENV):
-        candidates.append(Path(os.environ[ENV]))
+    candidates = [Path(os.environ[ENV])] if os.environ.get(ENV) else []
     candidates += [Path(__file__).resolve().parents[2] / "benchmarks", Path.cwd() / "benchmarks"]
     for folder in candidates:
-        if (folder / "__init__.py").is_file():
+        if folder.name == "benchmarks" and _is_checkout(folder.resolve()):
             return folder.resolve()
     return None
 
