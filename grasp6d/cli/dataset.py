@@ -12,7 +12,7 @@ from ..dataset.reader import DatasetFolder
 from ..dataset.splits import PARTS, make_splits
 from ..training.samples import PairDataset
 from ..viz.figures import sample_figure
-from .options import fail
+from .options import default_of, fail
 
 
 def info(argv=None) -> int:
@@ -44,7 +44,12 @@ def show(argv=None) -> int:
     ap.add_argument("root", type=Path)
     ap.add_argument("--sample", type=int, default=0, help="index into the training part (seed 0 splits)")
     ap.add_argument("--part", default="train", choices=sorted(PARTS))
-    ap.add_argument("--min-robust", type=int, default=10, help="objects need this many robust grasps (the paper: 10)")
+    ap.add_argument(
+        "--min-robust",
+        type=int,
+        default=default_of(make_splits, "min_robust"),
+        help="objects need this many robust grasps (the paper: 10)",
+    )
     ap.add_argument("--out", type=Path, default=Path("sample.png"))
     a = ap.parse_args(argv)
     data = DatasetFolder(a.root)

@@ -15,7 +15,7 @@ from pathlib import Path
 from ..evaluation.demo import run, run_planning
 from ..model.files import default_model_path
 from ..objects.sources import fixture_object_paths
-from .options import parser
+from .options import default_of, parser
 
 
 def print_table(rows: list[dict], cols: list[str]) -> None:
@@ -32,13 +32,26 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--objects", type=Path, nargs="*", help="mesh files (default: the fixture objects)")
     ap.add_argument(
-        "--grasps", type=int, default=200, help="qualified grasps sampled per object (default: %(default)s)"
+        "--grasps",
+        type=int,
+        default=default_of(run, "grasps"),
+        help="qualified grasps sampled per object (default: %(default)s)",
     )
-    ap.add_argument("--pictures", type=int, default=5, help="grasps drawn per object (default: %(default)s)")
+    ap.add_argument(
+        "--pictures",
+        type=int,
+        default=default_of(run, "pictures"),
+        help="grasps drawn per object (default: %(default)s)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", type=Path, help="also write the summary as JSON here")
     ap.add_argument("--model", type=Path, help="model file (default: the shipped pretrained model, if any)")
-    ap.add_argument("--starts", type=int, default=8, help="planning starts per object (default: %(default)s)")
+    ap.add_argument(
+        "--starts",
+        type=int,
+        default=default_of(run_planning, "starts"),
+        help="planning starts per object (default: %(default)s)",
+    )
     ap.add_argument(
         "--geometry-only", action="store_true", help="skip planning: qualified grasps and depth images only"
     )

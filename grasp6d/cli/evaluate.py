@@ -16,7 +16,7 @@ from ..evaluation.planner_study import evaluate_planner, table_text
 from ..model.files import default_model_path, load_model, model_path
 from ..objects.sources import discover
 from ..planning import PlanConfig
-from .options import fail, parser
+from .options import default_of, fail, parser
 from .plan import add_barrier_options
 
 CLASSIFIER = """`grasp6d evaluate classifier --model RUN --data DIR`: the paper's Table I (IV.A).
@@ -49,9 +49,17 @@ def _classifier_parser() -> argparse.ArgumentParser:
     ap.add_argument("--data", required=True, type=Path, help="dataset folder")
     ap.add_argument("--json", type=Path, help="write the results as JSON")
     ap.add_argument("--figure", type=Path, help="calibration PNG (default: beside --json, or ./calibration.png)")
-    ap.add_argument("--images", type=int, default=500, help="images drawn per part (0: all; default %(default)s)")
-    ap.add_argument("--grasps-per-image", type=int, default=200, help="grasps paired with each image at most (0: all)")
-    ap.add_argument("--batch", type=int, default=64, help="images per forward pass")
+    defaults = {k: default_of(table_i.evaluate_classifier, k) for k in ("images", "grasps_per_image", "batch")}
+    ap.add_argument(
+        "--images", type=int, default=defaults["images"], help="images drawn per part (0: all; default %(default)s)"
+    )
+    ap.add_argument(
+        "--grasps-per-image",
+        type=int,
+        default=defaults["grasps_per_image"],
+        help="grasps paired with each image at most (0: all)",
+    )
+    ap.add_argument("--batch", type=int, default=defaults["batch"], help="images per forward pass")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--threads", type=int, help="torch threads (default: all cores)")
@@ -108,8 +116,13 @@ def planner(argv=None) -> int:
     ap = parser("evaluate planner", PLANNER)
     ap.add_argument("--model", type=Path, help="model file or run (default: the shipped model)")
     ap.add_argument("--objects", required=True, help="object source of UNSEEN objects (see grasp6d generate --objects)")
-    ap.add_argument("--problems", type=int, default=100)
-    ap.add_argument("--random-starts", type=int, default=16, help="starts of the full pipeline per problem")
+    ap.add_argument("--problems", type=int, default=default_of(evaluate_planner, "problems"))
+    ap.add_argument(
+        "--random-starts",
+        type=int,
+        default=default_of(evaluate_planner, "random_starts"),
+        help="starts of the full pipeline per problem",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--figures", type=Path, help="folder for before/after pictures (Fig. 8)")
     add_barrier_options(ap)

@@ -27,12 +27,15 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--out", required=True, type=Path, help="dataset folder (created; rerun the same command to resume)"
     )
-    ap.add_argument("--grasps-per-object", type=int, default=1000)
+    ap.add_argument("--grasps-per-object", type=int, default=GenerateConfig.grasps_per_object)
     ap.add_argument(
-        "--images-per-object", type=int, default=100, help="depth images per object (paper: 1000; default %(default)s)"
+        "--images-per-object",
+        type=int,
+        default=GenerateConfig.images_per_object,
+        help="depth images per object (paper: 1000; default %(default)s)",
     )
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--shakes", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=GenerateConfig.seed)
+    ap.add_argument("--shakes", type=int, default=GenerateConfig.shakes)
     ap.add_argument("--scale", type=float, help="object scale (default 0.3 for a PSB folder, else 1)")
     ap.add_argument("--workers", type=int, help="worker processes (default: all cores)")
     ap.add_argument("--executor", choices=("local", "ray"), default="local")

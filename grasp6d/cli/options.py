@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import sys
 
 
@@ -32,6 +33,11 @@ def int_list(text: str) -> list[int]:
     if not v or min(v) < 1:
         raise argparse.ArgumentTypeError(f"expected positive integers, got {text!r}")
     return v
+
+
+def default_of(function, name: str):
+    """The default of a library function's parameter: a command's option takes it from there."""
+    return inspect.signature(function).parameters[name].default
 
 
 def fail(command: str, error: Exception) -> int:

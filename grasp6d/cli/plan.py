@@ -50,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         help="render the object in a random orientation from this seed (default: as in the file)",
     )
-    ap.add_argument("--method", choices=METHODS, default="BFGS")
+    ap.add_argument("--method", choices=METHODS, default=PlanConfig.method)
     ap.add_argument("--no-barrier", action="store_true")
     add_barrier_options(ap)
     ap.add_argument("--seed", type=int, default=0)

@@ -16,7 +16,7 @@ import torch
 from ..evaluation.paper import TOY_ERROR_BELOW
 from ..evaluation.toy import ToyConfig, run_toy
 from ..model.network import ACTIVATIONS
-from .options import fail, parser
+from .options import default_of, fail, parser
 
 
 def main(argv=None) -> int:
@@ -30,9 +30,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, help="stop training after this wall time")
     ap.add_argument("--seed", type=int, default=d.seed)
     ap.add_argument("--activation", choices=tuple(ACTIVATIONS), default=d.activation)
-    ap.add_argument("--test-matrices", type=int, default=200)
-    ap.add_argument("--ascent-matrices", type=int, default=50)
-    ap.add_argument("--starts", type=int, default=20, help="random starts per ascent matrix")
+    ap.add_argument("--test-matrices", type=int, default=default_of(run_toy, "test_matrices"))
+    ap.add_argument("--ascent-matrices", type=int, default=default_of(run_toy, "ascent_matrices"))
+    ap.add_argument("--starts", type=int, default=default_of(run_toy, "starts"), help="random starts per ascent matrix")
     ap.add_argument(
         "--threads",
         type=int,

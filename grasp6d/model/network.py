@@ -34,6 +34,7 @@ from ..labels import ROBUST_CLASS
 from ..poses import ENCODINGS
 
 ACTIVATIONS = {"relu": nn.ReLU, "elu": nn.ELU, "softplus": nn.Softplus}
+_DEFAULT_CAMERA = Camera()
 
 
 def conv_output_size(height: int, width: int, kernels=(5, 5, 4, 2)) -> tuple[int, int]:
@@ -68,8 +69,8 @@ class ModelConfig:
     split seed and balancing threshold, the dataset's and the run's folder names, never their
     paths); it does not change the network."""
 
-    image_height: int = 128
-    image_width: int = 128
+    image_height: int = _DEFAULT_CAMERA.height  #: the default camera's (the core's camera_defaults())
+    image_width: int = _DEFAULT_CAMERA.width
     encoding: str = "rpy"
     conv_channels: list[int] = field(default_factory=lambda: [50, 50, 50, 50])
     conv_kernels: list[int] = field(default_factory=lambda: [5, 5, 4, 2])
