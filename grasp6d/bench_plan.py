@@ -9,8 +9,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import multiprocessing as mp
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -35,24 +36,17 @@ class FullNetworkPlanner:
         return self.p.logit(g, with_grad, features=f)
 
 
-def _spin() -> None:
-    while True:
-        pass
-
-
 @contextlib.contextmanager
 def busy_cores(n: int):
     """`n` processes that each keep a core busy (another job on a shared machine), for the run."""
-    procs = [mp.get_context("spawn").Process(target=_spin, daemon=True) for _ in range(n)]
-    for p in procs:
-        p.start()
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
     try:
         time.sleep(0.5 if n else 0.0)  # let them start
         yield
     finally:
         for p in procs:
-            p.terminate()
-            p.join()
+            p.kill()
+            p.wait()
 
 
 def thread_settings() -> dict:

@@ -44,6 +44,10 @@ fn sample_qualified<'py>(
     ))
 }
 
+/// Batches smaller than this are computed on the calling thread: handing a single query to a
+/// sleeping rayon worker costs more than the query (planning asks for one pose per step).
+const SMALL_BATCH: usize = 4;
+
 /// Signed distance of the hand (open, or at joint angles q) to the object at each pose:
 /// (distances (n,), gradients (n,6) w.r.t. a twist (v, w) in the object frame,
 /// hand witness points (n,3), object witness points (n,3)), all in the object frame.
@@ -74,7 +78,17 @@ fn hand_distance<'py>(
         }
     };
     let n = poses.len();
-    let r = py.detach(|| guard(|| with_threads(threads, || poses.par_iter().map(|p| core_distance(&o, p, &boxes)).collect::<Vec<_>>())))?;
+    let one = |p: &_| core_distance(&o, p, &boxes);
+    // a few poses (one BFGS step) go faster on this thread than through the pool's wake-up
+    let r = py.detach(|| {
+        guard(|| {
+            if n < SMALL_BATCH {
+                Ok(poses.iter().map(one).collect::<Vec<_>>())
+            } else {
+                with_threads(threads, || poses.par_iter().map(one).collect::<Vec<_>>())
+            }
+        })
+    })?;
     let d: Vec<f64> = r.iter().map(|x| x.distance as f64).collect();
     let g: Vec<f64> = r.iter().flat_map(|x| x.gradient.map(f64::from)).collect();
     let hp: Vec<f64> = r.iter().flat_map(|x| x.hand_point.to_array().map(f64::from)).collect();
