@@ -90,6 +90,7 @@ class SimulationResult:
     shake_slip: np.ndarray  #: (n,) largest COM motion relative to the hand while shaking (m)
     left_region: np.ndarray  #: (n,) bool: loose by leaving the hand region (else by slipping)
     max_penetration: np.ndarray  #: (n,) deepest hand-object penetration seen (m)
+    penetration_after_closing: np.ndarray  #: (n,) deepest hand-object penetration at the end of closing (m)
     max_speed: np.ndarray  #: (n,) fastest body speed seen (m/s)
     cpu_seconds: np.ndarray  #: (n, 3) CPU time of set-up, closing, shaking (not deterministic)
     link_names: list = field(default_factory=list)  #: names of the L links of `touching`

@@ -57,6 +57,8 @@ pub struct ContactParams {
     pub friction: f64,
     pub restitution: f64,
     pub padding_m: f64,
+    /// Contact stiffness (N/m).
+    pub stiffness_n_per_m: f64,
 }
 
 /// Which URDF joints make up a finger.
@@ -75,7 +77,7 @@ pub struct HandParams {
     pub command_max: f64,
     pub unobstructed: Unobstructed,
     pub after_contact: AfterContact,
-    pub blocked_threshold_deg: f64,
+    pub block_torque_fraction: f64,
     pub grip_force_n: GripForce,
     pub closing_speed_g_per_s: f64,
     pub contact: ContactParams,

@@ -22,16 +22,17 @@ macro_rules! sim_fields {
         $m!(solver_iterations, usize);
         $m!(pgs_iterations, usize);
         $m!(stabilization_iterations, usize);
-        $m!(contact_frequency, f32);
+        $m!(contact_stiffness, f64);
         $m!(contact_damping_ratio, f32);
         $m!(friction, f32);
         $m!(simplified_friction, bool);
         $m!(object_density, f64);
         $m!(object_mass, Option<f64>);
         $m!(grip_force, f64);
-        $m!(blocked_threshold_deg, f64);
+        $m!(block_torque_fraction, f64);
+        $m!(block_window, f32);
         $m!(saturation_error_deg, f64);
-        $m!(saturation_ticks, u32);
+        $m!(saturation_time, f32);
         $m!(closing_speed, f64);
         $m!(scissor, f64);
         $m!(closing_time, f32);
@@ -226,6 +227,7 @@ fn outcomes_dict<'py>(py: Python<'py>, out: &[GraspOutcome], num_links: usize) -
     d.set_item("shake_slip", PyArray1::from_vec(py, f64s(out.iter().map(|r| r.shake_slip))))?;
     d.set_item("left_region", PyArray1::from_vec(py, out.iter().map(|r| r.left_region).collect()))?;
     d.set_item("max_penetration", PyArray1::from_vec(py, f64s(out.iter().map(|r| r.max_penetration))))?;
+    d.set_item("penetration_after_closing", PyArray1::from_vec(py, f64s(out.iter().map(|r| r.penetration_after_closing))))?;
     d.set_item("max_speed", PyArray1::from_vec(py, f64s(out.iter().map(|r| r.max_speed))))?;
     let t: Vec<f64> = out.iter().flat_map(|r| [r.times.setup, r.times.closing, r.times.shaking]).collect();
     d.set_item("cpu_seconds", PyArray1::from_vec(py, t).reshape([n, 3])?)?;

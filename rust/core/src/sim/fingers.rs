@@ -2,11 +2,17 @@
 //! targets by the hand's coupling table and Klamp't's after-contact rules (HAND.md), with the
 //! blocking of each phalanx decided from the simulation's own contacts and joint angles.
 //!
-//! The controller is a small state machine run before every physics step:
-//! 1. a phalanx that touches the object (a real rapier contact) while its actual angle lags its
-//!    commanded angle by more than the blocked threshold becomes *blocked* at the current g;
-//! 2. the finger stops when its distal is blocked, or when one of its joint motors is at its
-//!    torque limit (the drive force reached the grip-force setting), or when g reaches its maximum;
+//! The controller is a small state machine run before every physics step. Its decisions rest on
+//! forces and on windows of fixed length in seconds, never on the step itself, so that they
+//! converge as the step is refined:
+//! 1. a phalanx that touches the object (a real rapier contact) while the object's contact
+//!    forces on it oppose its closing with a torque, about its own joint, of at least
+//!    `block_torque_fraction` of that joint's torque limit (mean over the last `block_window`
+//!    seconds) becomes *blocked* at the current g: Klamp't's link that "locks on contact", the
+//!    force read from the contact instead of from the motor's lag;
+//! 2. the finger stops when its distal is blocked, or when one of its joint motors has been at
+//!    its torque limit (the drive force reached the grip-force setting) for `saturation_time`
+//!    seconds, or when g reaches its maximum;
 //! 3. otherwise g advances at the closing speed and the targets follow the rules below.
 //!
 //! Rules (angles in degrees; `table` is the unobstructed coupling table of the hand file):
@@ -106,14 +112,72 @@ pub struct FingerController {
     /// Start (g, theta3) of the distal curl after a proximal block, once the medial hit its limit.
     curl_after_prox: Option<(f64, f64)>,
     pub stop: FingerStop,
-    /// Consecutive control ticks with a motor at its torque limit.
-    saturated_ticks: u32,
-    /// The commanded rates (deg/s) of the last tick.
-    last_rate: [f64; 3],
+    /// Seconds for which a motor of the finger has been at its torque limit without a break.
+    saturated_for: f64,
+    /// Each phalanx's resisting contact torque (fraction of its joint's limit) over the last
+    /// `block_window`.
+    resistance: [MovingMean; 3],
+}
+
+/// The mean of the last `len` values pushed (fewer at first).
+#[derive(Clone, Debug)]
+pub struct MovingMean {
+    values: std::collections::VecDeque<f64>,
+    len: usize,
+    sum: f64,
+}
+
+impl MovingMean {
+    /// A mean over `len` >= 1 values.
+    pub fn new(len: usize) -> Self {
+        MovingMean { values: std::collections::VecDeque::with_capacity(len.max(1)), len: len.max(1), sum: 0.0 }
+    }
+
+    /// The number of steps of `dt` in a window of `seconds` (at least 1).
+    pub fn steps(seconds: f64, dt: f64) -> usize {
+        ((seconds / dt).round() as usize).max(1)
+    }
+
+    pub fn push(&mut self, x: f64) {
+        if self.values.len() == self.len {
+            self.sum -= self.values.pop_front().unwrap_or(0.0);
+        }
+        self.values.push_back(x);
+        self.sum += x;
+    }
+
+    /// The mean over the window (0 before any value).
+    pub fn mean(&self) -> f64 {
+        if self.values.is_empty() { 0.0 } else { self.sum / self.values.len() as f64 }
+    }
+}
+
+/// What the simulation measured for one finger in the last step, for its controller.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FingerSense {
+    /// Whether each phalanx touches the object (within the contact distance).
+    pub contact: [bool; 3],
+    /// The torque with which the object's contact forces on each phalanx oppose the closing of
+    /// its joint, as a fraction of that joint's torque limit (>= 0).
+    pub resistance: [f64; 3],
+    /// Whether each joint motor acted at its torque limit.
+    pub saturated: [bool; 3],
+}
+
+/// The step-independent rules' settings, from the simulation parameters.
+#[derive(Clone, Copy, Debug)]
+pub struct ControlRules {
+    /// Closing speed of the command (g per s).
+    pub speed: f64,
+    /// Resisting torque (fraction of the joint's limit) that blocks a touching phalanx.
+    pub block_torque_fraction: f64,
+    /// Seconds a motor stays at its limit before the finger stops.
+    pub saturation_time: f64,
 }
 
 impl FingerController {
-    pub fn new(coupling: Coupling) -> Self {
+    /// A controller whose resisting torques are averaged over `window` steps.
+    pub fn new(coupling: Coupling, window: usize) -> Self {
         FingerController {
             coupling,
             g: 0.0,
@@ -122,8 +186,8 @@ impl FingerController {
             medial_anchor: [0.0; 3],
             curl_after_prox: None,
             stop: FingerStop::Running,
-            saturated_ticks: 0,
-            last_rate: [0.0; 3],
+            saturated_for: 0.0,
+            resistance: std::array::from_fn(|_| MovingMean::new(window)),
         }
     }
 
@@ -161,31 +225,16 @@ impl FingerController {
         c.table(g)
     }
 
-    /// One control tick before a physics step of `dt` seconds.
-    ///
-    /// `actual` are the joints' measured angles (deg), `in_contact` whether each phalanx touches
-    /// the object, `saturated` whether each joint motor demanded at least its torque limit.
-    /// Returns the new commanded angles (deg) and their rates (deg/s) for the motors.
-    ///
-    /// A touching phalanx is blocked when its angle is off its command by more than
-    /// `threshold_deg` beyond the distance its command moved in the last step: a joint motor
-    /// in a time-stepped simulation trails a moving command by up to one step of its motion
-    /// (Klamp't's 0.04 deg then applies as such to a still command).
-    pub fn tick(
-        &mut self,
-        dt: f64,
-        speed: f64,
-        threshold_deg: f64,
-        saturation_ticks: u32,
-        actual: [f64; 3],
-        in_contact: [bool; 3],
-        saturated: [bool; 3],
-    ) -> ([f64; 3], [f64; 3]) {
+    /// One control tick before a physics step of `dt` seconds, from what the last step
+    /// measured. Returns the new commanded angles (deg) and their rates (deg/s) for the motors.
+    pub fn tick(&mut self, dt: f64, rules: &ControlRules, sense: &FingerSense) -> ([f64; 3], [f64; 3]) {
         let before = self.command();
+        for (m, &r) in self.resistance.iter_mut().zip(&sense.resistance) {
+            m.push(r);
+        }
         if self.running() {
             for i in 0..3 {
-                let allowance = threshold_deg + self.last_rate[i].abs() * dt;
-                if self.blocked_at[i].is_none() && in_contact[i] && (before[i] - actual[i]).abs() > allowance {
+                if self.blocked_at[i].is_none() && sense.contact[i] && self.resistance[i].mean() >= rules.block_torque_fraction {
                     self.block(i, before);
                 }
             }
@@ -194,18 +243,19 @@ impl FingerController {
             }
         }
         if self.running() {
-            if saturated.iter().any(|&s| s) {
-                self.saturated_ticks += 1;
-                if self.saturated_ticks >= saturation_ticks {
+            if sense.saturated.iter().any(|&s| s) {
+                self.saturated_for += dt;
+                // a tolerance for the sum of steps that make up the time exactly
+                if self.saturated_for >= rules.saturation_time * (1.0 - 1e-9) {
                     self.stop = FingerStop::ForceLimit;
                 }
             } else {
-                self.saturated_ticks = 0;
+                self.saturated_for = 0.0;
             }
         }
         if self.running() {
             let gmax = self.coupling.command_max;
-            self.g = (self.g + speed * dt).min(gmax);
+            self.g = (self.g + rules.speed * dt).min(gmax);
             // the medial reaching its limit after a proximal block starts the distal curl here.
             if let (Some(g1), None, None) = (self.blocked_at[0], self.blocked_at[1], self.curl_after_prox) {
                 let c = &self.coupling;
@@ -220,11 +270,7 @@ impl FingerController {
             }
         }
         let after = self.command();
-        let mut rate = [0.0; 3];
-        for k in 0..3 {
-            rate[k] = if dt > 0.0 { (after[k] - before[k]) / dt } else { 0.0 };
-        }
-        self.last_rate = rate;
+        let rate = std::array::from_fn(|k| if dt > 0.0 { (after[k] - before[k]) / dt } else { 0.0 });
         (after, rate)
     }
 
@@ -244,27 +290,51 @@ mod tests {
     use super::*;
 
     fn finger() -> FingerController {
-        FingerController::new(Coupling::of(&HandModel::robotiq(), 0))
+        FingerController::new(Coupling::of(&HandModel::robotiq(), 0), 1)
     }
 
-    /// Runs a finger at 1 unit of g per tick, blocking link i at g = at[i], with the actual
-    /// angles equal to the commands except for a lag on blocked links.
+    const RULES: ControlRules = ControlRules { speed: 1.0, block_torque_fraction: 0.02, saturation_time: 0.03 };
+
+    /// Runs a finger at 1 unit of g per tick, link i touching and resisting from g = at[i].
     fn run(at: [Option<f64>; 3], until: f64) -> FingerController {
         let mut f = finger();
-        let speed = 1.0;
         while f.running() && f.g < until {
-            let cmd = f.command();
-            let mut actual = cmd;
-            let mut contact = [false; 3];
+            let mut sense = FingerSense::default();
             for i in 0..3 {
                 if at[i].is_some_and(|a| f.g >= a) {
-                    contact[i] = true;
-                    actual[i] -= 2.0;
+                    sense.contact[i] = true;
+                    sense.resistance[i] = 0.1;
                 }
             }
-            f.tick(1.0, speed, 0.04, 3, actual, contact, [false; 3]);
+            f.tick(1.0, &RULES, &sense);
         }
         f
+    }
+
+    #[test]
+    fn a_touch_without_resistance_or_a_push_without_contact_blocks_nothing() {
+        let mut f = finger();
+        for k in 0..100 {
+            let touch = FingerSense { contact: [true; 3], resistance: [0.019; 3], saturated: [false; 3] };
+            let push = FingerSense { contact: [false; 3], resistance: [1.0; 3], saturated: [false; 3] };
+            f.tick(1.0, &RULES, if k % 2 == 0 { &touch } else { &push });
+        }
+        assert_eq!(f.blocked_at, [None; 3]);
+    }
+
+    #[test]
+    fn resistance_is_judged_over_the_window() {
+        // one step of 1 over a window of 10: a mean of 0.1 blocks, a mean of 0.01 does not
+        let mut f = FingerController::new(Coupling::of(&HandModel::robotiq(), 0), 10);
+        let quiet = FingerSense { contact: [true, false, false], resistance: [0.0; 3], saturated: [false; 3] };
+        for _ in 0..9 {
+            f.tick(1.0, &RULES, &quiet);
+        }
+        let r = |x| FingerSense { resistance: [x, 0.0, 0.0], ..quiet };
+        f.tick(1.0, &RULES, &r(0.15));
+        assert_eq!(f.blocked_at[0], None, "a mean of 0.015");
+        f.tick(1.0, &RULES, &r(0.06));
+        assert!(f.blocked_at[0].is_some(), "a mean of 0.021");
     }
 
     #[test]
@@ -313,9 +383,11 @@ mod tests {
     #[test]
     fn saturation_stops_the_finger() {
         let mut f = finger();
-        for k in 0..5 {
-            f.tick(0.01, 255.0, 0.04, 3, f.command(), [false; 3], [k >= 1, false, false]);
+        let rules = ControlRules { speed: 255.0, ..RULES };
+        for k in 0..4 {
+            assert_eq!(f.stop, FingerStop::Running, "{k} ticks");
+            f.tick(0.01, &rules, &FingerSense { saturated: [k >= 1, false, false], ..Default::default() });
         }
-        assert_eq!(f.stop, FingerStop::ForceLimit);
+        assert_eq!(f.stop, FingerStop::ForceLimit, "saturated for 0.03 s");
     }
 }

@@ -32,13 +32,14 @@ pub struct SimParams {
     /// Stabilization (position-correction) iterations inside each substep; 0 leaves rapier's
     /// position correction to the velocity pass. Default 1 (rapier's).
     pub stabilization_iterations: usize,
-    /// Contact stiffness as a natural frequency (Hz) and damping ratio of rapier's soft
-    /// contacts. Defaults 100 Hz and 1: a 30 N grip sinks a phalanx about 1 mm (median over the
-    /// grasps) into the object. At this step stiffer contacts converge worse and softer ones
-    /// sink deeper (3 x 2 x 1, Coulomb, sample seed 5: 200 Hz 77 % agreement, 100 Hz 80 %, 50
-    /// Hz 80 % but 2.8 % of grasps invalid by penetrations over 1 cm). (Klamp't's contacts, 2e6
-    /// N/m and 1000 N s/m, are about 700 Hz and 1 for a 0.1 kg body.)
-    pub contact_frequency: f32,
+    /// Contact stiffness (N/m), the same for every object: a grip of F newtons sinks a phalanx
+    /// F / stiffness into the object once the contact is resolved. rapier's soft contacts are
+    /// set by a natural frequency, which makes the stiffness proportional to the mass a contact
+    /// moves (light objects sank millimetres); each grasp's world converts this stiffness to the
+    /// frequency sqrt(k / m) / 2 pi of its own masses (see `GraspWorld::new`). Default: the hand
+    /// file's (2e6 N/m, Klamp't's).
+    pub contact_stiffness: f64,
+    /// Damping ratio of the contacts (dimensionless, so mass-independent too). Default 1.
     pub contact_damping_ratio: f32,
     /// rapier's simplified friction (one Coulomb friction constraint per contact manifold, at
     /// its centre, plus a twist constraint about the normal) instead of one friction
@@ -58,14 +59,20 @@ pub struct SimParams {
     /// the joint's lever to the fingertip pad (see `HandRig`). Default: the hand file's (30 N);
     /// must lie in the hand's range (15 to 60 N).
     pub grip_force: f64,
-    /// Angle lag (deg) beyond which a touching phalanx counts as blocked. Default: the hand
-    /// file's (0.04 deg, Klamp't's).
-    pub blocked_threshold_deg: f64,
+    /// A touching phalanx is blocked once the object's contact forces oppose its closing with a
+    /// torque about its joint of at least this fraction of the joint's torque limit, on average
+    /// over `block_window`. Default: the hand file's (0.02: Klamp't blocks a touching link that
+    /// lags its command by 0.04 deg, and the motors here reach their limit at a 2 deg lag).
+    pub block_torque_fraction: f64,
+    /// The window (s) over which a phalanx's resisting torque is averaged: an impact's impulse
+    /// counts as the same force at every step. Default 1/60 s.
+    pub block_window: f32,
     /// Joint error (deg) at which a joint motor reaches its torque limit: the motors' stiffness is
     /// torque limit / this. Default 2 deg.
     pub saturation_error_deg: f64,
-    /// Consecutive control ticks with a saturated motor that stop a finger (force limit). Default 3.
-    pub saturation_ticks: u32,
+    /// Time (s) a joint motor must act at its torque limit without a break for its finger to stop
+    /// (the drive force reached the grip setting). Default 0.025 s.
+    pub saturation_time: f32,
     /// Closing speed of the command (g per s). Default: the hand file's (255: closed in 1 s).
     pub closing_speed: f64,
     /// Scissor angle of fingers 1 and 2 (rad), fixed during the simulation. Default 0 (basic mode).
@@ -126,16 +133,17 @@ impl SimParams {
             solver_iterations: 3,
             pgs_iterations: 2,
             stabilization_iterations: 1,
-            contact_frequency: 100.0,
+            contact_stiffness: p.contact.stiffness_n_per_m,
             contact_damping_ratio: 1.0,
             friction: p.contact.friction as f32,
             simplified_friction: true,
             object_density: 500.0,
             object_mass: None,
             grip_force: p.grip_force_n.default,
-            blocked_threshold_deg: p.blocked_threshold_deg,
+            block_torque_fraction: p.block_torque_fraction,
+            block_window: 1.0 / 60.0,
             saturation_error_deg: 2.0,
-            saturation_ticks: 3,
+            saturation_time: 0.025,
             closing_speed: p.closing_speed_g_per_s,
             scissor: 0.0,
             closing_time: 1.25,
@@ -173,11 +181,11 @@ impl SimParams {
         if self.stabilization_iterations > 64 {
             return bad("stabilization_iterations", self.stabilization_iterations.to_string(), "in 0..=64");
         }
-        if !(pos(self.contact_frequency as f64) && nonneg(self.contact_damping_ratio as f64)) {
+        if !(pos(self.contact_stiffness) && nonneg(self.contact_damping_ratio as f64)) {
             return bad(
-                "contact_frequency",
-                format!("{} (damping ratio {})", self.contact_frequency, self.contact_damping_ratio),
-                "> 0 Hz, with a damping ratio >= 0",
+                "contact_stiffness",
+                format!("{} (damping ratio {})", self.contact_stiffness, self.contact_damping_ratio),
+                "> 0 N/m, with a damping ratio >= 0",
             );
         }
         if !nonneg(self.friction as f64) {
@@ -195,14 +203,16 @@ impl SimParams {
         if !(self.grip_force.is_finite() && gf.min <= self.grip_force && self.grip_force <= gf.max) {
             return bad("grip_force", self.grip_force.to_string(), &format!("in [{}, {}] N (the hand's range)", gf.min, gf.max));
         }
-        if !nonneg(self.blocked_threshold_deg) {
-            return bad("blocked_threshold_deg", self.blocked_threshold_deg.to_string(), ">= 0");
+        if !(nonneg(self.block_torque_fraction) && self.block_torque_fraction <= 1.0) {
+            return bad("block_torque_fraction", self.block_torque_fraction.to_string(), "in [0, 1]");
         }
         if !pos(self.saturation_error_deg) {
             return bad("saturation_error_deg", self.saturation_error_deg.to_string(), "> 0");
         }
-        if self.saturation_ticks == 0 {
-            return bad("saturation_ticks", "0".into(), ">= 1");
+        for (n, v) in [("block_window", self.block_window), ("saturation_time", self.saturation_time)] {
+            if !(pos(v as f64) && v <= 1.0) {
+                return bad(n, v.to_string(), "in (0, 1] s");
+            }
         }
         if !pos(self.closing_speed) {
             return bad("closing_speed", self.closing_speed.to_string(), "> 0");

@@ -129,6 +129,9 @@ pub struct GraspOutcome {
     pub left_region: bool,
     /// Deepest hand-object penetration seen (m, >= 0).
     pub max_penetration: f32,
+    /// Deepest hand-object penetration at the end of closing (m, >= 0): how far the gripping
+    /// phalanges sit inside the object.
+    pub penetration_after_closing: f32,
     /// Largest speed (m/s) of any body seen.
     pub max_speed: f32,
     pub times: PhaseTimes,
@@ -238,6 +241,7 @@ impl<'a> Simulator<'a> {
             shake_slip: 0.0,
             left_region: false,
             max_penetration: 0.0,
+            penetration_after_closing: 0.0,
             max_speed: 0.0,
             times: PhaseTimes::default(),
         };
@@ -315,6 +319,7 @@ impl<'a> Simulator<'a> {
             }
         }
         out.closing_time = steps as f32 * p.dt;
+        out.penetration_after_closing = -dists.iter().flatten().copied().fold(0.0f32, f32::min);
         // end-of-closing statistics
         out.object_after_closing = w.pose(w.object);
         out.speed_after_closing = mean_speeds(&window);
@@ -417,8 +422,8 @@ impl<'a> Simulator<'a> {
     /// and the blow-up checks: Some(invalid stop) when the state is not to be trusted.
     fn advance(&self, w: &mut GraspWorld, dists: &mut Vec<Option<f32>>, steps: &mut u32, out: &mut GraspOutcome) -> Option<Stop> {
         let p = &self.params;
-        let contacts = w.phalanx_contacts(dists, p.contact_distance);
-        w.control(p, &contacts);
+        let senses = w.finger_senses(dists, p.contact_distance, p);
+        w.control(p, &senses);
         w.step();
         *steps += 1;
         *dists = w.contact_distances();

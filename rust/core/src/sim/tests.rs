@@ -96,7 +96,7 @@ fn free_closing(hand: &HandModel, p: &SimParams, seconds: f32) -> Vec<([f64; 3],
     let mut out = Vec::new();
     let mut dists = w.contact_distances();
     for _ in 0..p.steps(seconds) {
-        let c = w.phalanx_contacts(&dists, p.contact_distance);
+        let c = w.finger_senses(&dists, p.contact_distance, p);
         w.control(p, &c);
         w.step();
         dists = w.contact_distances();
@@ -409,7 +409,7 @@ fn convergence_study() {
             let &(it, pgs, stab, rate, cf, simplified) = c;
             let mut q = p.clone();
             q.dt = 1.0 / rate;
-            q.contact_frequency = cf;
+            q.contact_stiffness = cf as f64;
             q.simplified_friction = simplified;
             q.solver_iterations = it;
             q.pgs_iterations = pgs;
@@ -473,3 +473,4 @@ fn hull_distance_matches_the_built_hull() {
     println!("2000 points, {inside} inside; largest difference {worst:e} m");
     assert!(inside > 100 && worst < 1e-4, "{inside} inside, difference {worst}");
 }
+

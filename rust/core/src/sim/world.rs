@@ -26,7 +26,7 @@
 //! about it (a pure torque would let the object creep away); its other joints hold their angles.
 
 use super::decomposition::SimObject;
-use super::fingers::{Coupling, FingerController, FingerStop};
+use super::fingers::{ControlRules, Coupling, FingerController, FingerSense, FingerStop, MovingMean};
 use super::params::SimParams;
 use crate::error::{Error, Result};
 use crate::hand::{HandModel, NUM_FINGERS};
@@ -104,6 +104,8 @@ pub struct HandRig {
     pub reach: rapier3d::parry::bounding_volume::Aabb,
     pub num_links: usize,
     pub friction: f32,
+    /// The lightest phalanx's mass (kg): the contacts' stiffness is set for it.
+    pub lightest_phalanx: f32,
 }
 
 /// The 8 corners of a box of half extents `h` about its centre (bit i of the index: the sign
@@ -282,8 +284,7 @@ impl HandRig {
         ip.num_solver_iterations = p.solver_iterations;
         ip.num_internal_pgs_iterations = p.pgs_iterations;
         ip.num_internal_stabilization_iterations = p.stabilization_iterations;
-        ip.contact_softness = SpringCoefficients::new(p.contact_frequency, p.contact_damping_ratio);
-        ip.static_contact_softness = ip.contact_softness;
+        // the contact softness depends on the object's mass: set per grasp (GraspWorld::new)
         ip.length_unit = 0.1;
         ip.warmstart_joints = true;
         // keep a pair's contacts while the two bodies moved less than 0.2 mm relative to each
@@ -311,8 +312,22 @@ impl HandRig {
             reach,
             num_links: nl,
             friction: p.friction,
+            lightest_phalanx: urdf.links.iter().enumerate().filter(|(li, _)| phalanx_of[*li].is_some()).map(|(_, l)| l.mass as f32).fold(f32::MAX, f32::min),
         })
     }
+}
+
+/// `ip` with contacts of stiffness `p.contact_stiffness` (N/m) whatever the object's mass:
+/// rapier's soft contacts are a spring of natural frequency f on the mass m the contact moves,
+/// stiffness m (2 pi f)^2, so f = sqrt(k / m) / 2 pi. A phalanx-object contact moves about their
+/// reduced mass (taken with the lightest phalanx, so every phalanx contact is at least this
+/// stiff); a contact with the fixed palm moves the object alone.
+pub fn contact_softness(mut ip: IntegrationParameters, p: &SimParams, object_mass: f32, phalanx_mass: f32) -> IntegrationParameters {
+    let frequency = |m: f32| (p.contact_stiffness as f32 / m).sqrt() / std::f32::consts::TAU;
+    let reduced = 1.0 / (1.0 / object_mass + 1.0 / phalanx_mass);
+    ip.contact_softness = SpringCoefficients::new(frequency(reduced), p.contact_damping_ratio);
+    ip.static_contact_softness = SpringCoefficients::new(frequency(object_mass), p.contact_damping_ratio);
+    ip
 }
 
 /// Finger state read from a world.
@@ -327,6 +342,8 @@ pub struct FingerReading {
 /// One grasp's world.
 pub struct GraspWorld<'r> {
     pub rig: &'r HandRig,
+    /// The rig's integration parameters with this object's contact softness.
+    pub integration: IntegrationParameters,
     pipeline: PhysicsPipeline,
     islands: IslandManager,
     broad_phase: BroadPhaseBvh,
@@ -356,6 +373,7 @@ impl<'r> GraspWorld<'r> {
         let mut colliders = rig.colliders.clone();
         let joints = rig.joints.clone();
         let mp = obj.mass_properties(p.object_density, p.object_mass);
+        let integration = contact_softness(rig.integration, p, mp.mass(), rig.lightest_phalanx);
         let object = bodies.insert(RigidBodyBuilder::dynamic().pose(object_pose).can_sleep(false));
         let groups = InteractionGroups::new(OBJECT_GROUP, HAND_GROUP, InteractionTestMode::And);
         // the mass properties are given, so rapier does not integrate them over the hulls
@@ -366,9 +384,11 @@ impl<'r> GraspWorld<'r> {
             .collision_groups(groups)
             .solver_groups(groups);
         let object_collider = colliders.insert_with_parent(c, object, &mut bodies);
-        let controllers = [0, 1, 2].map(|f| FingerController::new(rig.fingers[f].coupling.clone()));
+        let window = MovingMean::steps(p.block_window as f64, p.dt as f64);
+        let controllers = [0, 1, 2].map(|f| FingerController::new(rig.fingers[f].coupling.clone(), window));
         GraspWorld {
             rig,
+            integration,
             pipeline: PhysicsPipeline::new(),
             islands: IslandManager::new(),
             broad_phase: BroadPhaseBvh::new(),
@@ -392,7 +412,7 @@ impl<'r> GraspWorld<'r> {
     pub fn step(&mut self) {
         self.pipeline.step(
             self.field,
-            &self.rig.integration,
+            &self.integration,
             &mut self.islands,
             &mut self.broad_phase,
             &mut self.narrow_phase,
@@ -439,13 +459,58 @@ impl<'r> GraspWorld<'r> {
         out
     }
 
-    /// Whether each phalanx of each finger touches the object, from the contact distances.
-    pub fn phalanx_contacts(&self, dists: &[Option<f32>], within: f32) -> [[bool; 3]; NUM_FINGERS] {
-        let mut out = [[false; 3]; NUM_FINGERS];
+    /// Which rig finger and phalanx a hand collider is (None: the palm).
+    fn phalanx_of(&self, collider: ColliderHandle) -> Option<(usize, usize)> {
+        self.rig.fingers.iter().enumerate().find_map(|(f, rf)| rf.colliders.iter().position(|&c| c == collider).map(|k| (f, k)))
+    }
+
+    /// A rig joint's hinge in the world: a point on its axis and the axis (the joint's +x, about
+    /// which a positive angle closes the finger).
+    fn hinge(&self, j: &RigJoint) -> (Vector, Vector) {
+        let frame = *self.bodies[j.body1].position() * j.frame1;
+        (frame.translation, frame.rotation * Vector::X)
+    }
+
+    /// What the last step measured for each finger's controller: which phalanges touch the
+    /// object (contact distance within `within`), the torque with which the object's contact
+    /// forces (the step's normal impulses over the step) oppose each phalanx's closing about its
+    /// own joint, as a fraction of the joint's torque limit, and which motors acted at their
+    /// torque limit (rapier clamps a motor's impulse at its limit times the substep).
+    pub fn finger_senses(&self, dists: &[Option<f32>], within: f32, p: &SimParams) -> [FingerSense; NUM_FINGERS] {
+        let mut out = [FingerSense::default(); NUM_FINGERS];
         for (f, rf) in self.rig.fingers.iter().enumerate() {
             for k in 0..3 {
                 let i = self.rig.boxes.iter().position(|b| b.collider == rf.colliders[k]).expect("rig collider");
-                out[f][k] = dists[i].is_some_and(|d| d <= within);
+                out[f].contact[k] = dists[i].is_some_and(|d| d <= within);
+            }
+        }
+        // torque[f][j]: about joint j of finger f, from the contacts on its phalanges j and beyond
+        let mut torque = [[0.0f32; 3]; NUM_FINGERS];
+        for pair in self.narrow_phase.contact_pairs_with(self.object_collider) {
+            let first = pair.collider1 != self.object_collider;
+            let hand = if first { pair.collider1 } else { pair.collider2 };
+            let Some((f, k)) = self.phalanx_of(hand) else { continue };
+            let hinges = self.rig.fingers[f].joints.each_ref().map(|j| self.hinge(j));
+            let at = *self.colliders[hand].position();
+            for m in pair.manifolds() {
+                // the contact pushes collider 1 along -normal and collider 2 along +normal
+                let push = if first { -m.data.normal } else { m.data.normal };
+                for c in &m.points {
+                    let x = at * if first { c.local_p1 } else { c.local_p2 };
+                    for (j, (o, axis)) in hinges.iter().enumerate().take(k + 1) {
+                        torque[f][j] += (x - *o).cross(push * c.data.impulse).dot(*axis);
+                    }
+                }
+            }
+        }
+        let substep = p.dt / p.solver_iterations as f32;
+        for (f, rf) in self.rig.fingers.iter().enumerate() {
+            for (k, j) in rf.joints.iter().enumerate() {
+                // the step's angular impulse as a mean torque, either way: the joint is loaded
+                out[f].resistance[k] = (torque[f][k].abs() / p.dt / j.torque) as f64;
+                let motor = self.joints.get(j.handle).map_or(0.0, |x| x.data.motors[JointAxis::AngX as usize].impulse);
+                out[f].saturated[k] = motor.abs() >= 0.999 * j.torque * substep;
+
             }
         }
         out
@@ -462,20 +527,18 @@ impl<'r> GraspWorld<'r> {
         out
     }
 
-    /// One control tick of every finger, then the motor targets for the next step.
-    pub fn control(&mut self, p: &SimParams, contacts: &[[bool; 3]; NUM_FINGERS]) {
+    /// One control tick of every finger from what the last step measured, then the motor
+    /// targets for the next step.
+    pub fn control(&mut self, p: &SimParams, senses: &[FingerSense; NUM_FINGERS]) {
         let angles = self.finger_angles();
         let dt = p.dt as f64;
         let sat = (p.saturation_error_deg as f32).to_radians();
+        let rules =
+            ControlRules { speed: p.closing_speed, block_torque_fraction: p.block_torque_fraction, saturation_time: p.saturation_time as f64 };
         for f in 0..NUM_FINGERS {
             let rf = &self.rig.fingers[f];
             let ctl = &mut self.controllers[f];
-            let actual = angles[f].map(|a| (a as f64).to_degrees());
-            let mut saturated = [false; 3];
-            for k in 0..3 {
-                saturated[k] = self.targets[f][k] - angles[f][k] >= sat;
-            }
-            let (cmd, rate) = ctl.tick(dt, p.closing_speed, p.blocked_threshold_deg, p.saturation_ticks, actual, contacts[f], saturated);
+            let (cmd, rate) = ctl.tick(dt, &rules, &senses[f]);
             let blocked = ctl.blocked_at.map(|b| b.is_some());
             let hold = ctl.stop != FingerStop::Running;
             if hold && self.holding[f] {
@@ -494,8 +557,6 @@ impl<'r> GraspWorld<'r> {
                 } else if hold {
                     joint.data.set_motor(JointAxis::AngX, target, 0.0, j.stiffness, j.damping);
                 } else {
-                    // the velocity feed-forward carries the joint from where it should be now
-                    // (the previous command) to the new command during the step.
                     let vel = (rate[k] as f32).to_radians();
                     let now = (target - vel * p.dt).clamp(j.lower, j.upper);
                     joint.data.set_motor(JointAxis::AngX, now, vel, j.stiffness, j.damping);
@@ -539,3 +600,4 @@ impl<'r> GraspWorld<'r> {
         (v, w)
     }
 }
+
