@@ -13,6 +13,7 @@ import multiprocessing as mp
 import os
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -100,15 +101,18 @@ def main(argv=None) -> int:
     except FileNotFoundError:
         torch.manual_seed(0)
         model, note = MixinCNN(ModelConfig.from_camera(Camera())), "untrained model (no pretrained model found)"
+    assert model.config.camera is not None  # set by ModelConfig.__post_init__
     camera = Camera.from_dict(model.config.camera)
     hand, obj = Hand.default(), fixture_object(a.object)
     depth = render_depth(obj, np.eye(3)[None], camera=camera)[0]
     planner = Planner(model, hand, obj, depth, camera, config=PlanConfig())
     starts = encode(planner.C @ sample_qualified(hand, obj, a.starts, seed=0))
     planner.plan(starts[0])  # warm-up
-    res = {"model": note, "object": a.object, "busy_processes": a.busy, "threads": thread_settings()}
+    res: dict[str, Any] = {"model": note, "object": a.object, "busy_processes": a.busy, "threads": thread_settings()}
+    # a FullNetworkPlanner stands in for a Planner (duck-typed)
+    planners: list[tuple[str, Any]] = [("cached_features", planner), ("full_network", FullNetworkPlanner(planner))]
     with busy_cores(a.busy):
-        for name, pl in [("cached_features", planner), ("full_network", FullNetworkPlanner(planner))]:
+        for name, pl in planners:
             t0 = time.perf_counter()
             runs = [Planner.plan(pl, g) for g in starts]
             total = time.perf_counter() - t0
@@ -129,7 +133,9 @@ def main(argv=None) -> int:
         "starts": len(batch),
         "iterations_median": float(np.median([r.iterations for r in batch])),
         "evaluations_median": float(np.median([r.evaluations for r in batch])),
-        "objective_vs_one_by_one": float(np.median([b.objective - r.objective for b, r in zip(batch, runs_cached, strict=True)])),
+        "objective_vs_one_by_one": float(
+            np.median([b.objective - r.objective for b, r in zip(batch, runs_cached, strict=True)])
+        ),
     }
     c, f, b, th = res["cached_features"], res["full_network"], res["batched"], res["threads"]
     blas = ", ".join(f"{k}: {v}" for k, v in th["blas"].items()) or "none found"

@@ -63,8 +63,8 @@ def run(out: Path, objects: list[Path], grasps: int = 200, pictures: int = 5, se
         rows.append(
             {
                 "object": obj.name,
-                "faces": int(len(obj.faces)),
-                "qualified": int(len(poses)),
+                "faces": len(obj.faces),
+                "qualified": len(poses),
                 "lines": int(stats.lines),
                 "qualified_per_line": round(stats.qualified_per_line, 2),
                 "sample_seconds": round(t_sample, 4),
@@ -85,6 +85,7 @@ def run_planning(
 
     hand = Hand.default()
     model = load_model(model_path)
+    assert model.config.camera is not None  # set by ModelConfig.__post_init__
     camera = Camera.from_dict(model.config.camera)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -114,9 +115,9 @@ def run_planning(
 
 def _print_table(rows: list[dict], cols: list[str]) -> None:
     widths = [max(len(c), *(len(str(r.get(c, ""))) for r in rows)) for c in cols]
-    print("  ".join(c.ljust(w) for c, w in zip(cols, widths)))
+    print("  ".join(c.ljust(w) for c, w in zip(cols, widths, strict=True)))
     for r in rows:
-        print("  ".join(str(r.get(c, "")).ljust(w) for c, w in zip(cols, widths)))
+        print("  ".join(str(r.get(c, "")).ljust(w) for c, w in zip(cols, widths, strict=True)))
 
 
 def main(argv=None) -> int:

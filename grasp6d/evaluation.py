@@ -24,10 +24,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import torch
 
 # ---------------------------------------------------------------------------------------------
 # Classifier evaluation (Table I)
@@ -105,7 +110,7 @@ def binary_metrics(
     cal = calibration_bins(p, y)
     return {
         "n": n,
-        "groups": int(len(np.unique(groups))),
+        "groups": len(np.unique(groups)),
         "objects": n_obj,
         "robust_fraction": float(y.mean()),
         "accuracy": float(correct.mean()),
@@ -178,7 +183,7 @@ def predict_part(
     grasps_per_image: int = 200,
     batch: int = 64,
     seed: int = 0,
-    device: str = "cpu",
+    device: str | torch.device = "cpu",
     progress=None,
 ) -> dict:
     """P(robust), labels and image ids of the drawn pairs of one part (see the module docstring)."""
@@ -212,7 +217,10 @@ def predict_part(
                 objects.append(np.full(len(g), i))
             if progress is not None:
                 progress(len(chunk))
-    cat = lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt)
+
+    def cat(xs, dt):
+        return np.concatenate(xs) if xs else np.zeros(0, dt)
+
     return {
         "p": cat(probs, np.float32),
         "y": cat(labels, np.int64),
@@ -380,9 +388,11 @@ def classifier_main(argv=None) -> int:
     calibration_figure(parts, fig, title=f"{path.parent.name}/{path.name} on {a.data.name}")
     print(f"calibration figure -> {fig}")
     if a.json:
+        # no path of this machine: the model as "<folder>/<file>" and the dataset by its folder's
+        # name (as the figure's title names them), the figure relative to the JSON's folder
         res = {
-            "model": str(path),
-            "data": str(a.data),
+            "model": f"{path.resolve().parent.name}/{path.name}",
+            "data": a.data.resolve().name,
             "data_hash": data.manifest["config_hash"],
             "mode": mode,
             "images_per_part": a.images,
@@ -390,11 +400,20 @@ def classifier_main(argv=None) -> int:
             "seed": a.seed,
             "paper": PAPER_CLASSIFIER,
             "parts": parts,
-            "figure": str(fig),
+            "figure": _relative_to(fig, a.json.parent),
         }
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps(res, indent=1))
     return 0
+
+
+def _relative_to(path: Path, folder: Path) -> str:
+    """`path` relative to `folder` (POSIX separators), or its bare name where there is no relative path
+    (another drive)."""
+    try:
+        return Path(os.path.relpath(Path(path).resolve(), Path(folder).resolve())).as_posix()
+    except ValueError:
+        return Path(path).name
 
 
 def main(argv=None) -> int:

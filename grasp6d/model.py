@@ -42,6 +42,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import torch
@@ -84,7 +85,8 @@ class ModelConfig:
     """Architecture, input normalisation and provenance of a :class:`MixinCNN` (JSON-able).
 
     `provenance` records where the weights came from (the data manifest's ``config_hash``, the
-    split seed, the training command); it does not change the network."""
+    split seed and balancing threshold, the dataset's and the run's folder names, never their
+    paths); it does not change the network."""
 
     image_height: int = 128
     image_width: int = 128
@@ -124,7 +126,7 @@ class ModelConfig:
         self.validate()
 
     @classmethod
-    def from_camera(cls, camera, encoding: str = "rpy", **changes) -> "ModelConfig":
+    def from_camera(cls, camera, encoding: str = "rpy", **changes) -> ModelConfig:
         """The paper's network for images of `camera` (a Camera or its dict), normalisation
         constants derived from it (see the module docstring)."""
         from .images import Camera
@@ -151,6 +153,8 @@ class ModelConfig:
             raise ValueError(f"unknown activation {self.activation!r}; known: {sorted(ACTIVATIONS)}")
         if len(self.conv_channels) != len(self.conv_kernels) or not self.conv_channels:
             raise ValueError("conv_channels and conv_kernels must be non-empty lists of the same length")
+        if self.pose_offset is None or self.pose_scale is None or self.depth_offset is None or self.depth_scale is None:
+            raise ValueError("normalisation constants missing: pose_offset, pose_scale, depth_offset, depth_scale")
         if len(self.pose_offset) != self.pose_dim or len(self.pose_scale) != self.pose_dim:
             raise ValueError(f"pose normalisation needs {self.pose_dim} values for {self.encoding!r}")
         cam = self.camera or {}
@@ -162,13 +166,13 @@ class ModelConfig:
             raise ValueError("normalisation scales must be positive")
         if not 0 <= self.dropout < 1:
             raise ValueError(f"dropout must lie in [0, 1), got {self.dropout}")
-        self.feature_dim  # raises if the image is too small
+        _ = self.feature_dim  # raises if the image is too small
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "ModelConfig":
+    def from_dict(cls, d: dict) -> ModelConfig:
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = set(d) - names
         if unknown:
@@ -184,6 +188,9 @@ class MixinCNN(nn.Module):
     depth: (B, 1, H, W) or (B, H, W) float metres; pose: (B, d) in the config's encoding (metres,
     radians). Normalisation happens inside."""
 
+    pose_offset: torch.Tensor  # buffers (registered in __init__)
+    pose_scale: torch.Tensor
+
     def __init__(self, config: ModelConfig | None = None):
         super().__init__()
         self.config = config or ModelConfig()
@@ -192,7 +199,7 @@ class MixinCNN(nn.Module):
         act = ACTIVATIONS[c.activation]
         layers: list[nn.Module] = []
         cin = 1
-        for cout, k in zip(c.conv_channels, c.conv_kernels):
+        for cout, k in zip(c.conv_channels, c.conv_kernels, strict=True):
             layers += [nn.Conv2d(cin, cout, k), act(), nn.MaxPool2d(2)]
             cin = cout
         self.conv = nn.Sequential(*layers)
@@ -216,9 +223,9 @@ class MixinCNN(nn.Module):
     @property
     def fc_input_dim(self) -> int:
         """Input size of the FC stage (1806 for the paper's network)."""
-        return self.fc[0].in_features
+        return cast(nn.Linear, self.fc[0]).in_features
 
-    def use_channels_last(self, on: bool = True) -> "MixinCNN":
+    def use_channels_last(self, on: bool = True) -> MixinCNN:
         """Channels-last convolutions (about 1.5x faster training on CPU here); same results up to
         rounding."""
         self.channels_last = bool(on)
@@ -233,6 +240,7 @@ class MixinCNN(nn.Module):
             raise ValueError(
                 f"depth must have shape (B, 1, {c.image_height}, {c.image_width}) or (B, {c.image_height}, {c.image_width}), got {tuple(depth.shape)}"
             )
+        assert c.depth_offset is not None and c.depth_scale is not None  # set by ModelConfig.__post_init__
         return (depth - c.depth_offset) / c.depth_scale
 
     def normalise_pose(self, pose: torch.Tensor) -> torch.Tensor:
@@ -347,7 +355,7 @@ def model_summary(model: MixinCNN) -> str:
     """A few lines: layers, sizes, parameter count."""
     c = model.config
     n = sum(p.numel() for p in model.parameters())
-    conv = ", ".join(f"{ch}@{k}x{k}" for ch, k in zip(c.conv_channels, c.conv_kernels))
+    conv = ", ".join(f"{ch}@{k}x{k}" for ch, k in zip(c.conv_channels, c.conv_kernels, strict=True))
     return (
         f"mix-in CNN {c.image_height}x{c.image_width} depth: conv {conv} (2x2 max-pool each) -> {model.feature_dim} features; "
         f"+ {c.pose_dim} pose ({c.encoding}) = {model.fc_input_dim} -> FC {' -> '.join(map(str, c.fc_hidden))} -> 2; "

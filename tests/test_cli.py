@@ -10,7 +10,9 @@ from grasp6d.data import OBJECTS
 
 
 def run(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "grasp6d.cli", *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "grasp6d.cli", *args], capture_output=True, text=True, timeout=timeout, check=False
+    )
 
 
 @pytest.mark.parametrize(

@@ -2,7 +2,6 @@
 sample poses, and the paper's splits."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -14,10 +13,10 @@ import pytest
 import trimesh
 
 import grasp6d
-from grasp6d.dataset import GraspData, GraspDataset, make_splits, sample_pose, PARTS
+from grasp6d.dataset import PARTS, GraspData, GraspDataset, make_splits, sample_pose
 from grasp6d.generate import GenerateConfig, generate
 
-SMALL = dict(grasps_per_object=16, images_per_object=4, shakes=2, seed=7)
+SMALL = {"grasps_per_object": 16, "images_per_object": 4, "shakes": 2, "seed": 7}
 
 
 def shard_contents(root: Path) -> dict:
@@ -28,7 +27,7 @@ def shard_contents(root: Path) -> dict:
     for p in sorted((root / "shards").glob("*.h5")):
         with h5py.File(p, "r") as f:
             items = {}
-            f.visititems(lambda k, v: items.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
+            f.visititems(lambda k, v, items=items: items.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
             attrs = {k: v for k, v in f.attrs.items() if k != "seconds"}
             out[p.name] = (items, attrs)
     return out
@@ -188,6 +187,33 @@ def test_broken_meshes_are_skipped(tmp_path):
     assert [o["name"] for o in m["objects"]] == ["good"]
     reasons = {s["name"]: s["reason"] for s in m["skipped"]}
     assert set(reasons) == {"empty", "nan"} and "empty" in reasons["empty"] and "not finite" in reasons["nan"]
+    assert reasons["empty"].startswith("ValueError: empty.obj") and str(tmp_path) not in json.dumps(m["skipped"])
+
+
+def test_shards_record_locations_without_this_machines_paths(tmp_path):
+    import h5py
+
+    from grasp6d.sources import discover
+
+    src = tmp_path / "meshes"
+    (src / "sub").mkdir(parents=True)
+    trimesh.creation.box((0.05, 0.04, 0.06)).export(src / "sub" / "good.stl")
+    cfg = GenerateConfig(objects=str(src), **{**SMALL, "grasps_per_object": 4, "images_per_object": 1, "shakes": 1})
+    out = tmp_path / "out"
+    generate(cfg, out, workers=1, progress=False)
+    (shard,) = (out / "shards").glob("*.h5")
+    with h5py.File(shard, "r") as f:
+        assert f.attrs["location"] == "sub/good.stl"  # relative to the source the manifest names
+    before = (shard.stat().st_mtime_ns, shard.read_bytes())
+    generate(cfg, out, workers=1, progress=False)  # the same command resumes: the whole shard is kept
+    assert (shard.stat().st_mtime_ns, shard.read_bytes()) == before
+    # a single-file source records the file's name; fixture objects live inside the package
+    (ref,) = discover(src / "sub" / "good.stl")
+    assert ref.portable_location(src / "sub" / "good.stl") == "good.stl"
+    refs = discover("fixtures")
+    assert refs and all(r.location.startswith("fixtures:objects/") for r in refs)
+    assert all(r.portable_location("fixtures") == r.location for r in refs)
+    assert refs[0].load().name == refs[0].name
 
 
 def test_sample_pose_is_the_grasp_seen_from_the_camera(small_dataset):
@@ -229,7 +255,7 @@ def test_splits_do_not_leak(small_dataset):
         ds = GraspDataset(data, s, part)
         if len(ds):
             depth, pose, label = ds[len(ds) - 1]
-            assert tuple(depth.shape) == (1,) + cam_shape(data) and pose.shape == (6,) and int(label) in (0, 1)
+            assert tuple(depth.shape) == (1, *cam_shape(data)) and pose.shape == (6,) and int(label) in (0, 1)
 
 
 def cam_shape(data):

@@ -30,10 +30,11 @@
 //!   ([`Camera::background`]): a finite value (a CNN input must be), and the farthest depth a
 //!   surface could have, so that "farther" keeps meaning "less object".
 //!
-//! The defaults ([`Camera::default`]) keep one metric scale for every object (DESIGN.md): the camera
-//! at 0.5 m with a 45 degree field of view sees a 0.414 m wide window at the centre of mass
-//! (3.2 mm per pixel), and any object whose bounding sphere (about its centre of mass) has a radius
-//! up to 0.175 m (0.35 m across) fits whole in every orientation ([`Camera::fits`]).
+//! The defaults ([`Camera::default`]) keep one metric scale for every object (the CNN must know
+//! sizes; docs/architecture.md): the camera at 0.5 m with a 45 degree field of view sees a 0.414 m
+//! wide window at the centre of mass (3.2 mm per pixel), and any object whose bounding sphere
+//! (about its centre of mass) has a radius up to 0.175 m (0.35 m across) fits whole in every
+//! orientation ([`Camera::fits`]).
 
 use crate::error::{Error, Result};
 use crate::math::ROTATION_TOLERANCE;
@@ -588,7 +589,7 @@ pub fn render_depth(obj: &ObjectShape, transforms: &[f64], n: usize, cam: &Camer
 /// [`render_depth`] with a chosen [`Traversal`] (for benchmarks and cross-checks).
 pub fn render_depth_with(obj: &ObjectShape, transforms: &[f64], n: usize, cam: &Camera, traversal: Traversal) -> Result<Vec<f32>> {
     cam.validate()?;
-    if !(n == 3 || n == 4) || transforms.len() % (n * n) != 0 {
+    if !(n == 3 || n == 4) || !transforms.len().is_multiple_of(n * n) {
         return Err(Error::Invalid(format!("transforms must be (k, 3, 3) or (k, 4, 4), got {} values for n = {n}", transforms.len())));
     }
     let images: Vec<ImageRays> = transforms

@@ -1,5 +1,5 @@
 //! The underactuated finger controller: one command g per finger, turned into three joint-angle
-//! targets by the hand's coupling table and Klamp't's after-contact rules (HAND.md), with the
+//! targets by the hand's coupling table and Klamp't's after-contact rules (docs/hand.md), with the
 //! blocking of each phalanx decided from the simulation's own contacts and joint angles.
 //!
 //! The controller is a small state machine run before every physics step. Its decisions rest on
@@ -30,7 +30,7 @@
 //!   reached theta3_min by the time the medial reaches its limit) and otherwise jumps the distal
 //!   outward; here it starts from where the distal is, so the command stays continuous.
 //!
-//! Two slips of Klamp't's code are not copied (HAND.md): theta1 = 90 in the medial-blocked branch
+//! Two slips of Klamp't's code are not copied (docs/hand.md): theta1 = 90 in the medial-blocked branch
 //! (it is the frozen theta1, at most 70), and the stray factor in the scissor command (the
 //! scissor is fixed here).
 
@@ -82,11 +82,7 @@ impl Coupling {
 
     /// The unobstructed angles (deg) at command g, clamped to the joint limits.
     pub fn table(&self, g: f64) -> [f64; 3] {
-        let mut a = [0.0; 3];
-        for k in 0..3 {
-            a[k] = crate::math::interp(g, &self.table[k].0, &self.table[k].1).clamp(self.lower[k], self.upper[k]);
-        }
-        a
+        std::array::from_fn(|k| crate::math::interp(g, &self.table[k].0, &self.table[k].1).clamp(self.lower[k], self.upper[k]))
     }
 
     /// The distal curl from (gs, th3s) evaluated at g.
@@ -148,7 +144,11 @@ impl MovingMean {
 
     /// The mean over the window (0 before any value).
     pub fn mean(&self) -> f64 {
-        if self.values.is_empty() { 0.0 } else { self.sum / self.values.len() as f64 }
+        if self.values.is_empty() {
+            0.0
+        } else {
+            self.sum / self.values.len() as f64
+        }
     }
 }
 
@@ -299,13 +299,8 @@ mod tests {
     fn run(at: [Option<f64>; 3], until: f64) -> FingerController {
         let mut f = finger();
         while f.running() && f.g < until {
-            let mut sense = FingerSense::default();
-            for i in 0..3 {
-                if at[i].is_some_and(|a| f.g >= a) {
-                    sense.contact[i] = true;
-                    sense.resistance[i] = 0.1;
-                }
-            }
+            let contact = at.map(|a| a.is_some_and(|a| f.g >= a));
+            let sense = FingerSense { contact, resistance: contact.map(|c| if c { 0.1 } else { 0.0 }), saturated: [false; 3] };
             f.tick(1.0, &RULES, &sense);
         }
         f

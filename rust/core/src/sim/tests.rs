@@ -1,5 +1,5 @@
-//! Physical-truth tests of the simulation (HAND.md's behaviour, the protocol's labels, blow-ups,
-//! determinism). Figures are printed (`cargo test -- --nocapture`) for the record.
+//! Physical-truth tests of the simulation (the hand's behaviour of docs/hand.md, the protocol's
+//! labels, blow-ups, determinism). Figures are printed (`cargo test -- --nocapture`) for the record.
 
 use super::*;
 use crate::object::ObjectShape;
@@ -127,7 +127,7 @@ fn unobstructed_closing_reproduces_the_coupling_table() {
         worst[0], worst[1], worst[2]
     );
     assert!(worst.iter().all(|&w| w < 1.0), "deviation {worst:?}");
-    // HAND.md's table rows, read where the command passed them
+    // the coupling table's rows (docs/hand.md), read where the command passed them
     for (gq, want) in [
         (50.0, [25.0, 0.0, -25.0]),
         (110.0, [55.0, 0.0, -55.0]),
@@ -136,18 +136,18 @@ fn unobstructed_closing_reproduces_the_coupling_table() {
         (240.0, [70.0, 90.0, -55.0]),
     ] {
         let (_, a) = series.iter().find(|(g, _)| g[0] >= gq).unwrap();
-        for f in 0..3 {
+        for (f, af) in a.iter().enumerate() {
             for k in 0..3 {
-                assert!((a[f][k] - want[k]).abs() < 1.0, "g {gq} finger {f} joint {k}: {} vs {}", a[f][k], want[k]);
+                assert!((af[k] - want[k]).abs() < 1.0, "g {gq} finger {f} joint {k}: {} vs {}", af[k], want[k]);
             }
         }
         println!("g = {gq}: table {want:?}, simulated (finger 1) {:?}", a[0].map(|x| (x * 100.0).round() / 100.0));
     }
     let (g, a) = series.last().unwrap();
     assert_eq!(g[0], 255.0);
-    for f in 0..3 {
+    for (f, af) in a.iter().enumerate() {
         for (k, want) in [70.0, 90.0, -55.0].into_iter().enumerate() {
-            assert!((a[f][k] - want).abs() < 0.2, "final finger {f} joint {k}: {}", a[f][k]);
+            assert!((af[k] - want).abs() < 0.2, "final finger {f} joint {k}: {}", af[k]);
         }
     }
 }
@@ -473,4 +473,3 @@ fn hull_distance_matches_the_built_hull() {
     println!("2000 points, {inside} inside; largest difference {worst:e} m");
     assert!(inside > 100 && worst < 1e-4, "{inside} inside, difference {worst}");
 }
-

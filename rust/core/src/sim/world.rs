@@ -5,7 +5,7 @@
 //! field, minus the palm's acceleration: it is applied as rapier's gravity (there is no real
 //! gravity), which is exact, acts on the fingers as on the object, and keeps the palm, the
 //! root of every finger chain, perfectly still. (A kinematic palm would do as well with impulse
-//! joints, HAND.md; a fixed one keeps the contacts against the palm "static" for the solver
+//! joints, docs/hand.md; a fixed one keeps the contacts against the palm "static" for the solver
 //! and the hand frame free of drift.)
 //!
 //! Fingers. Each phalanx is a dynamic body with the URDF mass and inertia, held to its parent
@@ -150,7 +150,7 @@ impl HandRig {
                     Vector::new(link.inertia_diag[0] as f32, link.inertia_diag[1] as f32, link.inertia_diag[2] as f32),
                     ip.rotation,
                 );
-                if !(link.mass > 0.0) {
+                if link.mass.is_nan() || link.mass <= 0.0 {
                     return Err(Error::Hand(format!("phalanx {} needs a positive mass to be simulated", link.name)));
                 }
                 let b = bodies.insert(RigidBodyBuilder::dynamic().pose(poses[li]).additional_mass_properties(mp).can_sleep(false));
@@ -279,26 +279,29 @@ impl HandRig {
             }
         }
         let reach = reach.loosened(0.01);
-        let mut ip = IntegrationParameters::default();
-        ip.dt = p.dt;
-        ip.num_solver_iterations = p.solver_iterations;
-        ip.num_internal_pgs_iterations = p.pgs_iterations;
-        ip.num_internal_stabilization_iterations = p.stabilization_iterations;
-        // the contact softness depends on the object's mass: set per grasp (GraspWorld::new)
-        ip.length_unit = 0.1;
-        ip.warmstart_joints = true;
-        // keep a pair's contacts while the two bodies moved less than 0.2 mm relative to each
-        // other since they were computed (rapier's default, 5 mm at this length unit, is too
-        // coarse for 1 mm contact tests); it mostly saves the narrow phase of held objects
-        ip.contact_recycling = true;
-        ip.normalized_contact_recycle_distance = 0.002;
-        // no CCD: the fastest finger point moves about 1 mm per step, and CCD against the
-        // fixed palm costs a shape cast per pair and step
-        ip.max_ccd_substeps = 0;
-        ip.friction_model = if p.simplified_friction { FrictionModel::Simplified } else { FrictionModel::Coulomb };
-        // friction also in the position-correction pass: otherwise each correction pushes the
-        // pressed object sideways without friction, and it creeps out of a static grip
-        ip.friction_in_bias_pass = true;
+        // the contact softness depends on the object's mass: set per grasp (`contact_softness`)
+        let ip = IntegrationParameters {
+            dt: p.dt,
+            num_solver_iterations: p.solver_iterations,
+            num_internal_pgs_iterations: p.pgs_iterations,
+            num_internal_stabilization_iterations: p.stabilization_iterations,
+            length_unit: 0.1,
+            warmstart_joints: true,
+            // keep a pair's contacts while the two bodies moved less than 0.2 mm relative to
+            // each other since they were computed (rapier's default, 5 mm at this length unit,
+            // is too coarse for 1 mm contact tests); it mostly saves the narrow phase of held
+            // objects
+            contact_recycling: true,
+            normalized_contact_recycle_distance: 0.002,
+            // no CCD: the fastest finger point moves about 1 mm per step, and CCD against the
+            // fixed palm costs a shape cast per pair and step
+            max_ccd_substeps: 0,
+            friction_model: if p.simplified_friction { FrictionModel::Simplified } else { FrictionModel::Coulomb },
+            // friction also in the position-correction pass: otherwise each correction pushes
+            // the pressed object sideways without friction, and it creeps out of a static grip
+            friction_in_bias_pass: true,
+            ..IntegrationParameters::default()
+        };
         Ok(HandRig {
             bodies,
             colliders,
@@ -312,7 +315,13 @@ impl HandRig {
             reach,
             num_links: nl,
             friction: p.friction,
-            lightest_phalanx: urdf.links.iter().enumerate().filter(|(li, _)| phalanx_of[*li].is_some()).map(|(_, l)| l.mass as f32).fold(f32::MAX, f32::min),
+            lightest_phalanx: urdf
+                .links
+                .iter()
+                .enumerate()
+                .filter(|(li, _)| phalanx_of[*li].is_some())
+                .map(|(_, l)| l.mass as f32)
+                .fold(f32::MAX, f32::min),
         })
     }
 }
@@ -510,7 +519,6 @@ impl<'r> GraspWorld<'r> {
                 out[f].resistance[k] = (torque[f][k].abs() / p.dt / j.torque) as f64;
                 let motor = self.joints.get(j.handle).map_or(0.0, |x| x.data.motors[JointAxis::AngX as usize].impulse);
                 out[f].saturated[k] = motor.abs() >= 0.999 * j.torque * substep;
-
             }
         }
         out
@@ -520,9 +528,7 @@ impl<'r> GraspWorld<'r> {
     pub fn finger_angles(&self) -> [[f32; 3]; NUM_FINGERS] {
         let mut out = [[0.0; 3]; NUM_FINGERS];
         for (f, rf) in self.rig.fingers.iter().enumerate() {
-            for k in 0..3 {
-                out[f][k] = self.joint_angle(&rf.joints[k]);
-            }
+            out[f] = std::array::from_fn(|k| self.joint_angle(&rf.joints[k]));
         }
         out
     }
@@ -533,8 +539,11 @@ impl<'r> GraspWorld<'r> {
         let angles = self.finger_angles();
         let dt = p.dt as f64;
         let sat = (p.saturation_error_deg as f32).to_radians();
-        let rules =
-            ControlRules { speed: p.closing_speed, block_torque_fraction: p.block_torque_fraction, saturation_time: p.saturation_time as f64 };
+        let rules = ControlRules {
+            speed: p.closing_speed,
+            block_torque_fraction: p.block_torque_fraction,
+            saturation_time: p.saturation_time as f64,
+        };
         for f in 0..NUM_FINGERS {
             let rf = &self.rig.fingers[f];
             let ctl = &mut self.controllers[f];
@@ -600,4 +609,3 @@ impl<'r> GraspWorld<'r> {
         (v, w)
     }
 }
-
