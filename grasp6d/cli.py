@@ -24,6 +24,7 @@ EVALUATIONS = {
 BENCHES = {
     "geometry": ("grasp6d.bench_geometry", "depth images, intersection, distance and sampling rates (vs Open3D)"),
     "sim": ("grasp6d.bench_sim", "labelled grasps per core-second and the label distribution"),
+    "convergence": ("grasp6d.bench_convergence", "labels as the step is refined; cheaper settings against them"),
     "datagen": ("grasp6d.bench_datagen", "end-to-end generation rates and the dataset's random-read rate"),
     "train": ("grasp6d.bench_train", "training samples/s beside a plain PyTorch loop"),
     "plan": ("grasp6d.bench_plan", "one BFGS run and 64 starts, cached features vs the whole network per step"),

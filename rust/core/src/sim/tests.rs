@@ -2,6 +2,7 @@
 //! labels, blow-ups, determinism). Figures are printed (`cargo test -- --nocapture`) for the record.
 
 use super::*;
+use crate::hand::NUM_FINGERS;
 use crate::object::ObjectShape;
 use crate::parallel::with_threads;
 use crate::sampling::{sample_qualified, SamplingParams};
@@ -472,4 +473,109 @@ fn hull_distance_matches_the_built_hull() {
     }
     println!("2000 points, {inside} inside; largest difference {worst:e} m");
     assert!(inside > 100 && worst < 1e-4, "{inside} inside, difference {worst}");
+}
+
+/// `p` at step `dt` with the converged solver (16 substeps x 4 PGS, Coulomb per point).
+fn converged(p: &SimParams, dt: f32) -> SimParams {
+    SimParams { dt, solver_iterations: 16, pgs_iterations: 4, simplified_friction: false, ..p.clone() }
+}
+
+#[test]
+fn blocking_does_not_depend_on_the_step() {
+    // The cylinder wrap: the command at which each proximal blocks, and the label, at 1/120 s
+    // (the defaults) and at three finer steps: the rule reads forces over a window in seconds,
+    // so the block happens at the same command (within 2 % of the closing) at every step.
+    let hand = HandModel::robotiq();
+    let p = SimParams::for_hand(&hand);
+    let cyl = cylinder(0.025, 0.14, 32);
+    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    let mut g1 = Vec::new();
+    for (name, q) in [
+        ("defaults", p.clone()),
+        ("1/240", converged(&p, 1.0 / 240.0)),
+        ("1/480", converged(&p, 1.0 / 480.0)),
+        ("1/960", converged(&p, 1.0 / 960.0)),
+    ] {
+        let out = run_obj(&hand, &cyl, pose, &SimParams { shakes: 2, ..q });
+        show(name, &out);
+        assert_eq!(out.label, Label::Robust, "{name}");
+        g1.push(out.blocked_at.map(|b| b[0]));
+    }
+    for f in 0..NUM_FINGERS {
+        let gs: Vec<f32> = g1.iter().map(|b| b[f]).collect();
+        let (lo, hi) = gs.iter().fold((f32::MAX, f32::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+        assert!(gs.iter().all(|x| x.is_finite()) && hi - lo <= 5.0, "finger {f}: proximal blocked at g {gs:?}");
+    }
+}
+
+#[test]
+fn a_finger_registers_a_free_light_object_within_millimetres() {
+    // The light 2 cm cube in front of the thumb's proximal (the off-centre hit): whatever the
+    // step, the thumb senses the contact before the cube has moved 3 mm, and the cube never
+    // sinks into it.
+    let hand = HandModel::robotiq();
+    let p = SimParams::for_hand(&hand);
+    let obj = SimObject::new(cuboid([0.02, 0.02, 0.02]), &DecompositionParams::default()).unwrap();
+    let start = Pose::from_translation(Vector::new(0.04, 0.0, 0.09));
+    for dt in [1.0 / 120.0, 1.0 / 240.0, 1.0 / 480.0, 1.0 / 960.0] {
+        let q = SimParams { dt, object_mass: Some(0.01), ..p.clone() };
+        let rig = world::HandRig::new(&hand, &q).unwrap();
+        let mut w = world::GraspWorld::new(&rig, &obj, start, &q);
+        let mut dists = w.contact_distances();
+        let mut sensed = None;
+        for _ in 0..q.steps(0.6) {
+            let s = w.finger_senses(&dists, q.contact_distance, &q);
+            if s[2].contact.iter().any(|&c| c) {
+                sensed = Some((w.pose(w.object).translation - start.translation).length());
+                break;
+            }
+            w.control(&q, &s);
+            w.step();
+            dists = w.contact_distances();
+        }
+        let moved = sensed.expect("the thumb reaches the cube");
+        println!("dt 1/{:.0}: the thumb senses the cube after it moved {:.2} mm", 1.0 / dt, moved * 1e3);
+        assert!(moved < 0.003, "dt {dt}: moved {moved} before the contact registered");
+    }
+}
+
+#[test]
+fn light_and_heavy_objects_do_not_sink_into_the_fingers() {
+    // The cylinder wrap with the object 10 g and 2 kg, grip 15 and 60 N, at the defaults: the
+    // contacts' stiffness is in N/m whatever the mass, so no phalanx ends closing more than
+    // 1 mm inside the object.
+    let hand = HandModel::robotiq();
+    let p = SimParams::for_hand(&hand);
+    let cyl = cylinder(0.025, 0.14, 32);
+    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    for mass in [0.01, 2.0] {
+        for grip in [15.0, 60.0] {
+            let out = run_obj(&hand, &cyl, pose, &SimParams { object_mass: Some(mass), grip_force: grip, shakes: 1, ..p.clone() });
+            println!("{mass} kg, {grip} N: {:?}, inside by {:.2} mm after closing", out.label, out.penetration_after_closing * 1e3);
+            assert!(out.label != Label::Invalid && out.penetration_after_closing <= 0.001, "{mass} kg at {grip} N: {:?}", out);
+        }
+    }
+}
+
+#[test]
+fn clear_cut_grasps_keep_their_labels_as_the_step_is_refined() {
+    // A centred cylinder (robust), an edge brushed by a fingertip (never robust) and a hand
+    // whose closing misses the object (failed): the same label at 1/240 s and 1/960 s.
+    let hand = HandModel::robotiq();
+    let p = SimParams { shakes: 3, ..SimParams::for_hand(&hand) };
+    let cyl = cylinder(0.025, 0.14, 32);
+    let cube = cuboid([0.06, 0.06, 0.06]);
+    let wrap = Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    let brush =
+        Pose::from_parts(Vector::new(0.05, 0.0, 0.171 + 0.03 * 2f32.sqrt()), Rotation::from_rotation_y(std::f32::consts::FRAC_PI_4));
+    let beside = Pose::from_translation(Vector::new(0.0, 0.11, 0.12));
+    for (name, obj, pose, want) in [
+        ("wrap", &cyl, wrap, &[Label::Robust][..]),
+        ("brush", &cube, brush, &[Label::Failed, Label::Loose]),
+        ("beside", &cyl, beside, &[Label::Failed]),
+    ] {
+        let labels: Vec<Label> = [1.0 / 240.0, 1.0 / 960.0].map(|dt| run_obj(&hand, obj, pose, &converged(&p, dt)).label).to_vec();
+        println!("{name}: {labels:?}");
+        assert!(labels[0] == labels[1] && want.contains(&labels[0]), "{name}: {labels:?}");
+    }
 }

@@ -501,7 +501,9 @@ impl<'r> GraspWorld<'r> {
             let Some((f, k)) = self.phalanx_of(hand) else { continue };
             let hinges = self.rig.fingers[f].joints.each_ref().map(|j| self.hinge(j));
             let at = *self.colliders[hand].position();
-            for m in pair.manifolds() {
+            // the manifolds the solver saw (a composite object's are clustered by normal) hold
+            // the impulses it applied; their points are in the colliders' frames
+            for m in pair.solver_manifolds() {
                 // the contact pushes collider 1 along -normal and collider 2 along +normal
                 let push = if first { -m.data.normal } else { m.data.normal };
                 for c in &m.points {
