@@ -31,14 +31,16 @@ from .simulation import LABEL_NAMES, ROBUST, parse_overrides, simulate
 #: The converged settings, refined only in the step along the ladder.
 CONVERGED = {"solver_iterations": 16, "pgs_iterations": 4, "simplified_friction": False}
 LADDER = [("1/240 s", 1 / 240), ("1/480 s", 1 / 480), ("1/960 s", 1 / 960), ("1/1920 s", 1 / 1920)]
-#: Cheaper settings compared with the reference ("defaults" is the package's).
+#: Cheaper settings compared with the reference: overrides of the package's defaults.
 CANDIDATES = {
     "defaults": {},
-    "1/120 s, 4 x 2": {"dt": 1 / 120, "solver_iterations": 4, "pgs_iterations": 2},
-    "1/120 s, 6 x 2": {"dt": 1 / 120, "solver_iterations": 6, "pgs_iterations": 2},
-    "1/240 s, 2 x 2": {"dt": 1 / 240, "solver_iterations": 2, "pgs_iterations": 2},
-    "1/240 s, 3 x 2": {"dt": 1 / 240, "solver_iterations": 3, "pgs_iterations": 2},
-    "1/240 s, 4 x 2": {"dt": 1 / 240, "solver_iterations": 4, "pgs_iterations": 2},
+    "defaults, simplified friction": {"simplified_friction": True},
+    "1/120 s, 2 x 3": {"solver_iterations": 2, "pgs_iterations": 3},
+    "1/120 s, 4 x 2": {"solver_iterations": 4},
+    "1/120 s, 6 x 2": {"solver_iterations": 6},
+    "1/240 s, 2 x 2": {"dt": 1 / 240, "solver_iterations": 2},
+    "1/240 s, 3 x 2": {"dt": 1 / 240},
+    "1/240 s, 4 x 2": {"dt": 1 / 240, "solver_iterations": 4},
     "1/240 s, 8 x 3": {"dt": 1 / 240, "solver_iterations": 8, "pgs_iterations": 3},
 }
 #: The chaos floor's perturbation of every grasp (m).
@@ -111,6 +113,36 @@ def label_all(name, sets, params, seed, threads, perturb=None) -> Run:
     return Run(name, params, np.concatenate(labels), cpu, np.concatenate(pens), time.perf_counter() - t0)
 
 
+def ladder_rows(sets, seed: int, threads) -> tuple[list[dict], Run]:
+    """The ladder of steps (the finest is the reference) and the chaos floor, as rows."""
+    ladder = []
+    for name, dt in LADDER:
+        ladder.append(label_all(name, sets, dict(CONVERGED, dt=dt), seed, threads))
+        print(
+            f"  {name}: robust {np.mean(ladder[-1].labels == ROBUST):.3f} ({ladder[-1].wall_seconds:.0f} s)", flush=True
+        )
+    ref = ladder[-1]
+    floor = label_all(f"{ref.name}, grasps moved 0.1 mm", sets, ref.params, seed, threads, perturb=seed + 1000)
+    rows = []
+    for k, run in enumerate(ladder):
+        if k + 1 < len(ladder):
+            run.extra["agreement_with_next_finer"] = float(np.mean(run.labels == ladder[k + 1].labels))
+        rows.append(run.row(ref))
+    rows.append(floor.row(ref))
+    return rows, ref
+
+
+def reused(path: Path, n: int, seed: int, names: list[str]) -> tuple[list[dict], Run]:
+    """The ladder and floor rows of an earlier run of the same grasps, and its reference."""
+    old = json.loads(path.read_text())
+    if (old["grasps"], old.get("seed"), old["objects"]) != (n, seed, names):
+        raise SystemExit(f"{path} holds other grasps ({old['grasps']} of {old['objects']}, seed {old.get('seed')})")
+    rows = [r for r in old["rows"] if r["params"].get("solver_iterations") == CONVERGED["solver_iterations"]]
+    best = next(r for r in rows if r.get("agreement_with_reference") == 1.0)
+    labels = np.array([int(c) for c in best["labels"]])
+    return rows, Run(best["setting"], best["params"], labels, 0.0, np.zeros(1), 0.0)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="grasp6d bench convergence", description=__doc__)
     ap.add_argument("--grasps", type=int, default=50, help="qualified grasps per object (default %(default)s)")
@@ -123,6 +155,11 @@ def main(argv=None) -> int:
         help="a setting to compare with the reference, instead of the built-in list (repeatable)",
     )
     ap.add_argument("--threads", type=int, help="simulation threads (default: every core)")
+    ap.add_argument(
+        "--reference",
+        type=Path,
+        help="reuse the ladder and the chaos floor of an earlier --json of the same grasps (same --grasps and --seed)",
+    )
     ap.add_argument("--json", type=Path, help="write every figure and label string here")
     a = ap.parse_args(argv)
     cands = CANDIDATES
@@ -135,20 +172,10 @@ def main(argv=None) -> int:
     sets = [(o, sample_qualified(hand, o, a.grasps, seed=a.seed + i)) for i, o in enumerate(objects())]
     n = sum(len(p) for _, p in sets)
     print(f"{n} qualified grasps of {len(sets)} objects ({', '.join(o.name for o, _ in sets)})", flush=True)
-    ladder = []
-    for name, dt in LADDER:
-        ladder.append(label_all(name, sets, dict(CONVERGED, dt=dt), a.seed, a.threads))
-        print(
-            f"  {name}: robust {np.mean(ladder[-1].labels == ROBUST):.3f} ({ladder[-1].wall_seconds:.0f} s)", flush=True
-        )
-    ref = ladder[-1]
-    floor = label_all(f"{ref.name}, grasps moved 0.1 mm", sets, ref.params, a.seed, a.threads, perturb=a.seed + 1000)
-    rows = []
-    for k, run in enumerate(ladder):
-        if k + 1 < len(ladder):
-            run.extra["agreement_with_next_finer"] = float(np.mean(run.labels == ladder[k + 1].labels))
-        rows.append(run.row(ref))
-    rows.append(floor.row(ref))
+    if a.reference:
+        rows, ref = reused(a.reference, n, a.seed, [o.name for o, _ in sets])
+    else:
+        rows, ref = ladder_rows(sets, a.seed, a.threads)
     for name, params in cands.items():
         rows.append(label_all(name, sets, params, a.seed, a.threads).row(ref))
         print(f"  {name}: agreement {rows[-1]['agreement_with_reference']:.3f}", flush=True)
@@ -162,11 +189,11 @@ def main(argv=None) -> int:
             f"{r['agreement_with_reference']:>7.3f}{nxt:>7}{r['grasps_per_core_second']:>15.1f}"
             f"{r['penetration_after_closing_p95_mm']:>8.2f}/{r['penetration_after_closing_max_mm']:.1f}"
         )
-    print(
-        f"chaos floor (the reference against itself, grasps moved 0.1 mm): {rows[len(ladder)]['agreement_with_reference']:.3f}"
-    )
+    floor = next(r for r in rows if r["setting"].endswith("moved 0.1 mm"))
+    print(f"chaos floor (the reference against itself, grasps moved 0.1 mm): {floor['agreement_with_reference']:.3f}")
     if a.json:
-        a.json.write_text(json.dumps({"grasps": n, "objects": [o.name for o, _ in sets], "rows": rows}, indent=1))
+        out = {"grasps": n, "seed": a.seed, "objects": [o.name for o, _ in sets], "rows": rows}
+        a.json.write_text(json.dumps(out, indent=1))
     return 0
 
 

@@ -79,11 +79,11 @@ def test_simulation_settings_are_recorded_and_checked(small_dataset, tmp_path):
     m = json.loads((small_dataset / "manifest.json").read_text())
     assert (
         m["config"]["simulation"]["dt"] == pytest.approx(1 / 120)
-        and m["config"]["simulation"]["simplified_friction"] is True
+        and m["config"]["simulation"]["simplified_friction"] is False
     )
     with pytest.raises(ValueError, match="another configuration"):
         generate(
-            GenerateConfig(objects="procedural:3", **SMALL, simulation={"simplified_friction": False}),
+            GenerateConfig(objects="procedural:3", **SMALL, simulation={"simplified_friction": True}),
             small_dataset,
             progress=False,
         )

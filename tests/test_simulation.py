@@ -139,11 +139,13 @@ def test_decomposition_is_cached_and_saved(hand, tmp_path):
 def test_parameters(hand, cylinder):
     d = default_params()
     assert d["dt"] == pytest.approx(1 / 120) and d["grip_force"] == 30.0 and d["friction"] == 1.0 and d["shakes"] == 10
-    assert d["simplified_friction"] is True
+    assert d["simplified_friction"] is False and d["contact_stiffness"] == 2e6
+    assert d["block_torque_fraction"] == pytest.approx(0.02) and d["block_window"] == pytest.approx(1 / 60)
     r = simulate(hand, cylinder, wrap_pose(), shakes=0, grip_force=60.0, object_density=800.0)
     assert r.names == ["robust"] and r.shakes_survived[0] == 0
     assert r.params["grip_force"] == 60.0
-    # the previous defaults (per-point Coulomb friction at 1/240 s) still run and still wrap
+    assert 0 <= r.penetration_after_closing[0] <= 1e-3
+    # a finer step with rapier's simplified friction and softer contacts still runs and wraps
     r = simulate(
         hand,
         cylinder,
@@ -151,10 +153,10 @@ def test_parameters(hand, cylinder):
         shakes=2,
         dt=1 / 240,
         solver_iterations=4,
-        contact_frequency=200.0,
-        simplified_friction=False,
+        contact_stiffness=2e5,
+        simplified_friction=True,
     )
-    assert r.names == ["robust"] and r.params["simplified_friction"] is False
+    assert r.names == ["robust"] and r.params["simplified_friction"] is True
 
 
 @pytest.mark.parametrize(

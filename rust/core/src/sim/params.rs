@@ -10,19 +10,11 @@ pub struct SimParams {
     /// Physics time step (s), also the control tick of the fingers. Default 1/120.
     ///
     /// The solver settings (`dt`, `solver_iterations`, `pgs_iterations`,
-    /// `stabilization_iterations`, `contact_frequency`, `simplified_friction`) were chosen by
-    /// label agreement with a converged run (1/240 s, 16 substeps x 4 PGS iterations x 1
-    /// stabilization, 200 Hz contacts, Coulomb friction) on 1000 qualified grasps of the five
-    /// test objects (`cargo test -- --ignored convergence_study`, sample seed 6), against
-    /// their cost. Marginal grasps are chaotic, so no setting agrees fully: 8 x 3 x 1 at 1/240
-    /// agrees at 93 %. The defaults (1/120 s, 3 x 2 x 1, 100 Hz, simplified friction) agree at
-    /// 81 % (robust 45.2 % against the reference's 56.3 %) and label 104 grasps per core-second
-    /// there; the previous defaults (1/240 s, 4 x 2 x 1, 200 Hz, Coulomb) agreed at 84 %
-    /// (robust 47.3 %) at 46 per core-second; closer settings: 1/240 s, 4 x 2 x 1, 200 Hz,
-    /// simplified: 87 % (53.1 %) at 44; 1/120 s, 5 x 2 x 1, 100 Hz, simplified: 86 % (52.2 %)
-    /// at 73; 1/120 s, 4 x 2 x 1, 100 Hz, simplified: 83 % (48.4 %) at 86. Fewer substeps let
-    /// held objects jitter, spin and creep, so robust grasps turn loose or failed.
-    /// `docs/results/sim_convergence.txt` holds the runs.
+    /// `stabilization_iterations`, `simplified_friction`) are chosen by label agreement with
+    /// converged labels (1/1920 s, 16 substeps x 4 PGS iterations, Coulomb friction per contact
+    /// point), per unit of cost: `grasp6d bench convergence` measures them, and the chaos floor
+    /// of marginal grasps, which no setting can pass; `docs/results/sim_convergence.json` holds
+    /// the figures.
     pub dt: f32,
     /// Solver substeps per step (rapier's `num_solver_iterations`: each one rebuilds and solves
     /// the constraints). Default 3.
@@ -43,8 +35,8 @@ pub struct SimParams {
     pub contact_damping_ratio: f32,
     /// rapier's simplified friction (one Coulomb friction constraint per contact manifold, at
     /// its centre, plus a twist constraint about the normal) instead of one friction
-    /// constraint per contact point. Default true: it holds spinning objects better with few
-    /// iterations (1/240 s, 4 x 2 x 1: 87 % agreement against 84 % per point).
+    /// constraint per contact point. Default false: per point agrees better with the converged
+    /// labels at about the same cost.
     pub simplified_friction: bool,
     /// Coulomb friction coefficient between hand and object. Default: the hand file's (1.0, as
     /// in Klamp't).
@@ -136,7 +128,7 @@ impl SimParams {
             contact_stiffness: p.contact.stiffness_n_per_m,
             contact_damping_ratio: 1.0,
             friction: p.contact.friction as f32,
-            simplified_friction: true,
+            simplified_friction: false,
             object_density: 500.0,
             object_mass: None,
             grip_force: p.grip_force_n.default,
