@@ -37,6 +37,106 @@ pub struct ObjectShape {
     pub radius: f32,
 }
 
+/// Checks the arrays (non-empty, finite, indices in range, a plausible size); returns the
+/// bounding-box diagonal (m).
+fn check_input(vertices: &[[f64; 3]], faces: &[[i64; 3]]) -> Result<f64> {
+    if vertices.is_empty() || faces.is_empty() {
+        return Err(Error::Mesh(format!("empty mesh ({} vertices, {} faces)", vertices.len(), faces.len())));
+    }
+    if let Some(i) = vertices.iter().position(|v| v.iter().any(|x| !x.is_finite())) {
+        return Err(Error::Mesh(format!("vertex {i} is not finite: {:?}", vertices[i])));
+    }
+    let nv = vertices.len() as i64;
+    if let Some(i) = faces.iter().position(|f| f.iter().any(|&k| k < 0 || k >= nv)) {
+        return Err(Error::Mesh(format!("face {i} indexes a vertex outside 0..{nv}: {:?}", faces[i])));
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for v in vertices {
+        for k in 0..3 {
+            lo[k] = lo[k].min(v[k]);
+            hi[k] = hi[k].max(v[k]);
+        }
+    }
+    let extent = ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt();
+    if !(MIN_EXTENT..=MAX_EXTENT).contains(&extent) {
+        return Err(Error::Mesh(format!(
+            "absurd size: bounding-box diagonal {extent:.3e} m is outside [{MIN_EXTENT}, {MAX_EXTENT}] m (wrong units or scale?)"
+        )));
+    }
+    Ok(extent)
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+/// The faces with three distinct vertices and a non-zero area, and how many were dropped.
+fn proper_faces(vertices: &[[f64; 3]], faces: &[[i64; 3]], extent: f64) -> Result<(Vec<[u32; 3]>, usize)> {
+    let v = |k: i64| vertices[k as usize];
+    let area_tol = (extent * 1e-7).powi(2);
+    let mut indices: Vec<[u32; 3]> = Vec::with_capacity(faces.len());
+    for f in faces {
+        let n = cross(sub(v(f[1]), v(f[0])), sub(v(f[2]), v(f[0])));
+        if norm(n) > area_tol && f[0] != f[1] && f[1] != f[2] && f[0] != f[2] {
+            indices.push([f[0] as u32, f[1] as u32, f[2] as u32]);
+        }
+    }
+    if indices.is_empty() {
+        return Err(Error::Mesh(format!("all {} faces are degenerate (zero area)", faces.len())));
+    }
+    let dropped = faces.len() - indices.len();
+    Ok((indices, dropped))
+}
+
+/// Merges exactly coincident vertices (so that watertightness is judged on topology),
+/// renumbering `indices`; returns the merged vertices.
+fn merge_coincident(vertices: &[[f64; 3]], indices: &mut [[u32; 3]]) -> Vec<[f64; 3]> {
+    let mut remap: HashMap<[u64; 3], u32> = HashMap::new();
+    let mut merged: Vec<[f64; 3]> = Vec::new();
+    let mut index_of = vec![u32::MAX; vertices.len()];
+    for t in indices.iter_mut() {
+        for k in t.iter_mut() {
+            let i = *k as usize;
+            if index_of[i] == u32::MAX {
+                let p = vertices[i];
+                let key = [p[0].to_bits(), p[1].to_bits(), p[2].to_bits()];
+                index_of[i] = *remap.entry(key).or_insert_with(|| {
+                    merged.push(p);
+                    (merged.len() - 1) as u32
+                });
+            }
+            *k = index_of[i];
+        }
+    }
+    merged
+}
+
+/// Six times the signed volume with its first moment (divergence theorem), and the area with
+/// its first moment (the fallback centroid of a surface).
+fn volume_integrals(vertices: &[[f64; 3]], indices: &[[u32; 3]]) -> (f64, [f64; 3], f64, [f64; 3]) {
+    let (mut vol6, mut c_vol, mut area, mut c_area) = (0.0, [0.0; 3], 0.0, [0.0; 3]);
+    for t in indices {
+        let (a, b, c) = (vertices[t[0] as usize], vertices[t[1] as usize], vertices[t[2] as usize]);
+        let d = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
+        let s = norm(cross(sub(b, a), sub(c, a))) * 0.5;
+        vol6 += d;
+        area += s;
+        for k in 0..3 {
+            c_vol[k] += d * (a[k] + b[k] + c[k]);
+            c_area[k] += s * (a[k] + b[k] + c[k]) / 3.0;
+        }
+    }
+    (vol6, c_vol, area, c_area)
+}
+
 fn is_watertight(indices: &[[u32; 3]]) -> bool {
     // every directed edge appears once, and its reverse appears once.
     let mut count: HashMap<(u32, u32), u32> = HashMap::with_capacity(indices.len() * 3);
@@ -55,80 +155,11 @@ impl ObjectShape {
     /// The object frame has its origin at the centre of mass (uniform density) of a closed mesh,
     /// or at the area-weighted surface centroid of an open one.
     pub fn new(vertices: &[[f64; 3]], faces: &[[i64; 3]]) -> Result<Self> {
-        if vertices.is_empty() || faces.is_empty() {
-            return Err(Error::Mesh(format!("empty mesh ({} vertices, {} faces)", vertices.len(), faces.len())));
-        }
-        if let Some(i) = vertices.iter().position(|v| v.iter().any(|x| !x.is_finite())) {
-            return Err(Error::Mesh(format!("vertex {i} is not finite: {:?}", vertices[i])));
-        }
-        let nv = vertices.len() as i64;
-        if let Some(i) = faces.iter().position(|f| f.iter().any(|&k| k < 0 || k >= nv)) {
-            return Err(Error::Mesh(format!("face {i} indexes a vertex outside 0..{nv}: {:?}", faces[i])));
-        }
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for v in vertices {
-            for k in 0..3 {
-                lo[k] = lo[k].min(v[k]);
-                hi[k] = hi[k].max(v[k]);
-            }
-        }
-        let extent = ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt();
-        if !(MIN_EXTENT..=MAX_EXTENT).contains(&extent) {
-            return Err(Error::Mesh(format!(
-                "absurd size: bounding-box diagonal {extent:.3e} m is outside [{MIN_EXTENT}, {MAX_EXTENT}] m (wrong units or scale?)"
-            )));
-        }
-        let v = |k: i64| {
-            let p = vertices[k as usize];
-            [p[0], p[1], p[2]]
-        };
-        let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-        let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-        let norm = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-        let area_tol = (extent * 1e-7).powi(2);
-        let mut indices: Vec<[u32; 3]> = Vec::with_capacity(faces.len());
-        for f in faces {
-            let n = cross(sub(v(f[1]), v(f[0])), sub(v(f[2]), v(f[0])));
-            if norm(n) > area_tol && f[0] != f[1] && f[1] != f[2] && f[0] != f[2] {
-                indices.push([f[0] as u32, f[1] as u32, f[2] as u32]);
-            }
-        }
-        let dropped_faces = faces.len() - indices.len();
-        if indices.is_empty() {
-            return Err(Error::Mesh(format!("all {} faces are degenerate (zero area)", faces.len())));
-        }
-        // Merge exactly coincident vertices so that watertightness is judged on topology.
-        let mut remap: HashMap<[u64; 3], u32> = HashMap::new();
-        let mut merged: Vec<[f64; 3]> = Vec::new();
-        let mut index_of = vec![u32::MAX; vertices.len()];
-        for t in indices.iter_mut() {
-            for k in t.iter_mut() {
-                let i = *k as usize;
-                if index_of[i] == u32::MAX {
-                    let p = vertices[i];
-                    let key = [p[0].to_bits(), p[1].to_bits(), p[2].to_bits()];
-                    index_of[i] = *remap.entry(key).or_insert_with(|| {
-                        merged.push(p);
-                        (merged.len() - 1) as u32
-                    });
-                }
-                *k = index_of[i];
-            }
-        }
+        let extent = check_input(vertices, faces)?;
+        let (mut indices, dropped_faces) = proper_faces(vertices, faces, extent)?;
+        let merged = merge_coincident(vertices, &mut indices);
         let watertight = is_watertight(&indices);
-        // Signed volume and centroid (divergence theorem), area-weighted centroid as fallback.
-        let (mut vol6, mut c_vol, mut area, mut c_area) = (0.0, [0.0; 3], 0.0, [0.0; 3]);
-        for t in &indices {
-            let (a, b, c) = (merged[t[0] as usize], merged[t[1] as usize], merged[t[2] as usize]);
-            let d = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
-            let s = norm(cross(sub(b, a), sub(c, a))) * 0.5;
-            vol6 += d;
-            area += s;
-            for k in 0..3 {
-                c_vol[k] += d * (a[k] + b[k] + c[k]);
-                c_area[k] += s * (a[k] + b[k] + c[k]) / 3.0;
-            }
-        }
+        let (vol6, c_vol, area, c_area) = volume_integrals(&merged, &indices);
         let volume_ok = watertight && vol6.abs() / 6.0 > 1e-6 * extent.powi(3);
         if watertight && vol6 < 0.0 {
             for t in indices.iter_mut() {

@@ -158,68 +158,79 @@ impl SimParams {
 
     /// Checks every parameter, naming the first bad one.
     pub fn validate(&self, hand: &HandModel) -> Result<()> {
-        let bad = |name: &str, v: String, want: &str| Err(Error::Invalid(format!("simulation parameter {name} = {v}: must be {want}")));
-        let pos = |x: f64| x.is_finite() && x > 0.0;
-        let nonneg = |x: f64| x.is_finite() && x >= 0.0;
+        self.validate_solver()?;
+        self.validate_hand(hand)?;
+        self.validate_protocol()
+    }
+
+    /// The step, the solver and the contacts.
+    fn validate_solver(&self) -> Result<()> {
         if !(pos(self.dt as f64) && self.dt <= 0.02) {
-            return bad("dt", self.dt.to_string(), "in (0, 0.02] s");
+            return bad("dt", self.dt, "in (0, 0.02] s");
         }
         if !(1..=64).contains(&self.solver_iterations) {
-            return bad("solver_iterations", self.solver_iterations.to_string(), "in 1..=64");
+            return bad("solver_iterations", self.solver_iterations, "in 1..=64");
         }
         if !(1..=64).contains(&self.pgs_iterations) {
-            return bad("pgs_iterations", self.pgs_iterations.to_string(), "in 1..=64");
+            return bad("pgs_iterations", self.pgs_iterations, "in 1..=64");
         }
         if self.stabilization_iterations > 64 {
-            return bad("stabilization_iterations", self.stabilization_iterations.to_string(), "in 0..=64");
+            return bad("stabilization_iterations", self.stabilization_iterations, "in 0..=64");
         }
         if !(pos(self.contact_stiffness) && nonneg(self.contact_damping_ratio as f64)) {
-            return bad(
-                "contact_stiffness",
-                format!("{} (damping ratio {})", self.contact_stiffness, self.contact_damping_ratio),
-                "> 0 N/m, with a damping ratio >= 0",
-            );
+            let v = format!("{} (damping ratio {})", self.contact_stiffness, self.contact_damping_ratio);
+            return bad("contact_stiffness", v, "> 0 N/m, with a damping ratio >= 0");
         }
         if !nonneg(self.friction as f64) {
-            return bad("friction", self.friction.to_string(), ">= 0");
+            return bad("friction", self.friction, ">= 0");
         }
         if !pos(self.object_density) {
-            return bad("object_density", self.object_density.to_string(), "> 0 kg/m^3");
+            return bad("object_density", self.object_density, "> 0 kg/m^3");
         }
         if let Some(m) = self.object_mass {
             if !pos(m) {
-                return bad("object_mass", m.to_string(), "> 0 kg");
+                return bad("object_mass", m, "> 0 kg");
             }
         }
+        Ok(())
+    }
+
+    /// The hand's settings, within its ranges.
+    fn validate_hand(&self, hand: &HandModel) -> Result<()> {
         let gf = &hand.params.grip_force_n;
         if !(self.grip_force.is_finite() && gf.min <= self.grip_force && self.grip_force <= gf.max) {
-            return bad("grip_force", self.grip_force.to_string(), &format!("in [{}, {}] N (the hand's range)", gf.min, gf.max));
+            return bad("grip_force", self.grip_force, &format!("in [{}, {}] N (the hand's range)", gf.min, gf.max));
         }
         if !(nonneg(self.block_torque_fraction) && self.block_torque_fraction <= 1.0) {
-            return bad("block_torque_fraction", self.block_torque_fraction.to_string(), "in [0, 1]");
+            return bad("block_torque_fraction", self.block_torque_fraction, "in [0, 1]");
         }
         if !pos(self.saturation_error_deg) {
-            return bad("saturation_error_deg", self.saturation_error_deg.to_string(), "> 0");
+            return bad("saturation_error_deg", self.saturation_error_deg, "> 0");
         }
         for (n, v) in [("block_window", self.block_window), ("saturation_time", self.saturation_time)] {
             if !(pos(v as f64) && v <= 1.0) {
-                return bad(n, v.to_string(), "in (0, 1] s");
+                return bad(n, v, "in (0, 1] s");
             }
         }
         if !pos(self.closing_speed) {
-            return bad("closing_speed", self.closing_speed.to_string(), "> 0");
+            return bad("closing_speed", self.closing_speed, "> 0");
         }
         if !self.scissor.is_finite() {
-            return bad("scissor", self.scissor.to_string(), "finite");
+            return bad("scissor", self.scissor, "finite");
         }
         if let Some(j) = hand.fingers.iter().filter_map(|f| f.scissor_joint).next() {
             let j = &hand.urdf.joints[j];
             if self.scissor < j.lower || self.scissor > j.upper {
-                return bad("scissor", self.scissor.to_string(), &format!("within the scissor limits [{}, {}] rad", j.lower, j.upper));
+                return bad("scissor", self.scissor, &format!("within the scissor limits [{}, {}] rad", j.lower, j.upper));
             }
         }
+        Ok(())
+    }
+
+    /// The protocol's times, distances and blow-up limits.
+    fn validate_protocol(&self) -> Result<()> {
         if !(pos(self.closing_time as f64) && self.closing_time <= 60.0) {
-            return bad("closing_time", self.closing_time.to_string(), "in (0, 60] s");
+            return bad("closing_time", self.closing_time, "in (0, 60] s");
         }
         for (n, v) in [
             ("settle_time", self.settle_time),
@@ -230,14 +241,14 @@ impl SimParams {
             ("contact_distance", self.contact_distance),
         ] {
             if !nonneg(v as f64) {
-                return bad(n, v.to_string(), ">= 0");
+                return bad(n, v, ">= 0");
             }
         }
         if self.shakes > 1000 {
-            return bad("shakes", self.shakes.to_string(), "at most 1000");
+            return bad("shakes", self.shakes, "at most 1000");
         }
         if !(pos(self.shake_duration as f64) && self.shake_duration <= 60.0) {
-            return bad("shake_duration", self.shake_duration.to_string(), "in (0, 60] s");
+            return bad("shake_duration", self.shake_duration, "in (0, 60] s");
         }
         for (n, v) in [
             ("slip_distance", self.slip_distance),
@@ -247,11 +258,11 @@ impl SimParams {
             ("max_joint_drift", self.max_joint_drift),
         ] {
             if !pos(v as f64) {
-                return bad(n, v.to_string(), "> 0");
+                return bad(n, v, "> 0");
             }
         }
         if self.record_every == 0 {
-            return bad("record_every", "0".into(), ">= 1");
+            return bad("record_every", 0, ">= 1");
         }
         Ok(())
     }
@@ -260,4 +271,17 @@ impl SimParams {
     pub fn steps(&self, t: f32) -> u32 {
         ((t / self.dt).round() as u32).max(1)
     }
+}
+
+/// The error naming a bad parameter, its value and what it must be.
+fn bad(name: &str, value: impl std::fmt::Display, want: &str) -> Result<()> {
+    Err(Error::Invalid(format!("simulation parameter {name} = {value}: must be {want}")))
+}
+
+fn pos(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
+fn nonneg(x: f64) -> bool {
+    x.is_finite() && x >= 0.0
 }

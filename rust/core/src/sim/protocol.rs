@@ -138,6 +138,35 @@ pub struct GraspOutcome {
 }
 
 impl GraspOutcome {
+    /// The outcome before anything happened: the object at `object_start` (hand frame).
+    fn at_start(object_start: Pose, num_links: usize) -> Self {
+        GraspOutcome {
+            label: Label::Failed,
+            shakes_survived: 0,
+            invalid_reason: None,
+            invalid_kind: InvalidKind::Valid,
+            object_start,
+            object_after_closing: object_start,
+            object_final: object_start,
+            speed_after_closing: [0.0; 2],
+            touching: vec![false; num_links],
+            finger_angles: [[0.0; 3]; NUM_FINGERS],
+            finger_targets: [[0.0; 3]; NUM_FINGERS],
+            finger_command: [0.0; NUM_FINGERS],
+            blocked_at: [[f32::NAN; 3]; NUM_FINGERS],
+            finger_stop: [FingerStop::Running; NUM_FINGERS],
+            sim_time: 0.0,
+            closing_time: 0.0,
+            steps: 0,
+            shake_slip: 0.0,
+            left_region: false,
+            max_penetration: 0.0,
+            penetration_after_closing: 0.0,
+            max_speed: 0.0,
+            times: PhaseTimes::default(),
+        }
+    }
+
     /// Displacement of the object relative to the hand during closing (hand frame, m).
     pub fn closing_displacement(&self) -> Vector {
         self.object_after_closing.translation - self.object_start.translation
@@ -202,6 +231,82 @@ enum Stop {
     Loose,
 }
 
+/// One grasp in progress: its world, the steps taken, the contact distances of the last step
+/// and the replay being recorded.
+struct Grasp<'w, 'r> {
+    w: GraspWorld<'w>,
+    steps: u32,
+    dists: Vec<Option<f32>>,
+    recorder: Recorder<'r>,
+}
+
+/// Records replay frames (when a replay is asked for) in the object's initial frame.
+struct Recorder<'r> {
+    grasp: Pose,
+    replay: Option<&'r mut Replay>,
+    every: u32,
+}
+
+impl Recorder<'_> {
+    /// A frame at time `t` of `phase`; the world is the palm frame, `palm` the palm's
+    /// displacement in the inertial frame.
+    fn frame(&mut self, w: &GraspWorld, t: f32, phase: u32, palm: Vector) {
+        if let Some(r) = self.replay.as_deref_mut() {
+            let to_obj = self.grasp * Pose::from_translation(palm);
+            r.times.push(t);
+            r.phase.push(phase);
+            r.links.push(w.link_poses().into_iter().map(|x| to_obj * x).collect());
+            r.object.push(to_obj * w.pose(w.object));
+        }
+    }
+
+    /// A frame every `every` steps.
+    fn every_few(&mut self, w: &GraspWorld, steps: u32, dt: f32, phase: u32, palm: Vector) {
+        if self.replay.is_some() && steps.is_multiple_of(self.every) {
+            self.frame(w, steps as f32 * dt, phase, palm);
+        }
+    }
+}
+
+/// The object's poses over the last `len` steps (and one more): "moving" is judged on the
+/// displacement over that window (its mean speed), which the solver's contact jitter does not
+/// trip.
+struct RestWindow {
+    poses: std::collections::VecDeque<Pose>,
+    len: usize,
+}
+
+impl RestWindow {
+    fn new(len: usize, first: Pose) -> Self {
+        let mut poses = std::collections::VecDeque::with_capacity(len + 1);
+        poses.push_back(first);
+        RestWindow { poses, len }
+    }
+
+    fn push(&mut self, pose: Pose) {
+        self.poses.push_back(pose);
+        if self.poses.len() > self.len + 1 {
+            self.poses.pop_front();
+        }
+    }
+
+    fn full(&self) -> bool {
+        self.poses.len() > self.len
+    }
+
+    /// Mean speed (m/s) and spin (rad/s) over the window.
+    fn mean_speeds(&self, dt: f32) -> [f32; 2] {
+        let (a, b) = (self.poses.front().expect("non-empty"), self.poses.back().expect("non-empty"));
+        let span = (self.poses.len() - 1).max(1) as f32 * dt;
+        [(b.translation - a.translation).length() / span, a.rotation.angle_between(b.rotation) / span]
+    }
+
+    fn moving(&self, p: &SimParams) -> bool {
+        let [v, w] = self.mean_speeds(p.dt);
+        v >= p.rest_speed || w >= p.rest_angular_speed
+    }
+}
+
 impl<'a> Simulator<'a> {
     pub fn new(hand: &'a HandModel, object: &'a SimObject, params: SimParams) -> crate::Result<Self> {
         params.validate(hand)?;
@@ -211,187 +316,163 @@ impl<'a> Simulator<'a> {
 
     /// Simulates the grasp `grasp` (hand pose in the object frame), number `index` of its batch
     /// (which, with `seed`, picks its shakes). With `replay`, records the time series.
-    pub fn run(&self, grasp: &Pose, seed: u64, index: u64, mut replay: Option<&mut Replay>) -> GraspOutcome {
+    pub fn run(&self, grasp: &Pose, seed: u64, index: u64, replay: Option<&mut Replay>) -> GraspOutcome {
         let t0 = thread_seconds();
         let p = &self.params;
-        let mut rng = Rng::for_item(seed, SHAKE_STREAM, index);
-        let a = p.shake_amplitude as f64;
-        let shakes: Vec<Vector> =
-            (0..p.shakes).map(|_| Vector::new(rng.range(-a, a) as f32, rng.range(-a, a) as f32, rng.range(-a, a) as f32)).collect();
-        let object_start = grasp.inverse();
-        let nl = self.rig.num_links;
-        let mut out = GraspOutcome {
-            label: Label::Failed,
-            shakes_survived: 0,
-            invalid_reason: None,
-            invalid_kind: InvalidKind::Valid,
-            object_start,
-            object_after_closing: object_start,
-            object_final: object_start,
-            speed_after_closing: [0.0; 2],
-            touching: vec![false; nl],
-            finger_angles: [[0.0; 3]; NUM_FINGERS],
-            finger_targets: [[0.0; 3]; NUM_FINGERS],
-            finger_command: [0.0; NUM_FINGERS],
-            blocked_at: [[f32::NAN; 3]; NUM_FINGERS],
-            finger_stop: [FingerStop::Running; NUM_FINGERS],
-            sim_time: 0.0,
-            closing_time: 0.0,
-            steps: 0,
-            shake_slip: 0.0,
-            left_region: false,
-            max_penetration: 0.0,
-            penetration_after_closing: 0.0,
-            max_speed: 0.0,
-            times: PhaseTimes::default(),
-        };
-        if hand_intersects(&self.object.shape, grasp, &self.hand.boxes(&self.hand.joint_angles([0.0; NUM_FINGERS], p.scissor))) {
+        let mut out = GraspOutcome::at_start(grasp.inverse(), self.rig.num_links);
+        let open = self.hand.boxes(&self.hand.joint_angles([0.0; NUM_FINGERS], p.scissor));
+        if hand_intersects(&self.object.shape, grasp, &open) {
             out.label = Label::Invalid;
             out.invalid_kind = InvalidKind::OpenIntersects;
             out.invalid_reason = Some("the open hand intersects the object at the start (not a qualified grasp)".into());
             out.times.setup = thread_seconds() - t0;
             return out;
         }
-        let mut w = GraspWorld::new(&self.rig, self.object, object_start, p);
+        let mut g = Grasp {
+            w: GraspWorld::new(&self.rig, self.object, out.object_start, p),
+            steps: 0,
+            dists: Vec::new(),
+            recorder: Recorder { grasp: *grasp, replay, every: p.record_every },
+        };
+        g.dists = g.w.contact_distances();
         out.times.setup = thread_seconds() - t0;
-        let t1 = thread_seconds();
-        let mut steps = 0u32;
-        // the world is the palm frame; `palm` is the palm's displacement in the inertial frame
-        let record = |w: &GraspWorld, r: &mut Option<&mut Replay>, t: f32, phase: u32, palm: Vector| {
-            if let Some(r) = r.as_deref_mut() {
-                let to_obj = *grasp * Pose::from_translation(palm);
-                r.times.push(t);
-                r.phase.push(phase);
-                r.links.push(w.link_poses().into_iter().map(|x| to_obj * x).collect());
-                r.object.push(to_obj * w.pose(w.object));
-            }
-        };
-        record(&w, &mut replay, 0.0, 0, Vector::ZERO);
+        g.recorder.frame(&g.w, 0.0, 0, Vector::ZERO);
 
-        // --- closing ---
-        let close_steps = p.steps(p.closing_time);
-        let settle_steps = p.steps(p.settle_time.max(p.dt));
-        let reach = self.rig.reach;
-        let r_obj = self.object.shape.radius;
-        // object poses of the last `settle_steps` steps: "moving" is judged on the displacement
-        // over that window (mean speed), which the solver's contact jitter does not trip
-        let mut window: std::collections::VecDeque<Pose> = std::collections::VecDeque::with_capacity(settle_steps as usize + 1);
-        window.push_back(w.pose(w.object));
-        let mean_speeds = |window: &std::collections::VecDeque<Pose>| {
-            let (a, b) = (window.front().expect("non-empty"), window.back().expect("non-empty"));
-            let span = (window.len() - 1).max(1) as f32 * p.dt;
-            [(b.translation - a.translation).length() / span, a.rotation.angle_between(b.rotation) / span]
-        };
-        let moving = |window: &std::collections::VecDeque<Pose>| {
-            let [v, w] = mean_speeds(window);
-            v >= p.rest_speed || w >= p.rest_angular_speed
-        };
-        let mut stop: Option<Stop> = None;
-        let mut dists = w.contact_distances();
-        while steps < close_steps {
-            if let Some(invalid) = self.advance(&mut w, &mut dists, &mut steps, &mut out) {
-                stop = Some(invalid);
-                break;
-            }
-            if replay.is_some() && steps.is_multiple_of(p.record_every) {
-                record(&w, &mut replay, steps as f32 * p.dt, 0, Vector::ZERO);
-            }
-            let ob = &w.bodies[w.object];
-            let v = ob.linvel();
-            let touching = dists.iter().any(|d| d.is_some_and(|d| d <= p.contact_distance));
-            if !touching {
-                // certain failure: the object's bounding sphere, on a free straight path, is
-                // outside the box the hand can ever reach and getting farther (the distance to
-                // a convex set along a line is convex: once it grows, it grows for ever)
-                let x = ob.center_of_mass();
-                let off = x - x.clamp(reach.mins, reach.maxs);
-                if off.length() > r_obj && off.dot(v) > 0.0 && v.length() > p.rest_speed {
-                    stop = Some(Stop::Failed);
-                    break;
-                }
-            }
-            window.push_back(w.pose(w.object));
-            if window.len() > settle_steps as usize + 1 {
-                window.pop_front();
-            }
-            if window.len() > settle_steps as usize && !moving(&window) && w.controllers.iter().all(|c| !c.running()) {
-                break;
-            }
-        }
-        out.closing_time = steps as f32 * p.dt;
-        out.penetration_after_closing = -dists.iter().flatten().copied().fold(0.0f32, f32::min);
-        // end-of-closing statistics
-        out.object_after_closing = w.pose(w.object);
-        out.speed_after_closing = mean_speeds(&window);
-        let angles = w.finger_angles();
-        out.finger_angles = angles;
-        out.finger_targets = w.targets;
-        for f in 0..NUM_FINGERS {
-            let c = &w.controllers[f];
-            out.finger_command[f] = c.g as f32;
-            out.blocked_at[f] = c.blocked_at.map(|b| b.map_or(f32::NAN, |g| g as f32));
-            out.finger_stop[f] = c.stop;
-        }
-        for (i, b) in self.rig.boxes.iter().enumerate() {
-            if dists[i].is_some_and(|d| d <= p.contact_distance) {
-                out.touching[b.link] = true;
-            }
-        }
+        let t1 = thread_seconds();
+        let (mut stop, window) = self.close(&mut g, &mut out);
+        self.record_closing(&g, &window, &mut out);
         if stop.is_none() {
             let held = self.hand.fingers.iter().any(|f| f.links.iter().any(|&l| out.touching[l]));
-            if moving(&window) || !held {
+            if window.moving(p) || !held {
                 stop = Some(Stop::Failed);
             }
         }
         out.times.closing = thread_seconds() - t1;
 
-        // --- shaking ---
         let t2 = thread_seconds();
-        let mut survived = 0u32;
-        let mut palm_now = Vector::ZERO;
+        let (mut survived, mut palm) = (0, Vector::ZERO);
         if stop.is_none() {
-            let com0 = w.bodies[w.object].center_of_mass();
-            // The hand region is the convex hull of the box corners, queried through their
-            // support function (no hull is built). The distance to a set grows at most as fast
-            // as the point moves, so the query is needed only once the centre of mass has moved
-            // farther than region_margin - d0 (most held objects never do).
-            let corners = w.hand_box_corners();
-            let d0 = hull_distance(&corners, com0);
-            let inside0 = d0 <= p.region_margin;
-            let n = p.steps(p.shake_duration);
-            let period = n as f32 * p.dt;
-            let omega = std::f32::consts::TAU / period;
-            'shakes: for (i, d) in shakes.iter().enumerate() {
-                for s in 1..=n {
-                    // palm displacement d (1 - cos wt) / 2: the step's mean acceleration, as a
-                    // uniform field -a on every body of the (palm-fixed, non-inertial) world
-                    let (t0, t1) = ((s - 1) as f32 * p.dt, s as f32 * p.dt);
-                    let vel = |t: f32| *d * (0.5 * omega * (omega * t).sin());
-                    w.field = -(vel(t1) - vel(t0)) / p.dt;
-                    if let Some(invalid) = self.advance(&mut w, &mut dists, &mut steps, &mut out) {
-                        stop = Some(invalid);
-                        break 'shakes;
-                    }
-                    palm_now = *d * (0.5 * (1.0 - (omega * t1).cos()));
-                    if replay.is_some() && steps.is_multiple_of(p.record_every) {
-                        record(&w, &mut replay, steps as f32 * p.dt, 1 + i as u32, palm_now);
-                    }
-                    let com = w.bodies[w.object].center_of_mass();
-                    let slip = (com - com0).length();
-                    out.shake_slip = out.shake_slip.max(slip);
-                    let slipped = slip > p.slip_distance;
-                    let left = inside0 && slip > p.region_margin - d0 && hull_distance(&corners, com) > p.region_margin;
-                    if slipped || left {
-                        out.left_region = left;
-                        stop = Some(Stop::Loose);
-                        break 'shakes;
-                    }
-                }
-                survived += 1;
-            }
-            w.field = Vector::ZERO;
+            (stop, survived, palm) = self.shake(&mut g, &self.draw_shakes(seed, index), &mut out);
         }
         out.times.shaking = thread_seconds() - t2;
+        self.finish(&mut g, stop, survived, palm, &mut out);
+        out
+    }
+
+    /// The shakes of grasp `index`: displacements whose x, y, z are uniform in [-a, a].
+    fn draw_shakes(&self, seed: u64, index: u64) -> Vec<Vector> {
+        let mut rng = Rng::for_item(seed, SHAKE_STREAM, index);
+        let a = self.params.shake_amplitude as f64;
+        (0..self.params.shakes).map(|_| Vector::new(rng.range(-a, a) as f32, rng.range(-a, a) as f32, rng.range(-a, a) as f32)).collect()
+    }
+
+    /// Closing: steps until `closing_time`, or until every finger has stopped with the object at
+    /// rest for `settle_time`, or until a failure is certain or the state blew up. Returns the
+    /// stop, if any, and the window of the object's last poses.
+    fn close(&self, g: &mut Grasp, out: &mut GraspOutcome) -> (Option<Stop>, RestWindow) {
+        let p = &self.params;
+        let close_steps = p.steps(p.closing_time);
+        let mut window = RestWindow::new(p.steps(p.settle_time.max(p.dt)) as usize, g.w.pose(g.w.object));
+        while g.steps < close_steps {
+            if let Some(invalid) = self.advance(&mut g.w, &mut g.dists, &mut g.steps, out) {
+                return (Some(invalid), window);
+            }
+            g.recorder.every_few(&g.w, g.steps, p.dt, 0, Vector::ZERO);
+            let touching = g.dists.iter().any(|d| d.is_some_and(|d| d <= p.contact_distance));
+            if !touching && self.out_of_reach(&g.w) {
+                return (Some(Stop::Failed), window);
+            }
+            window.push(g.w.pose(g.w.object));
+            if window.full() && !window.moving(p) && g.w.controllers.iter().all(|c| !c.running()) {
+                break;
+            }
+        }
+        (None, window)
+    }
+
+    /// Certain failure: the object's bounding sphere, on a free straight path (it touches
+    /// nothing; no gravity), is outside the box the hand can ever reach and getting farther (the
+    /// distance to a convex set along a line is convex: once it grows, it grows for ever).
+    fn out_of_reach(&self, w: &GraspWorld) -> bool {
+        let (ob, reach) = (&w.bodies[w.object], self.rig.reach);
+        let (x, v) = (ob.center_of_mass(), ob.linvel());
+        let off = x - x.clamp(reach.mins, reach.maxs);
+        off.length() > self.object.shape.radius && off.dot(v) > 0.0 && v.length() > self.params.rest_speed
+    }
+
+    /// The end-of-closing statistics.
+    fn record_closing(&self, g: &Grasp, window: &RestWindow, out: &mut GraspOutcome) {
+        let p = &self.params;
+        out.closing_time = g.steps as f32 * p.dt;
+        out.penetration_after_closing = -g.dists.iter().flatten().copied().fold(0.0f32, f32::min);
+        out.object_after_closing = g.w.pose(g.w.object);
+        out.speed_after_closing = window.mean_speeds(p.dt);
+        out.finger_angles = g.w.finger_angles();
+        out.finger_targets = g.w.targets;
+        for (f, c) in g.w.controllers.iter().enumerate() {
+            out.finger_command[f] = c.g as f32;
+            out.blocked_at[f] = c.blocked_at.map(|b| b.map_or(f32::NAN, |g| g as f32));
+            out.finger_stop[f] = c.stop;
+        }
+        for (i, b) in self.rig.boxes.iter().enumerate() {
+            if g.dists[i].is_some_and(|d| d <= p.contact_distance) {
+                out.touching[b.link] = true;
+            }
+        }
+    }
+
+    /// The shakes: the palm moves by each displacement and back along a smooth profile, the
+    /// world feeling minus its acceleration; the object slipping or leaving the hand region
+    /// makes the grasp loose. Returns the stop (None: robust), the shakes survived and the
+    /// palm's last displacement.
+    fn shake(&self, g: &mut Grasp, shakes: &[Vector], out: &mut GraspOutcome) -> (Option<Stop>, u32, Vector) {
+        let p = &self.params;
+        let com0 = g.w.bodies[g.w.object].center_of_mass();
+        // The hand region is the convex hull of the box corners, queried through their support
+        // function (no hull is built). The distance to a set grows at most as fast as the point
+        // moves, so the query is needed only once the centre of mass has moved farther than
+        // region_margin - d0 (most held objects never do).
+        let corners = g.w.hand_box_corners();
+        let d0 = hull_distance(&corners, com0);
+        let inside0 = d0 <= p.region_margin;
+        let n = p.steps(p.shake_duration);
+        let omega = std::f32::consts::TAU / (n as f32 * p.dt);
+        let mut palm = Vector::ZERO;
+        let mut stop = None;
+        let mut survived = 0;
+        'shakes: for (i, d) in shakes.iter().enumerate() {
+            for s in 1..=n {
+                // palm displacement d (1 - cos wt) / 2: the step's mean acceleration, as a
+                // uniform field -a on every body of the (palm-fixed, non-inertial) world
+                let (t0, t1) = ((s - 1) as f32 * p.dt, s as f32 * p.dt);
+                let vel = |t: f32| *d * (0.5 * omega * (omega * t).sin());
+                g.w.field = -(vel(t1) - vel(t0)) / p.dt;
+                if let Some(invalid) = self.advance(&mut g.w, &mut g.dists, &mut g.steps, out) {
+                    stop = Some(invalid);
+                    break 'shakes;
+                }
+                palm = *d * (0.5 * (1.0 - (omega * t1).cos()));
+                g.recorder.every_few(&g.w, g.steps, p.dt, 1 + i as u32, palm);
+                let com = g.w.bodies[g.w.object].center_of_mass();
+                let slip = (com - com0).length();
+                out.shake_slip = out.shake_slip.max(slip);
+                let slipped = slip > p.slip_distance;
+                let left = inside0 && slip > p.region_margin - d0 && hull_distance(&corners, com) > p.region_margin;
+                if slipped || left {
+                    out.left_region = left;
+                    stop = Some(Stop::Loose);
+                    break 'shakes;
+                }
+            }
+            survived += 1;
+        }
+        g.w.field = Vector::ZERO;
+        (stop, survived, palm)
+    }
+
+    /// The label from the stop, the final state, and the replay's last frame.
+    fn finish(&self, g: &mut Grasp, stop: Option<Stop>, survived: u32, palm: Vector, out: &mut GraspOutcome) {
+        let p = &self.params;
         out.shakes_survived = survived;
         out.label = match stop {
             None => Label::Robust,
@@ -406,16 +487,13 @@ impl<'a> Simulator<'a> {
         if out.label != Label::Loose && out.label != Label::Robust {
             out.shakes_survived = 0;
         }
-        out.object_final = w.pose(w.object);
-        out.steps = steps;
-        out.sim_time = steps as f32 * p.dt;
-        if let Some(r) = replay {
-            if r.times.last() != Some(&out.sim_time) {
-                let phase = if out.closing_time >= out.sim_time { 0 } else { p.shakes.min(survived + 1) };
-                record(&w, &mut Some(r), out.sim_time, phase, palm_now);
-            }
+        out.object_final = g.w.pose(g.w.object);
+        out.steps = g.steps;
+        out.sim_time = g.steps as f32 * p.dt;
+        if g.recorder.replay.as_ref().is_some_and(|r| r.times.last() != Some(&out.sim_time)) {
+            let phase = if out.closing_time >= out.sim_time { 0 } else { p.shakes.min(survived + 1) };
+            g.recorder.frame(&g.w, out.sim_time, phase, palm);
         }
-        out
     }
 
     /// One control tick from the current contacts, one physics step, the new contact distances

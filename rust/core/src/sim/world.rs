@@ -124,205 +124,234 @@ impl HandRig {
     /// Builds the rig for `hand` with the motor and contact settings of `p`.
     pub fn new(hand: &HandModel, p: &SimParams) -> Result<Self> {
         p.validate(hand)?;
-        let urdf = &hand.urdf;
-        let nl = urdf.links.len();
-        // open hand at the simulated scissor angle
+        // the open hand at the simulated scissor angle
         let q0 = hand.joint_angles([0.0; NUM_FINGERS], p.scissor);
         let poses = hand.link_poses(&q0);
-        let mut phalanx_of = vec![None; nl];
-        for (fi, f) in hand.fingers.iter().enumerate() {
-            for k in 0..3 {
-                phalanx_of[f.links[k]] = Some((fi, k));
-            }
-        }
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let mut joints = ImpulseJointSet::new();
-        let groups = InteractionGroups::new(HAND_GROUP, OBJECT_GROUP, InteractionTestMode::And);
         let palm = bodies.insert(RigidBodyBuilder::fixed().pose(Pose::IDENTITY));
-        let mut link_body = vec![(palm, Pose::IDENTITY); nl];
-        for (li, link) in urdf.links.iter().enumerate() {
-            if phalanx_of[li].is_some() {
-                let ip = link.inertial_origin;
-                let mp = MassProperties::with_principal_inertia_frame(
-                    ip.translation,
-                    link.mass as f32,
-                    Vector::new(link.inertia_diag[0] as f32, link.inertia_diag[1] as f32, link.inertia_diag[2] as f32),
-                    ip.rotation,
-                );
-                if link.mass.is_nan() || link.mass <= 0.0 {
-                    return Err(Error::Hand(format!("phalanx {} needs a positive mass to be simulated", link.name)));
-                }
-                let b = bodies.insert(RigidBodyBuilder::dynamic().pose(poses[li]).additional_mass_properties(mp).can_sleep(false));
-                link_body[li] = (b, Pose::IDENTITY);
-            } else {
-                // rigidly attached to the palm (palm, link_0 of each finger): check the chain
-                let mut l = li;
-                while l != hand.palm {
-                    let ji = urdf.joints.iter().position(|j| j.child == urdf.links[l].name).expect("validated tree");
-                    if hand.fingers.iter().any(|f| f.joints.contains(&ji)) {
-                        return Err(Error::Hand(format!("link {} hangs below a finger joint but is not a phalanx", link.name)));
-                    }
-                    l = urdf.link_index(&urdf.joints[ji].parent)?;
-                }
-                link_body[li] = (palm, poses[hand.palm].inverse() * poses[li]);
-            }
-        }
-        let mut boxes = Vec::new();
-        for (li, link) in urdf.links.iter().enumerate() {
-            let (body, offset) = link_body[li];
-            for b in &link.boxes {
-                let pose = offset * b.origin;
-                let c = ColliderBuilder::cuboid(b.half_extents.x, b.half_extents.y, b.half_extents.z)
-                    .position(pose)
-                    .density(0.0)
-                    .friction(p.friction)
-                    .restitution(0.0)
-                    .collision_groups(groups)
-                    .solver_groups(groups);
-                let h = colliders.insert_with_parent(c, body, &mut bodies);
-                boxes.push(RigBox { body, collider: h, link: li, pose, half_extents: b.half_extents });
-            }
-        }
-        // fingers
+        let link_body = link_bodies(hand, &poses, palm, &mut bodies)?;
+        let boxes = hand_colliders(hand, &link_body, p, &mut bodies, &mut colliders);
         let mut fingers = Vec::new();
-        for (fi, f) in hand.fingers.iter().enumerate() {
-            let dl = f.links[2];
-            let pad = urdf.links[dl]
-                .boxes
-                .first()
-                .ok_or_else(|| Error::Hand(format!("distal link {} has no collision box", urdf.links[dl].name)))?;
-            let pad_centre = poses[dl] * (pad.origin * Vector::new(0.0, pad.half_extents.y, 0.0));
-            let mut rj = Vec::new();
-            for k in 0..3 {
-                let j = &urdf.joints[f.joints[k]];
-                debug_assert_eq!(j.kind, JointKind::Revolute);
-                let parent = urdf.link_index(&j.parent)?;
-                let child = f.links[k];
-                let (b1, _) = link_body[parent];
-                let (b2, _) = link_body[child];
-                let align = hinge_alignment(j.axis);
-                // the child frame at joint angle 0, in body1's frame (the palm body is at the hand origin)
-                let body1_pose = if b1 == palm { Pose::IDENTITY } else { poses[parent] };
-                let joint_zero = poses[parent] * j.origin;
-                let frame1 = body1_pose.inverse() * joint_zero * Pose::from_rotation(align);
-                let frame2 = Pose::from_rotation(align);
-                // lever and moved inertia, at the open pose
-                let jpos = poses[child].translation;
-                let axis_w = poses[child].rotation * j.axis;
-                let lever = (pad_centre - jpos).length().max(0.01);
-                let mut inertia = 0.0f32;
-                for &l in &f.links[k..] {
-                    let link = &urdf.links[l];
-                    let com = poses[l] * link.inertial_origin.translation;
-                    let r = com - jpos;
-                    let d2 = r.length_squared() - r.dot(axis_w).powi(2);
-                    let rot = poses[l].rotation * link.inertial_origin.rotation;
-                    let ia: f32 = (0..3)
-                        .map(|i| link.inertia_diag[i] as f32 * (rot * [Vector::X, Vector::Y, Vector::Z][i]).dot(axis_w).powi(2))
-                        .sum();
-                    inertia += link.mass as f32 * d2.max(0.0) + ia;
-                }
-                let torque = (p.grip_force as f32) * lever;
-                let stiffness = torque / (p.saturation_error_deg as f32).to_radians();
-                let damping = 2.0 * (stiffness * inertia).sqrt();
-                let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-                    .local_frame1(frame1)
-                    .local_frame2(frame2)
-                    .limits(JointAxis::AngX, [j.lower as f32, j.upper as f32])
-                    .motor_model(JointAxis::AngX, MotorModel::ForceBased)
-                    .set_motor(JointAxis::AngX, 0.0, 0.0, stiffness, damping)
-                    .motor_max_force(JointAxis::AngX, torque)
-                    .contacts_enabled(false)
-                    .build();
-                let handle = joints.insert(b1, b2, data, true);
-                rj.push(RigJoint {
-                    handle,
-                    body1: b1,
-                    body2: b2,
-                    frame1,
-                    frame2,
-                    lower: j.lower as f32,
-                    upper: j.upper as f32,
-                    torque,
-                    stiffness,
-                    damping,
-                });
-            }
-            let col = |k: usize| {
-                boxes
-                    .iter()
-                    .find(|b| b.link == f.links[k])
-                    .map(|b| b.collider)
-                    .ok_or_else(|| Error::Hand(format!("phalanx {} has no collision box", urdf.links[f.links[k]].name)))
-            };
-            let colliders = [col(0)?, col(1)?, col(2)?];
-            fingers.push(RigFinger { joints: rj.try_into().expect("3 joints"), colliders, coupling: Coupling::of(hand, fi) });
+        for fi in 0..hand.fingers.len() {
+            fingers.push(rig_finger(hand, fi, &poses, &link_body, palm, &boxes, p, &mut joints)?);
         }
-        // every configuration on a grid over the joint ranges (each finger takes all of them)
-        let mut reach = rapier3d::parry::bounding_volume::Aabb::new_invalid();
-        let steps = 8;
-        for a in 0..=steps {
-            for b in 0..=steps {
-                for c in 0..=steps {
-                    let mut q = q0.clone();
-                    for f in &hand.fingers {
-                        for (k, t) in [a, b, c].into_iter().enumerate() {
-                            let j = &urdf.joints[f.joints[k]];
-                            q[f.joints[k]] = j.lower + (j.upper - j.lower) * t as f64 / steps as f64;
-                        }
-                    }
-                    for bx in hand.boxes(&q) {
-                        reach.merge(&bx.cuboid.aabb(&bx.pose));
-                    }
-                }
-            }
-        }
-        let reach = reach.loosened(0.01);
-        // the contact softness depends on the object's mass: set per grasp (`contact_softness`)
-        let ip = IntegrationParameters {
-            dt: p.dt,
-            num_solver_iterations: p.solver_iterations,
-            num_internal_pgs_iterations: p.pgs_iterations,
-            num_internal_stabilization_iterations: p.stabilization_iterations,
-            length_unit: 0.1,
-            warmstart_joints: true,
-            // keep a pair's contacts while the two bodies moved less than 0.2 mm relative to
-            // each other since they were computed (rapier's default, 5 mm at this length unit,
-            // is too coarse for 1 mm contact tests); it mostly saves the narrow phase of held
-            // objects
-            contact_recycling: true,
-            normalized_contact_recycle_distance: 0.002,
-            // no CCD: the fastest finger point moves about 1 mm per step, and CCD against the
-            // fixed palm costs a shape cast per pair and step
-            max_ccd_substeps: 0,
-            friction_model: if p.simplified_friction { FrictionModel::Simplified } else { FrictionModel::Coulomb },
-            // friction also in the position-correction pass: otherwise each correction pushes
-            // the pressed object sideways without friction, and it creeps out of a static grip
-            friction_in_bias_pass: true,
-            ..IntegrationParameters::default()
-        };
+        let lightest_phalanx = hand.fingers.iter().flat_map(|f| f.links).map(|l| hand.urdf.links[l].mass as f32).fold(f32::MAX, f32::min);
         Ok(HandRig {
             bodies,
             colliders,
             joints,
             palm,
             link_body,
-            fingers: fingers.try_into().expect("3 fingers"),
+            fingers: fingers.try_into().map_err(|_| Error::Hand(format!("the rig needs {NUM_FINGERS} fingers")))?,
             boxes,
-            integration: ip,
+            integration: integration_parameters(p),
             radius: hand.radius(),
-            reach,
-            num_links: nl,
+            reach: reach_box(hand, &q0),
+            num_links: hand.urdf.links.len(),
             friction: p.friction,
-            lightest_phalanx: urdf
-                .links
-                .iter()
-                .enumerate()
-                .filter(|(li, _)| phalanx_of[*li].is_some())
-                .map(|(_, l)| l.mass as f32)
-                .fold(f32::MAX, f32::min),
+            lightest_phalanx,
         })
+    }
+}
+
+/// For each URDF link, its body and its frame in that body: each phalanx a dynamic body with the
+/// URDF mass and inertia at its open pose, every other link merged into the fixed palm (which
+/// must then hang below no finger joint).
+fn link_bodies(hand: &HandModel, poses: &[Pose], palm: RigidBodyHandle, bodies: &mut RigidBodySet) -> Result<Vec<(RigidBodyHandle, Pose)>> {
+    let urdf = &hand.urdf;
+    let phalanx = |li: usize| hand.fingers.iter().any(|f| f.links.contains(&li));
+    let mut link_body = vec![(palm, Pose::IDENTITY); urdf.links.len()];
+    for (li, link) in urdf.links.iter().enumerate() {
+        if phalanx(li) {
+            let ip = link.inertial_origin;
+            let d = link.inertia_diag;
+            let mp = MassProperties::with_principal_inertia_frame(
+                ip.translation,
+                link.mass as f32,
+                Vector::new(d[0] as f32, d[1] as f32, d[2] as f32),
+                ip.rotation,
+            );
+            if link.mass.is_nan() || link.mass <= 0.0 {
+                return Err(Error::Hand(format!("phalanx {} needs a positive mass to be simulated", link.name)));
+            }
+            let b = bodies.insert(RigidBodyBuilder::dynamic().pose(poses[li]).additional_mass_properties(mp).can_sleep(false));
+            link_body[li] = (b, Pose::IDENTITY);
+        } else {
+            let mut l = li;
+            while l != hand.palm {
+                let ji = urdf.joints.iter().position(|j| j.child == urdf.links[l].name).expect("validated tree");
+                if hand.fingers.iter().any(|f| f.joints.contains(&ji)) {
+                    return Err(Error::Hand(format!("link {} hangs below a finger joint but is not a phalanx", link.name)));
+                }
+                l = urdf.link_index(&urdf.joints[ji].parent)?;
+            }
+            link_body[li] = (palm, poses[hand.palm].inverse() * poses[li]);
+        }
+    }
+    Ok(link_body)
+}
+
+/// Every collision box of the hand on its body; hand colliders touch only the object.
+fn hand_colliders(
+    hand: &HandModel,
+    link_body: &[(RigidBodyHandle, Pose)],
+    p: &SimParams,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+) -> Vec<RigBox> {
+    let groups = InteractionGroups::new(HAND_GROUP, OBJECT_GROUP, InteractionTestMode::And);
+    let mut boxes = Vec::new();
+    for (li, link) in hand.urdf.links.iter().enumerate() {
+        let (body, offset) = link_body[li];
+        for b in &link.boxes {
+            let pose = offset * b.origin;
+            let c = ColliderBuilder::cuboid(b.half_extents.x, b.half_extents.y, b.half_extents.z)
+                .position(pose)
+                .density(0.0)
+                .friction(p.friction)
+                .restitution(0.0)
+                .collision_groups(groups)
+                .solver_groups(groups);
+            let h = colliders.insert_with_parent(c, body, bodies);
+            boxes.push(RigBox { body, collider: h, link: li, pose, half_extents: b.half_extents });
+        }
+    }
+    boxes
+}
+
+/// Finger `fi`: its three motorised revolute joints (torque limits from the grip force at the
+/// fingertip pad, `motor_gains`) and its phalanx colliders.
+#[allow(clippy::too_many_arguments)] // the rig's parts as built so far; a struct would only be unpacked here
+fn rig_finger(
+    hand: &HandModel,
+    fi: usize,
+    poses: &[Pose],
+    link_body: &[(RigidBodyHandle, Pose)],
+    palm: RigidBodyHandle,
+    boxes: &[RigBox],
+    p: &SimParams,
+    joints: &mut ImpulseJointSet,
+) -> Result<RigFinger> {
+    let urdf = &hand.urdf;
+    let f = &hand.fingers[fi];
+    let dl = f.links[2];
+    let pad =
+        urdf.links[dl].boxes.first().ok_or_else(|| Error::Hand(format!("distal link {} has no collision box", urdf.links[dl].name)))?;
+    let pad_centre = poses[dl] * (pad.origin * Vector::new(0.0, pad.half_extents.y, 0.0));
+    let mut rj = Vec::new();
+    for k in 0..3 {
+        let j = &urdf.joints[f.joints[k]];
+        debug_assert_eq!(j.kind, JointKind::Revolute);
+        let parent = urdf.link_index(&j.parent)?;
+        let (b1, _) = link_body[parent];
+        let (b2, _) = link_body[f.links[k]];
+        let align = hinge_alignment(j.axis);
+        // the child frame at joint angle 0, in body1's frame (the palm body is at the hand origin)
+        let body1_pose = if b1 == palm { Pose::IDENTITY } else { poses[parent] };
+        let joint_zero = poses[parent] * j.origin;
+        let frame1 = body1_pose.inverse() * joint_zero * Pose::from_rotation(align);
+        let frame2 = Pose::from_rotation(align);
+        let (torque, stiffness, damping) = motor_gains(hand, fi, k, poses, pad_centre, p);
+        let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            .local_frame1(frame1)
+            .local_frame2(frame2)
+            .limits(JointAxis::AngX, [j.lower as f32, j.upper as f32])
+            .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+            .set_motor(JointAxis::AngX, 0.0, 0.0, stiffness, damping)
+            .motor_max_force(JointAxis::AngX, torque)
+            .contacts_enabled(false)
+            .build();
+        let handle = joints.insert(b1, b2, data, true);
+        let (lower, upper) = (j.lower as f32, j.upper as f32);
+        rj.push(RigJoint { handle, body1: b1, body2: b2, frame1, frame2, lower, upper, torque, stiffness, damping });
+    }
+    let col = |k: usize| {
+        boxes
+            .iter()
+            .find(|b| b.link == f.links[k])
+            .map(|b| b.collider)
+            .ok_or_else(|| Error::Hand(format!("phalanx {} has no collision box", urdf.links[f.links[k]].name)))
+    };
+    let colliders = [col(0)?, col(1)?, col(2)?];
+    Ok(RigFinger { joints: rj.try_into().expect("3 joints"), colliders, coupling: Coupling::of(hand, fi) })
+}
+
+/// Joint k of finger fi, at the open pose: its torque limit (grip force x the lever from the
+/// joint to the fingertip pad centre), a stiffness that reaches the limit at the saturation
+/// error, and a critical damping for the inertia the joint moves.
+fn motor_gains(hand: &HandModel, fi: usize, k: usize, poses: &[Pose], pad_centre: Vector, p: &SimParams) -> (f32, f32, f32) {
+    let urdf = &hand.urdf;
+    let f = &hand.fingers[fi];
+    let child = f.links[k];
+    let jpos = poses[child].translation;
+    let axis_w = poses[child].rotation * urdf.joints[f.joints[k]].axis;
+    let lever = (pad_centre - jpos).length().max(0.01);
+    let mut inertia = 0.0f32;
+    for &l in &f.links[k..] {
+        let link = &urdf.links[l];
+        let com = poses[l] * link.inertial_origin.translation;
+        let r = com - jpos;
+        let d2 = r.length_squared() - r.dot(axis_w).powi(2);
+        let rot = poses[l].rotation * link.inertial_origin.rotation;
+        let ia: f32 = (0..3).map(|i| link.inertia_diag[i] as f32 * (rot * [Vector::X, Vector::Y, Vector::Z][i]).dot(axis_w).powi(2)).sum();
+        inertia += link.mass as f32 * d2.max(0.0) + ia;
+    }
+    let torque = (p.grip_force as f32) * lever;
+    let stiffness = torque / (p.saturation_error_deg as f32).to_radians();
+    (torque, stiffness, 2.0 * (stiffness * inertia).sqrt())
+}
+
+/// A box (palm frame) holding the hand in every finger configuration of a grid over the joint
+/// ranges (each finger takes all of them), with a 1 cm margin: nothing outside it can ever be
+/// touched.
+fn reach_box(hand: &HandModel, q0: &[f64]) -> rapier3d::parry::bounding_volume::Aabb {
+    let urdf = &hand.urdf;
+    let mut reach = rapier3d::parry::bounding_volume::Aabb::new_invalid();
+    let steps = 8;
+    for a in 0..=steps {
+        for b in 0..=steps {
+            for c in 0..=steps {
+                let mut q = q0.to_vec();
+                for f in &hand.fingers {
+                    for (k, t) in [a, b, c].into_iter().enumerate() {
+                        let j = &urdf.joints[f.joints[k]];
+                        q[f.joints[k]] = j.lower + (j.upper - j.lower) * t as f64 / steps as f64;
+                    }
+                }
+                for bx in hand.boxes(&q) {
+                    reach.merge(&bx.cuboid.aabb(&bx.pose));
+                }
+            }
+        }
+    }
+    reach.loosened(0.01)
+}
+
+/// rapier's integration parameters for the solver settings of `p` (the contact softness depends
+/// on the object's mass and is set per grasp: `contact_softness`).
+fn integration_parameters(p: &SimParams) -> IntegrationParameters {
+    IntegrationParameters {
+        dt: p.dt,
+        num_solver_iterations: p.solver_iterations,
+        num_internal_pgs_iterations: p.pgs_iterations,
+        num_internal_stabilization_iterations: p.stabilization_iterations,
+        length_unit: 0.1,
+        warmstart_joints: true,
+        // keep a pair's contacts while the two bodies moved less than 0.2 mm relative to each
+        // other since they were computed (rapier's default, 5 mm at this length unit, is too
+        // coarse for 1 mm contact tests); it mostly saves the narrow phase of held objects
+        contact_recycling: true,
+        normalized_contact_recycle_distance: 0.002,
+        // no CCD: the fastest finger point moves about 1 mm per step, and CCD against the fixed
+        // palm costs a shape cast per pair and step
+        max_ccd_substeps: 0,
+        friction_model: if p.simplified_friction { FrictionModel::Simplified } else { FrictionModel::Coulomb },
+        // friction also in the position-correction pass: otherwise each correction pushes the
+        // pressed object sideways without friction, and it creeps out of a static grip
+        friction_in_bias_pass: true,
+        ..IntegrationParameters::default()
     }
 }
 
