@@ -42,6 +42,7 @@ class Stream:
 #: Every stream of the package, by name.
 STREAMS: dict[str, Stream] = {
     "rotations": Stream(0, "seed", "random_rotations(k, seed): image orientations, uniform on SO(3)"),
+    "nudge": Stream(0x4E554447, "salt,index", "bench convergence: the chaos floor's 0.1 mm moves (index: the object)"),
     "procedural": Stream(0x6F626A, "index,salt", "a procedural object's shape (index: the object)"),
     "unit-sample": Stream(0x706D6173, "seed32", "a dataset unit's qualified sampling (index: the unit)"),
     "unit-simulate": Stream(0x756D6973, "seed32", "a dataset unit's simulated shakes (index: the unit)"),

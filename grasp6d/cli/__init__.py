@@ -35,6 +35,7 @@ EVALUATIONS = {
 BENCHES = {
     "geometry": ("bench_geometry", "depth images, intersection, distance and sampling rates (vs Open3D)"),
     "sim": ("bench_sim", "labelled grasps per core-second and the label distribution"),
+    "convergence": ("bench_convergence", "labels as the step is refined; cheaper settings against them"),
     "datagen": ("bench_datagen", "end-to-end generation rates and the dataset's random-read rate"),
     "train": ("bench_train", "training samples/s beside a plain PyTorch loop"),
     "plan": ("bench_plan", "one BFGS run and 64 starts, cached features vs the whole network per step"),

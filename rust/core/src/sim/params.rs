@@ -10,19 +10,11 @@ pub struct SimParams {
     /// Physics time step (s), also the control tick of the fingers. Default 1/120.
     ///
     /// The solver settings (`dt`, `solver_iterations`, `pgs_iterations`,
-    /// `stabilization_iterations`, `contact_frequency`, `simplified_friction`) were chosen by
-    /// label agreement with a converged run (1/240 s, 16 substeps x 4 PGS iterations x 1
-    /// stabilization, 200 Hz contacts, Coulomb friction) on 1000 qualified grasps of the five
-    /// test objects (`cargo test -- --ignored convergence_study`, sample seed 6), against
-    /// their cost. Marginal grasps are chaotic, so no setting agrees fully: 8 x 3 x 1 at 1/240
-    /// agrees at 93 %. The defaults (1/120 s, 3 x 2 x 1, 100 Hz, simplified friction) agree at
-    /// 81 % (robust 45.2 % against the reference's 56.3 %) and label 104 grasps per core-second
-    /// there; the previous defaults (1/240 s, 4 x 2 x 1, 200 Hz, Coulomb) agreed at 84 %
-    /// (robust 47.3 %) at 46 per core-second; closer settings: 1/240 s, 4 x 2 x 1, 200 Hz,
-    /// simplified: 87 % (53.1 %) at 44; 1/120 s, 5 x 2 x 1, 100 Hz, simplified: 86 % (52.2 %)
-    /// at 73; 1/120 s, 4 x 2 x 1, 100 Hz, simplified: 83 % (48.4 %) at 86. Fewer substeps let
-    /// held objects jitter, spin and creep, so robust grasps turn loose or failed.
-    /// `docs/results/sim_convergence.txt` holds the runs.
+    /// `stabilization_iterations`, `simplified_friction`) are chosen by label agreement with
+    /// converged labels (1/1920 s, 16 substeps x 4 PGS iterations, Coulomb friction per contact
+    /// point), per unit of cost: `grasp6d bench convergence` measures them, and the chaos floor
+    /// of marginal grasps, which no setting can pass; `docs/results/sim_convergence.json` holds
+    /// the figures.
     pub dt: f32,
     /// Solver substeps per step (rapier's `num_solver_iterations`: each one rebuilds and solves
     /// the constraints). Default 3.
@@ -32,18 +24,19 @@ pub struct SimParams {
     /// Stabilization (position-correction) iterations inside each substep; 0 leaves rapier's
     /// position correction to the velocity pass. Default 1 (rapier's).
     pub stabilization_iterations: usize,
-    /// Contact stiffness as a natural frequency (Hz) and damping ratio of rapier's soft
-    /// contacts. Defaults 100 Hz and 1: a 30 N grip sinks a phalanx about 1 mm (median over the
-    /// grasps) into the object. At this step stiffer contacts converge worse and softer ones
-    /// sink deeper (3 x 2 x 1, Coulomb, sample seed 5: 200 Hz 77 % agreement, 100 Hz 80 %, 50
-    /// Hz 80 % but 2.8 % of grasps invalid by penetrations over 1 cm). (Klamp't's contacts, 2e6
-    /// N/m and 1000 N s/m, are about 700 Hz and 1 for a 0.1 kg body.)
-    pub contact_frequency: f32,
+    /// Contact stiffness (N/m), the same for every object: a grip of F newtons sinks a phalanx
+    /// F / stiffness into the object once the contact is resolved. rapier's soft contacts are
+    /// set by a natural frequency, which makes the stiffness proportional to the mass a contact
+    /// moves (light objects sank millimetres); each grasp's world converts this stiffness to the
+    /// frequency sqrt(k / m) / 2 pi of its own masses (see `GraspWorld::new`). Default: the hand
+    /// file's (2e6 N/m, Klamp't's).
+    pub contact_stiffness: f64,
+    /// Damping ratio of the contacts (dimensionless, so mass-independent too). Default 1.
     pub contact_damping_ratio: f32,
     /// rapier's simplified friction (one Coulomb friction constraint per contact manifold, at
     /// its centre, plus a twist constraint about the normal) instead of one friction
-    /// constraint per contact point. Default true: it holds spinning objects better with few
-    /// iterations (1/240 s, 4 x 2 x 1: 87 % agreement against 84 % per point).
+    /// constraint per contact point. Default false: per point agrees better with the converged
+    /// labels at about the same cost.
     pub simplified_friction: bool,
     /// Coulomb friction coefficient between hand and object. Default: the hand file's (1.0, as
     /// in Klamp't).
@@ -58,14 +51,20 @@ pub struct SimParams {
     /// the joint's lever to the fingertip pad (see `HandRig`). Default: the hand file's (30 N);
     /// must lie in the hand's range (15 to 60 N).
     pub grip_force: f64,
-    /// Angle lag (deg) beyond which a touching phalanx counts as blocked. Default: the hand
-    /// file's (0.04 deg, Klamp't's).
-    pub blocked_threshold_deg: f64,
+    /// A touching phalanx is blocked once the object's contact forces oppose its closing with a
+    /// torque about its joint of at least this fraction of the joint's torque limit, on average
+    /// over `block_window`. Default: the hand file's (0.02: Klamp't blocks a touching link that
+    /// lags its command by 0.04 deg, and the motors here reach their limit at a 2 deg lag).
+    pub block_torque_fraction: f64,
+    /// The window (s) over which a phalanx's resisting torque is averaged: an impact's impulse
+    /// counts as the same force at every step. Default 1/60 s.
+    pub block_window: f32,
     /// Joint error (deg) at which a joint motor reaches its torque limit: the motors' stiffness is
     /// torque limit / this. Default 2 deg.
     pub saturation_error_deg: f64,
-    /// Consecutive control ticks with a saturated motor that stop a finger (force limit). Default 3.
-    pub saturation_ticks: u32,
+    /// Time (s) a joint motor must act at its torque limit without a break for its finger to stop
+    /// (the drive force reached the grip setting). Default 0.025 s.
+    pub saturation_time: f32,
     /// Closing speed of the command (g per s). Default: the hand file's (255: closed in 1 s).
     pub closing_speed: f64,
     /// Scissor angle of fingers 1 and 2 (rad), fixed during the simulation. Default 0 (basic mode).
@@ -126,16 +125,17 @@ impl SimParams {
             solver_iterations: 3,
             pgs_iterations: 2,
             stabilization_iterations: 1,
-            contact_frequency: 100.0,
+            contact_stiffness: p.contact.stiffness_n_per_m,
             contact_damping_ratio: 1.0,
             friction: p.contact.friction as f32,
-            simplified_friction: true,
+            simplified_friction: false,
             object_density: 500.0,
             object_mass: None,
             grip_force: p.grip_force_n.default,
-            blocked_threshold_deg: p.blocked_threshold_deg,
+            block_torque_fraction: p.block_torque_fraction,
+            block_window: 1.0 / 60.0,
             saturation_error_deg: 2.0,
-            saturation_ticks: 3,
+            saturation_time: 0.025,
             closing_speed: p.closing_speed_g_per_s,
             scissor: 0.0,
             closing_time: 1.25,
@@ -158,66 +158,79 @@ impl SimParams {
 
     /// Checks every parameter, naming the first bad one.
     pub fn validate(&self, hand: &HandModel) -> Result<()> {
-        let bad = |name: &str, v: String, want: &str| Err(Error::Invalid(format!("simulation parameter {name} = {v}: must be {want}")));
-        let pos = |x: f64| x.is_finite() && x > 0.0;
-        let nonneg = |x: f64| x.is_finite() && x >= 0.0;
+        self.validate_solver()?;
+        self.validate_hand(hand)?;
+        self.validate_protocol()
+    }
+
+    /// The step, the solver and the contacts.
+    fn validate_solver(&self) -> Result<()> {
         if !(pos(self.dt as f64) && self.dt <= 0.02) {
-            return bad("dt", self.dt.to_string(), "in (0, 0.02] s");
+            return bad("dt", self.dt, "in (0, 0.02] s");
         }
         if !(1..=64).contains(&self.solver_iterations) {
-            return bad("solver_iterations", self.solver_iterations.to_string(), "in 1..=64");
+            return bad("solver_iterations", self.solver_iterations, "in 1..=64");
         }
         if !(1..=64).contains(&self.pgs_iterations) {
-            return bad("pgs_iterations", self.pgs_iterations.to_string(), "in 1..=64");
+            return bad("pgs_iterations", self.pgs_iterations, "in 1..=64");
         }
         if self.stabilization_iterations > 64 {
-            return bad("stabilization_iterations", self.stabilization_iterations.to_string(), "in 0..=64");
+            return bad("stabilization_iterations", self.stabilization_iterations, "in 0..=64");
         }
-        if !(pos(self.contact_frequency as f64) && nonneg(self.contact_damping_ratio as f64)) {
-            return bad(
-                "contact_frequency",
-                format!("{} (damping ratio {})", self.contact_frequency, self.contact_damping_ratio),
-                "> 0 Hz, with a damping ratio >= 0",
-            );
+        if !(pos(self.contact_stiffness) && nonneg(self.contact_damping_ratio as f64)) {
+            let v = format!("{} (damping ratio {})", self.contact_stiffness, self.contact_damping_ratio);
+            return bad("contact_stiffness", v, "> 0 N/m, with a damping ratio >= 0");
         }
         if !nonneg(self.friction as f64) {
-            return bad("friction", self.friction.to_string(), ">= 0");
+            return bad("friction", self.friction, ">= 0");
         }
         if !pos(self.object_density) {
-            return bad("object_density", self.object_density.to_string(), "> 0 kg/m^3");
+            return bad("object_density", self.object_density, "> 0 kg/m^3");
         }
         if let Some(m) = self.object_mass {
             if !pos(m) {
-                return bad("object_mass", m.to_string(), "> 0 kg");
+                return bad("object_mass", m, "> 0 kg");
             }
         }
+        Ok(())
+    }
+
+    /// The hand's settings, within its ranges.
+    fn validate_hand(&self, hand: &HandModel) -> Result<()> {
         let gf = &hand.params.grip_force_n;
         if !(self.grip_force.is_finite() && gf.min <= self.grip_force && self.grip_force <= gf.max) {
-            return bad("grip_force", self.grip_force.to_string(), &format!("in [{}, {}] N (the hand's range)", gf.min, gf.max));
+            return bad("grip_force", self.grip_force, &format!("in [{}, {}] N (the hand's range)", gf.min, gf.max));
         }
-        if !nonneg(self.blocked_threshold_deg) {
-            return bad("blocked_threshold_deg", self.blocked_threshold_deg.to_string(), ">= 0");
+        if !(nonneg(self.block_torque_fraction) && self.block_torque_fraction <= 1.0) {
+            return bad("block_torque_fraction", self.block_torque_fraction, "in [0, 1]");
         }
         if !pos(self.saturation_error_deg) {
-            return bad("saturation_error_deg", self.saturation_error_deg.to_string(), "> 0");
+            return bad("saturation_error_deg", self.saturation_error_deg, "> 0");
         }
-        if self.saturation_ticks == 0 {
-            return bad("saturation_ticks", "0".into(), ">= 1");
+        for (n, v) in [("block_window", self.block_window), ("saturation_time", self.saturation_time)] {
+            if !(pos(v as f64) && v <= 1.0) {
+                return bad(n, v, "in (0, 1] s");
+            }
         }
         if !pos(self.closing_speed) {
-            return bad("closing_speed", self.closing_speed.to_string(), "> 0");
+            return bad("closing_speed", self.closing_speed, "> 0");
         }
         if !self.scissor.is_finite() {
-            return bad("scissor", self.scissor.to_string(), "finite");
+            return bad("scissor", self.scissor, "finite");
         }
         if let Some(j) = hand.fingers.iter().filter_map(|f| f.scissor_joint).next() {
             let j = &hand.urdf.joints[j];
             if self.scissor < j.lower || self.scissor > j.upper {
-                return bad("scissor", self.scissor.to_string(), &format!("within the scissor limits [{}, {}] rad", j.lower, j.upper));
+                return bad("scissor", self.scissor, &format!("within the scissor limits [{}, {}] rad", j.lower, j.upper));
             }
         }
+        Ok(())
+    }
+
+    /// The protocol's times, distances and blow-up limits.
+    fn validate_protocol(&self) -> Result<()> {
         if !(pos(self.closing_time as f64) && self.closing_time <= 60.0) {
-            return bad("closing_time", self.closing_time.to_string(), "in (0, 60] s");
+            return bad("closing_time", self.closing_time, "in (0, 60] s");
         }
         for (n, v) in [
             ("settle_time", self.settle_time),
@@ -228,14 +241,14 @@ impl SimParams {
             ("contact_distance", self.contact_distance),
         ] {
             if !nonneg(v as f64) {
-                return bad(n, v.to_string(), ">= 0");
+                return bad(n, v, ">= 0");
             }
         }
         if self.shakes > 1000 {
-            return bad("shakes", self.shakes.to_string(), "at most 1000");
+            return bad("shakes", self.shakes, "at most 1000");
         }
         if !(pos(self.shake_duration as f64) && self.shake_duration <= 60.0) {
-            return bad("shake_duration", self.shake_duration.to_string(), "in (0, 60] s");
+            return bad("shake_duration", self.shake_duration, "in (0, 60] s");
         }
         for (n, v) in [
             ("slip_distance", self.slip_distance),
@@ -245,11 +258,11 @@ impl SimParams {
             ("max_joint_drift", self.max_joint_drift),
         ] {
             if !pos(v as f64) {
-                return bad(n, v.to_string(), "> 0");
+                return bad(n, v, "> 0");
             }
         }
         if self.record_every == 0 {
-            return bad("record_every", "0".into(), ">= 1");
+            return bad("record_every", 0, ">= 1");
         }
         Ok(())
     }
@@ -258,4 +271,17 @@ impl SimParams {
     pub fn steps(&self, t: f32) -> u32 {
         ((t / self.dt).round() as u32).max(1)
     }
+}
+
+/// The error naming a bad parameter, its value and what it must be.
+fn bad(name: &str, value: impl std::fmt::Display, want: &str) -> Result<()> {
+    Err(Error::Invalid(format!("simulation parameter {name} = {value}: must be {want}")))
+}
+
+fn pos(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
+fn nonneg(x: f64) -> bool {
+    x.is_finite() && x >= 0.0
 }

@@ -2,6 +2,7 @@
 //! labels, blow-ups, determinism). Figures are printed (`cargo test -- --nocapture`) for the record.
 
 use super::*;
+use crate::hand::NUM_FINGERS;
 use crate::object::ObjectShape;
 use crate::parallel::with_threads;
 use crate::sampling::{sample_qualified, SamplingParams};
@@ -96,7 +97,7 @@ fn free_closing(hand: &HandModel, p: &SimParams, seconds: f32) -> Vec<([f64; 3],
     let mut out = Vec::new();
     let mut dists = w.contact_distances();
     for _ in 0..p.steps(seconds) {
-        let c = w.phalanx_contacts(&dists, p.contact_distance);
+        let c = w.finger_senses(&dists, p.contact_distance, p);
         w.control(p, &c);
         w.step();
         dists = w.contact_distances();
@@ -366,90 +367,6 @@ fn bad_parameters_and_open_intersection_are_refused() {
     assert!(r[0].invalid_reason.as_deref().unwrap().contains("intersects"));
 }
 
-/// Label agreement of cheaper solver settings with a converged reference, on `SIM_GRASPS`
-/// (default 200) qualified grasps per test object (sampled with seed `SIM_SEED`, default 5), with their label counts, speed and
-/// penetrations. Run with `--ignored --nocapture`. `SIM_ITS` lists the settings as
-/// "substeps:pgs:stabilization@rate/contact_hz" (rate in Hz), the first being the reference;
-/// the default compares the reference (1/240 s, 16 x 4 x 1, 200 Hz contacts) with the
-/// defaults, the previous defaults and two more (`SimParams::dt` quotes the figures).
-/// `SIM_DUMP=path` writes each setting's labels there.
-#[test]
-#[ignore]
-fn convergence_study() {
-    let hand = HandModel::robotiq();
-    let env = |k: &str| std::env::var(k).ok();
-    let p = SimParams::for_hand(&hand);
-    let its: Vec<(usize, usize, usize, f32, f32, bool)> = env("SIM_ITS")
-        .unwrap_or("16:4:1@240/200c,3:2:1@120/100s,4:2:1@240/200c,4:2:1@240/200s,5:2:1@120/100s,4:2:1@120/100s".into())
-        .split(',')
-        .map(|x| {
-            let parse = || -> Option<(usize, usize, usize, f32, f32, bool)> {
-                let (x, cf) = x.split_once('/')?;
-                let (its, rate) = x.split_once('@')?;
-                let k: Vec<usize> = its.split(':').map(|y| y.parse().ok()).collect::<Option<_>>()?;
-                (k.len() == 3).then_some(())?;
-                let simplified = cf.ends_with('s');
-                let cf = cf.strip_suffix(['s', 'c'])?;
-                Some((k[0], k[1], k[2], rate.parse().ok()?, cf.parse().ok()?, simplified))
-            };
-            parse().unwrap_or_else(|| {
-                panic!("SIM_ITS entry {x:?}: want substeps:pgs:stabilization@rate/contact_hz then c (Coulomb) or s (simplified friction)")
-            })
-        })
-        .collect();
-    let spec =
-        |c: &(usize, usize, usize, f32, f32, bool)| format!("{}x{}x{}@{}/{}{}", c.0, c.1, c.2, c.3, c.4, if c.5 { "s" } else { "c" });
-    let mut all = vec![Vec::new(); its.len()];
-    for (name, o) in fixture_objects() {
-        let n = env("SIM_GRASPS").map_or(200, |x| x.parse().unwrap());
-        let seed = env("SIM_SEED").map_or(5, |x| x.parse().unwrap());
-        let s = sample_qualified(&hand, &o, n, seed, &SamplingParams::default()).unwrap();
-        let mut line = format!("{name}:");
-        for (k, c) in its.iter().enumerate() {
-            let &(it, pgs, stab, rate, cf, simplified) = c;
-            let mut q = p.clone();
-            q.dt = 1.0 / rate;
-            q.contact_frequency = cf;
-            q.simplified_friction = simplified;
-            q.solver_iterations = it;
-            q.pgs_iterations = pgs;
-            q.stabilization_iterations = stab;
-            let a = simulate(&hand, &o, &s.poses, 9, &q, &DecompositionParams::default()).unwrap();
-            let cpu: f64 = a.iter().map(|r| r.times.setup + r.times.closing + r.times.shaking).sum();
-            let steps: u32 = a.iter().map(|r| r.steps).sum();
-            let mut counts = [0usize; 4];
-            for r in &a {
-                counts[r.label as usize] += 1;
-            }
-            let mut pens: Vec<f32> = a.iter().map(|r| r.max_penetration).collect();
-            pens.sort_by(|x, y| x.partial_cmp(y).unwrap());
-            line += &format!(
-                " {} {counts:?} {:.0}/cpu-s {:.0}us/step pen median {:.1} max {:.1} mm;",
-                spec(c),
-                a.len() as f64 / cpu,
-                cpu * 1e6 / steps as f64,
-                pens[pens.len() / 2] * 1e3,
-                pens[pens.len() - 1] * 1e3
-            );
-            all[k].extend(a.into_iter().map(|r| r.label));
-        }
-        println!("{line}");
-    }
-    if let Some(path) = env("SIM_DUMP") {
-        // one line per setting: its spec and the label codes, for comparisons across runs
-        let text: String = its
-            .iter()
-            .zip(&all)
-            .map(|(c, l)| format!("{} {}\n", spec(c), l.iter().map(|x| (*x as u8).to_string()).collect::<String>()))
-            .collect();
-        std::fs::write(path, text).unwrap();
-    }
-    for k in 1..its.len() {
-        let agree = all[0].iter().zip(&all[k]).filter(|(a, b)| a == b).count();
-        println!("label agreement {} vs {}: {:.3}", spec(&its[0]), spec(&its[k]), agree as f64 / all[0].len() as f64);
-    }
-}
-
 #[test]
 fn hull_distance_matches_the_built_hull() {
     // the hand region's distance through the corners' support function equals parry's distance
@@ -472,4 +389,109 @@ fn hull_distance_matches_the_built_hull() {
     }
     println!("2000 points, {inside} inside; largest difference {worst:e} m");
     assert!(inside > 100 && worst < 1e-4, "{inside} inside, difference {worst}");
+}
+
+/// `p` at step `dt` with the converged solver (16 substeps x 4 PGS, Coulomb per point).
+fn converged(p: &SimParams, dt: f32) -> SimParams {
+    SimParams { dt, solver_iterations: 16, pgs_iterations: 4, simplified_friction: false, ..p.clone() }
+}
+
+#[test]
+fn blocking_does_not_depend_on_the_step() {
+    // The cylinder wrap: the command at which each proximal blocks, and the label, at 1/120 s
+    // (the defaults) and at three finer steps: the rule reads forces over a window in seconds,
+    // so the block happens at the same command (within 2 % of the closing) at every step.
+    let hand = HandModel::robotiq();
+    let p = SimParams::for_hand(&hand);
+    let cyl = cylinder(0.025, 0.14, 32);
+    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    let mut g1 = Vec::new();
+    for (name, q) in [
+        ("defaults", p.clone()),
+        ("1/240", converged(&p, 1.0 / 240.0)),
+        ("1/480", converged(&p, 1.0 / 480.0)),
+        ("1/960", converged(&p, 1.0 / 960.0)),
+    ] {
+        let out = run_obj(&hand, &cyl, pose, &SimParams { shakes: 2, ..q });
+        show(name, &out);
+        assert_eq!(out.label, Label::Robust, "{name}");
+        g1.push(out.blocked_at.map(|b| b[0]));
+    }
+    for f in 0..NUM_FINGERS {
+        let gs: Vec<f32> = g1.iter().map(|b| b[f]).collect();
+        let (lo, hi) = gs.iter().fold((f32::MAX, f32::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+        assert!(gs.iter().all(|x| x.is_finite()) && hi - lo <= 5.0, "finger {f}: proximal blocked at g {gs:?}");
+    }
+}
+
+#[test]
+fn a_finger_registers_a_free_light_object_within_millimetres() {
+    // The light 2 cm cube in front of the thumb's proximal (the off-centre hit): whatever the
+    // step, the thumb senses the contact before the cube has moved 3 mm, and the cube never
+    // sinks into it.
+    let hand = HandModel::robotiq();
+    let p = SimParams::for_hand(&hand);
+    let obj = SimObject::new(cuboid([0.02, 0.02, 0.02]), &DecompositionParams::default()).unwrap();
+    let start = Pose::from_translation(Vector::new(0.04, 0.0, 0.09));
+    for dt in [1.0 / 120.0, 1.0 / 240.0, 1.0 / 480.0, 1.0 / 960.0] {
+        let q = SimParams { dt, object_mass: Some(0.01), ..p.clone() };
+        let rig = world::HandRig::new(&hand, &q).unwrap();
+        let mut w = world::GraspWorld::new(&rig, &obj, start, &q);
+        let mut dists = w.contact_distances();
+        let mut sensed = None;
+        for _ in 0..q.steps(0.6) {
+            let s = w.finger_senses(&dists, q.contact_distance, &q);
+            if s[2].contact.iter().any(|&c| c) {
+                sensed = Some((w.pose(w.object).translation - start.translation).length());
+                break;
+            }
+            w.control(&q, &s);
+            w.step();
+            dists = w.contact_distances();
+        }
+        let moved = sensed.expect("the thumb reaches the cube");
+        println!("dt 1/{:.0}: the thumb senses the cube after it moved {:.2} mm", 1.0 / dt, moved * 1e3);
+        assert!(moved < 0.003, "dt {dt}: moved {moved} before the contact registered");
+    }
+}
+
+#[test]
+fn light_and_heavy_objects_do_not_sink_into_the_fingers() {
+    // The cylinder wrap with the object 10 g and 2 kg, grip 15 and 60 N, at the defaults: the
+    // contacts' stiffness is in N/m whatever the mass, so no phalanx ends closing more than
+    // 1 mm inside the object.
+    let hand = HandModel::robotiq();
+    let p = SimParams::for_hand(&hand);
+    let cyl = cylinder(0.025, 0.14, 32);
+    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    for mass in [0.01, 2.0] {
+        for grip in [15.0, 60.0] {
+            let out = run_obj(&hand, &cyl, pose, &SimParams { object_mass: Some(mass), grip_force: grip, shakes: 1, ..p.clone() });
+            println!("{mass} kg, {grip} N: {:?}, inside by {:.2} mm after closing", out.label, out.penetration_after_closing * 1e3);
+            assert!(out.label != Label::Invalid && out.penetration_after_closing <= 0.001, "{mass} kg at {grip} N: {:?}", out);
+        }
+    }
+}
+
+#[test]
+fn clear_cut_grasps_keep_their_labels_as_the_step_is_refined() {
+    // A centred cylinder (robust), an edge brushed by a fingertip (never robust) and a hand
+    // whose closing misses the object (failed): the same label at 1/240 s and 1/960 s.
+    let hand = HandModel::robotiq();
+    let p = SimParams { shakes: 3, ..SimParams::for_hand(&hand) };
+    let cyl = cylinder(0.025, 0.14, 32);
+    let cube = cuboid([0.06, 0.06, 0.06]);
+    let wrap = Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    let brush =
+        Pose::from_parts(Vector::new(0.05, 0.0, 0.171 + 0.03 * 2f32.sqrt()), Rotation::from_rotation_y(std::f32::consts::FRAC_PI_4));
+    let beside = Pose::from_translation(Vector::new(0.0, 0.11, 0.12));
+    for (name, obj, pose, want) in [
+        ("wrap", &cyl, wrap, &[Label::Robust][..]),
+        ("brush", &cube, brush, &[Label::Failed, Label::Loose]),
+        ("beside", &cyl, beside, &[Label::Failed]),
+    ] {
+        let labels: Vec<Label> = [1.0 / 240.0, 1.0 / 960.0].map(|dt| run_obj(&hand, obj, pose, &converged(&p, dt)).label).to_vec();
+        println!("{name}: {labels:?}");
+        assert!(labels[0] == labels[1] && want.contains(&labels[0]), "{name}: {labels:?}");
+    }
 }

@@ -26,7 +26,7 @@
 //! about it (a pure torque would let the object creep away); its other joints hold their angles.
 
 use super::decomposition::SimObject;
-use super::fingers::{Coupling, FingerController, FingerStop};
+use super::fingers::{ControlRules, Coupling, FingerController, FingerSense, FingerStop, MovingMean};
 use super::params::SimParams;
 use crate::error::{Error, Result};
 use crate::hand::{HandModel, NUM_FINGERS};
@@ -104,6 +104,8 @@ pub struct HandRig {
     pub reach: rapier3d::parry::bounding_volume::Aabb,
     pub num_links: usize,
     pub friction: f32,
+    /// The lightest phalanx's mass (kg): the contacts' stiffness is set for it.
+    pub lightest_phalanx: f32,
 }
 
 /// The 8 corners of a box of half extents `h` about its centre (bit i of the index: the sign
@@ -122,197 +124,248 @@ impl HandRig {
     /// Builds the rig for `hand` with the motor and contact settings of `p`.
     pub fn new(hand: &HandModel, p: &SimParams) -> Result<Self> {
         p.validate(hand)?;
-        let urdf = &hand.urdf;
-        let nl = urdf.links.len();
-        // open hand at the simulated scissor angle
+        // the open hand at the simulated scissor angle
         let q0 = hand.joint_angles([0.0; NUM_FINGERS], p.scissor);
         let poses = hand.link_poses(&q0);
-        let mut phalanx_of = vec![None; nl];
-        for (fi, f) in hand.fingers.iter().enumerate() {
-            for k in 0..3 {
-                phalanx_of[f.links[k]] = Some((fi, k));
-            }
-        }
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let mut joints = ImpulseJointSet::new();
-        let groups = InteractionGroups::new(HAND_GROUP, OBJECT_GROUP, InteractionTestMode::And);
         let palm = bodies.insert(RigidBodyBuilder::fixed().pose(Pose::IDENTITY));
-        let mut link_body = vec![(palm, Pose::IDENTITY); nl];
-        for (li, link) in urdf.links.iter().enumerate() {
-            if phalanx_of[li].is_some() {
-                let ip = link.inertial_origin;
-                let mp = MassProperties::with_principal_inertia_frame(
-                    ip.translation,
-                    link.mass as f32,
-                    Vector::new(link.inertia_diag[0] as f32, link.inertia_diag[1] as f32, link.inertia_diag[2] as f32),
-                    ip.rotation,
-                );
-                if link.mass.is_nan() || link.mass <= 0.0 {
-                    return Err(Error::Hand(format!("phalanx {} needs a positive mass to be simulated", link.name)));
-                }
-                let b = bodies.insert(RigidBodyBuilder::dynamic().pose(poses[li]).additional_mass_properties(mp).can_sleep(false));
-                link_body[li] = (b, Pose::IDENTITY);
-            } else {
-                // rigidly attached to the palm (palm, link_0 of each finger): check the chain
-                let mut l = li;
-                while l != hand.palm {
-                    let ji = urdf.joints.iter().position(|j| j.child == urdf.links[l].name).expect("validated tree");
-                    if hand.fingers.iter().any(|f| f.joints.contains(&ji)) {
-                        return Err(Error::Hand(format!("link {} hangs below a finger joint but is not a phalanx", link.name)));
-                    }
-                    l = urdf.link_index(&urdf.joints[ji].parent)?;
-                }
-                link_body[li] = (palm, poses[hand.palm].inverse() * poses[li]);
-            }
-        }
-        let mut boxes = Vec::new();
-        for (li, link) in urdf.links.iter().enumerate() {
-            let (body, offset) = link_body[li];
-            for b in &link.boxes {
-                let pose = offset * b.origin;
-                let c = ColliderBuilder::cuboid(b.half_extents.x, b.half_extents.y, b.half_extents.z)
-                    .position(pose)
-                    .density(0.0)
-                    .friction(p.friction)
-                    .restitution(0.0)
-                    .collision_groups(groups)
-                    .solver_groups(groups);
-                let h = colliders.insert_with_parent(c, body, &mut bodies);
-                boxes.push(RigBox { body, collider: h, link: li, pose, half_extents: b.half_extents });
-            }
-        }
-        // fingers
+        let link_body = link_bodies(hand, &poses, palm, &mut bodies)?;
+        let boxes = hand_colliders(hand, &link_body, p, &mut bodies, &mut colliders);
         let mut fingers = Vec::new();
-        for (fi, f) in hand.fingers.iter().enumerate() {
-            let dl = f.links[2];
-            let pad = urdf.links[dl]
-                .boxes
-                .first()
-                .ok_or_else(|| Error::Hand(format!("distal link {} has no collision box", urdf.links[dl].name)))?;
-            let pad_centre = poses[dl] * (pad.origin * Vector::new(0.0, pad.half_extents.y, 0.0));
-            let mut rj = Vec::new();
-            for k in 0..3 {
-                let j = &urdf.joints[f.joints[k]];
-                debug_assert_eq!(j.kind, JointKind::Revolute);
-                let parent = urdf.link_index(&j.parent)?;
-                let child = f.links[k];
-                let (b1, _) = link_body[parent];
-                let (b2, _) = link_body[child];
-                let align = hinge_alignment(j.axis);
-                // the child frame at joint angle 0, in body1's frame (the palm body is at the hand origin)
-                let body1_pose = if b1 == palm { Pose::IDENTITY } else { poses[parent] };
-                let joint_zero = poses[parent] * j.origin;
-                let frame1 = body1_pose.inverse() * joint_zero * Pose::from_rotation(align);
-                let frame2 = Pose::from_rotation(align);
-                // lever and moved inertia, at the open pose
-                let jpos = poses[child].translation;
-                let axis_w = poses[child].rotation * j.axis;
-                let lever = (pad_centre - jpos).length().max(0.01);
-                let mut inertia = 0.0f32;
-                for &l in &f.links[k..] {
-                    let link = &urdf.links[l];
-                    let com = poses[l] * link.inertial_origin.translation;
-                    let r = com - jpos;
-                    let d2 = r.length_squared() - r.dot(axis_w).powi(2);
-                    let rot = poses[l].rotation * link.inertial_origin.rotation;
-                    let ia: f32 = (0..3)
-                        .map(|i| link.inertia_diag[i] as f32 * (rot * [Vector::X, Vector::Y, Vector::Z][i]).dot(axis_w).powi(2))
-                        .sum();
-                    inertia += link.mass as f32 * d2.max(0.0) + ia;
-                }
-                let torque = (p.grip_force as f32) * lever;
-                let stiffness = torque / (p.saturation_error_deg as f32).to_radians();
-                let damping = 2.0 * (stiffness * inertia).sqrt();
-                let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-                    .local_frame1(frame1)
-                    .local_frame2(frame2)
-                    .limits(JointAxis::AngX, [j.lower as f32, j.upper as f32])
-                    .motor_model(JointAxis::AngX, MotorModel::ForceBased)
-                    .set_motor(JointAxis::AngX, 0.0, 0.0, stiffness, damping)
-                    .motor_max_force(JointAxis::AngX, torque)
-                    .contacts_enabled(false)
-                    .build();
-                let handle = joints.insert(b1, b2, data, true);
-                rj.push(RigJoint {
-                    handle,
-                    body1: b1,
-                    body2: b2,
-                    frame1,
-                    frame2,
-                    lower: j.lower as f32,
-                    upper: j.upper as f32,
-                    torque,
-                    stiffness,
-                    damping,
-                });
-            }
-            let col = |k: usize| {
-                boxes
-                    .iter()
-                    .find(|b| b.link == f.links[k])
-                    .map(|b| b.collider)
-                    .ok_or_else(|| Error::Hand(format!("phalanx {} has no collision box", urdf.links[f.links[k]].name)))
-            };
-            let colliders = [col(0)?, col(1)?, col(2)?];
-            fingers.push(RigFinger { joints: rj.try_into().expect("3 joints"), colliders, coupling: Coupling::of(hand, fi) });
+        for fi in 0..hand.fingers.len() {
+            fingers.push(rig_finger(hand, fi, &poses, &link_body, palm, &boxes, p, &mut joints)?);
         }
-        // every configuration on a grid over the joint ranges (each finger takes all of them)
-        let mut reach = rapier3d::parry::bounding_volume::Aabb::new_invalid();
-        let steps = 8;
-        for a in 0..=steps {
-            for b in 0..=steps {
-                for c in 0..=steps {
-                    let mut q = q0.clone();
-                    for f in &hand.fingers {
-                        for (k, t) in [a, b, c].into_iter().enumerate() {
-                            let j = &urdf.joints[f.joints[k]];
-                            q[f.joints[k]] = j.lower + (j.upper - j.lower) * t as f64 / steps as f64;
-                        }
-                    }
-                    for bx in hand.boxes(&q) {
-                        reach.merge(&bx.cuboid.aabb(&bx.pose));
-                    }
-                }
-            }
-        }
-        let reach = reach.loosened(0.01);
-        let mut ip = IntegrationParameters::default();
-        ip.dt = p.dt;
-        ip.num_solver_iterations = p.solver_iterations;
-        ip.num_internal_pgs_iterations = p.pgs_iterations;
-        ip.num_internal_stabilization_iterations = p.stabilization_iterations;
-        ip.contact_softness = SpringCoefficients::new(p.contact_frequency, p.contact_damping_ratio);
-        ip.static_contact_softness = ip.contact_softness;
-        ip.length_unit = 0.1;
-        ip.warmstart_joints = true;
-        // keep a pair's contacts while the two bodies moved less than 0.2 mm relative to each
-        // other since they were computed (rapier's default, 5 mm at this length unit, is too
-        // coarse for 1 mm contact tests); it mostly saves the narrow phase of held objects
-        ip.contact_recycling = true;
-        ip.normalized_contact_recycle_distance = 0.002;
-        // no CCD: the fastest finger point moves about 1 mm per step, and CCD against the
-        // fixed palm costs a shape cast per pair and step
-        ip.max_ccd_substeps = 0;
-        ip.friction_model = if p.simplified_friction { FrictionModel::Simplified } else { FrictionModel::Coulomb };
-        // friction also in the position-correction pass: otherwise each correction pushes the
-        // pressed object sideways without friction, and it creeps out of a static grip
-        ip.friction_in_bias_pass = true;
+        let lightest_phalanx = hand.fingers.iter().flat_map(|f| f.links).map(|l| hand.urdf.links[l].mass as f32).fold(f32::MAX, f32::min);
         Ok(HandRig {
             bodies,
             colliders,
             joints,
             palm,
             link_body,
-            fingers: fingers.try_into().expect("3 fingers"),
+            fingers: fingers.try_into().map_err(|_| Error::Hand(format!("the rig needs {NUM_FINGERS} fingers")))?,
             boxes,
-            integration: ip,
+            integration: integration_parameters(p),
             radius: hand.radius(),
-            reach,
-            num_links: nl,
+            reach: reach_box(hand, &q0),
+            num_links: hand.urdf.links.len(),
             friction: p.friction,
+            lightest_phalanx,
         })
     }
+}
+
+/// For each URDF link, its body and its frame in that body: each phalanx a dynamic body with the
+/// URDF mass and inertia at its open pose, every other link merged into the fixed palm (which
+/// must then hang below no finger joint).
+fn link_bodies(hand: &HandModel, poses: &[Pose], palm: RigidBodyHandle, bodies: &mut RigidBodySet) -> Result<Vec<(RigidBodyHandle, Pose)>> {
+    let urdf = &hand.urdf;
+    let phalanx = |li: usize| hand.fingers.iter().any(|f| f.links.contains(&li));
+    let mut link_body = vec![(palm, Pose::IDENTITY); urdf.links.len()];
+    for (li, link) in urdf.links.iter().enumerate() {
+        if phalanx(li) {
+            let ip = link.inertial_origin;
+            let d = link.inertia_diag;
+            let mp = MassProperties::with_principal_inertia_frame(
+                ip.translation,
+                link.mass as f32,
+                Vector::new(d[0] as f32, d[1] as f32, d[2] as f32),
+                ip.rotation,
+            );
+            if link.mass.is_nan() || link.mass <= 0.0 {
+                return Err(Error::Hand(format!("phalanx {} needs a positive mass to be simulated", link.name)));
+            }
+            let b = bodies.insert(RigidBodyBuilder::dynamic().pose(poses[li]).additional_mass_properties(mp).can_sleep(false));
+            link_body[li] = (b, Pose::IDENTITY);
+        } else {
+            let mut l = li;
+            while l != hand.palm {
+                let ji = urdf.joints.iter().position(|j| j.child == urdf.links[l].name).expect("validated tree");
+                if hand.fingers.iter().any(|f| f.joints.contains(&ji)) {
+                    return Err(Error::Hand(format!("link {} hangs below a finger joint but is not a phalanx", link.name)));
+                }
+                l = urdf.link_index(&urdf.joints[ji].parent)?;
+            }
+            link_body[li] = (palm, poses[hand.palm].inverse() * poses[li]);
+        }
+    }
+    Ok(link_body)
+}
+
+/// Every collision box of the hand on its body; hand colliders touch only the object.
+fn hand_colliders(
+    hand: &HandModel,
+    link_body: &[(RigidBodyHandle, Pose)],
+    p: &SimParams,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+) -> Vec<RigBox> {
+    let groups = InteractionGroups::new(HAND_GROUP, OBJECT_GROUP, InteractionTestMode::And);
+    let mut boxes = Vec::new();
+    for (li, link) in hand.urdf.links.iter().enumerate() {
+        let (body, offset) = link_body[li];
+        for b in &link.boxes {
+            let pose = offset * b.origin;
+            let c = ColliderBuilder::cuboid(b.half_extents.x, b.half_extents.y, b.half_extents.z)
+                .position(pose)
+                .density(0.0)
+                .friction(p.friction)
+                .restitution(0.0)
+                .collision_groups(groups)
+                .solver_groups(groups);
+            let h = colliders.insert_with_parent(c, body, bodies);
+            boxes.push(RigBox { body, collider: h, link: li, pose, half_extents: b.half_extents });
+        }
+    }
+    boxes
+}
+
+/// Finger `fi`: its three motorised revolute joints (torque limits from the grip force at the
+/// fingertip pad, `motor_gains`) and its phalanx colliders.
+#[allow(clippy::too_many_arguments)] // the rig's parts as built so far; a struct would only be unpacked here
+fn rig_finger(
+    hand: &HandModel,
+    fi: usize,
+    poses: &[Pose],
+    link_body: &[(RigidBodyHandle, Pose)],
+    palm: RigidBodyHandle,
+    boxes: &[RigBox],
+    p: &SimParams,
+    joints: &mut ImpulseJointSet,
+) -> Result<RigFinger> {
+    let urdf = &hand.urdf;
+    let f = &hand.fingers[fi];
+    let dl = f.links[2];
+    let pad =
+        urdf.links[dl].boxes.first().ok_or_else(|| Error::Hand(format!("distal link {} has no collision box", urdf.links[dl].name)))?;
+    let pad_centre = poses[dl] * (pad.origin * Vector::new(0.0, pad.half_extents.y, 0.0));
+    let mut rj = Vec::new();
+    for k in 0..3 {
+        let j = &urdf.joints[f.joints[k]];
+        debug_assert_eq!(j.kind, JointKind::Revolute);
+        let parent = urdf.link_index(&j.parent)?;
+        let (b1, _) = link_body[parent];
+        let (b2, _) = link_body[f.links[k]];
+        let align = hinge_alignment(j.axis);
+        // the child frame at joint angle 0, in body1's frame (the palm body is at the hand origin)
+        let body1_pose = if b1 == palm { Pose::IDENTITY } else { poses[parent] };
+        let joint_zero = poses[parent] * j.origin;
+        let frame1 = body1_pose.inverse() * joint_zero * Pose::from_rotation(align);
+        let frame2 = Pose::from_rotation(align);
+        let (torque, stiffness, damping) = motor_gains(hand, fi, k, poses, pad_centre, p);
+        let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            .local_frame1(frame1)
+            .local_frame2(frame2)
+            .limits(JointAxis::AngX, [j.lower as f32, j.upper as f32])
+            .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+            .set_motor(JointAxis::AngX, 0.0, 0.0, stiffness, damping)
+            .motor_max_force(JointAxis::AngX, torque)
+            .contacts_enabled(false)
+            .build();
+        let handle = joints.insert(b1, b2, data, true);
+        let (lower, upper) = (j.lower as f32, j.upper as f32);
+        rj.push(RigJoint { handle, body1: b1, body2: b2, frame1, frame2, lower, upper, torque, stiffness, damping });
+    }
+    let col = |k: usize| {
+        boxes
+            .iter()
+            .find(|b| b.link == f.links[k])
+            .map(|b| b.collider)
+            .ok_or_else(|| Error::Hand(format!("phalanx {} has no collision box", urdf.links[f.links[k]].name)))
+    };
+    let colliders = [col(0)?, col(1)?, col(2)?];
+    Ok(RigFinger { joints: rj.try_into().expect("3 joints"), colliders, coupling: Coupling::of(hand, fi) })
+}
+
+/// Joint k of finger fi, at the open pose: its torque limit (grip force x the lever from the
+/// joint to the fingertip pad centre), a stiffness that reaches the limit at the saturation
+/// error, and a critical damping for the inertia the joint moves.
+fn motor_gains(hand: &HandModel, fi: usize, k: usize, poses: &[Pose], pad_centre: Vector, p: &SimParams) -> (f32, f32, f32) {
+    let urdf = &hand.urdf;
+    let f = &hand.fingers[fi];
+    let child = f.links[k];
+    let jpos = poses[child].translation;
+    let axis_w = poses[child].rotation * urdf.joints[f.joints[k]].axis;
+    let lever = (pad_centre - jpos).length().max(0.01);
+    let mut inertia = 0.0f32;
+    for &l in &f.links[k..] {
+        let link = &urdf.links[l];
+        let com = poses[l] * link.inertial_origin.translation;
+        let r = com - jpos;
+        let d2 = r.length_squared() - r.dot(axis_w).powi(2);
+        let rot = poses[l].rotation * link.inertial_origin.rotation;
+        let ia: f32 = (0..3).map(|i| link.inertia_diag[i] as f32 * (rot * [Vector::X, Vector::Y, Vector::Z][i]).dot(axis_w).powi(2)).sum();
+        inertia += link.mass as f32 * d2.max(0.0) + ia;
+    }
+    let torque = (p.grip_force as f32) * lever;
+    let stiffness = torque / (p.saturation_error_deg as f32).to_radians();
+    (torque, stiffness, 2.0 * (stiffness * inertia).sqrt())
+}
+
+/// A box (palm frame) holding the hand in every finger configuration of a grid over the joint
+/// ranges (each finger takes all of them), with a 1 cm margin: nothing outside it can ever be
+/// touched.
+fn reach_box(hand: &HandModel, q0: &[f64]) -> rapier3d::parry::bounding_volume::Aabb {
+    let urdf = &hand.urdf;
+    let mut reach = rapier3d::parry::bounding_volume::Aabb::new_invalid();
+    let steps = 8;
+    for a in 0..=steps {
+        for b in 0..=steps {
+            for c in 0..=steps {
+                let mut q = q0.to_vec();
+                for f in &hand.fingers {
+                    for (k, t) in [a, b, c].into_iter().enumerate() {
+                        let j = &urdf.joints[f.joints[k]];
+                        q[f.joints[k]] = j.lower + (j.upper - j.lower) * t as f64 / steps as f64;
+                    }
+                }
+                for bx in hand.boxes(&q) {
+                    reach.merge(&bx.cuboid.aabb(&bx.pose));
+                }
+            }
+        }
+    }
+    reach.loosened(0.01)
+}
+
+/// rapier's integration parameters for the solver settings of `p` (the contact softness depends
+/// on the object's mass and is set per grasp: `contact_softness`).
+fn integration_parameters(p: &SimParams) -> IntegrationParameters {
+    IntegrationParameters {
+        dt: p.dt,
+        num_solver_iterations: p.solver_iterations,
+        num_internal_pgs_iterations: p.pgs_iterations,
+        num_internal_stabilization_iterations: p.stabilization_iterations,
+        length_unit: 0.1,
+        warmstart_joints: true,
+        // keep a pair's contacts while the two bodies moved less than 0.2 mm relative to each
+        // other since they were computed (rapier's default, 5 mm at this length unit, is too
+        // coarse for 1 mm contact tests); it mostly saves the narrow phase of held objects
+        contact_recycling: true,
+        normalized_contact_recycle_distance: 0.002,
+        // no CCD: the fastest finger point moves about 1 mm per step, and CCD against the fixed
+        // palm costs a shape cast per pair and step
+        max_ccd_substeps: 0,
+        friction_model: if p.simplified_friction { FrictionModel::Simplified } else { FrictionModel::Coulomb },
+        // friction also in the position-correction pass: otherwise each correction pushes the
+        // pressed object sideways without friction, and it creeps out of a static grip
+        friction_in_bias_pass: true,
+        ..IntegrationParameters::default()
+    }
+}
+
+/// `ip` with contacts of stiffness `p.contact_stiffness` (N/m) whatever the object's mass:
+/// rapier's soft contacts are a spring of natural frequency f on the mass m the contact moves,
+/// stiffness m (2 pi f)^2, so f = sqrt(k / m) / 2 pi. A phalanx-object contact moves about their
+/// reduced mass (taken with the lightest phalanx, so every phalanx contact is at least this
+/// stiff); a contact with the fixed palm moves the object alone.
+pub fn contact_softness(mut ip: IntegrationParameters, p: &SimParams, object_mass: f32, phalanx_mass: f32) -> IntegrationParameters {
+    let frequency = |m: f32| (p.contact_stiffness as f32 / m).sqrt() / std::f32::consts::TAU;
+    let reduced = 1.0 / (1.0 / object_mass + 1.0 / phalanx_mass);
+    ip.contact_softness = SpringCoefficients::new(frequency(reduced), p.contact_damping_ratio);
+    ip.static_contact_softness = SpringCoefficients::new(frequency(object_mass), p.contact_damping_ratio);
+    ip
 }
 
 /// Finger state read from a world.
@@ -327,6 +380,8 @@ pub struct FingerReading {
 /// One grasp's world.
 pub struct GraspWorld<'r> {
     pub rig: &'r HandRig,
+    /// The rig's integration parameters with this object's contact softness.
+    pub integration: IntegrationParameters,
     pipeline: PhysicsPipeline,
     islands: IslandManager,
     broad_phase: BroadPhaseBvh,
@@ -356,6 +411,7 @@ impl<'r> GraspWorld<'r> {
         let mut colliders = rig.colliders.clone();
         let joints = rig.joints.clone();
         let mp = obj.mass_properties(p.object_density, p.object_mass);
+        let integration = contact_softness(rig.integration, p, mp.mass(), rig.lightest_phalanx);
         let object = bodies.insert(RigidBodyBuilder::dynamic().pose(object_pose).can_sleep(false));
         let groups = InteractionGroups::new(OBJECT_GROUP, HAND_GROUP, InteractionTestMode::And);
         // the mass properties are given, so rapier does not integrate them over the hulls
@@ -366,9 +422,11 @@ impl<'r> GraspWorld<'r> {
             .collision_groups(groups)
             .solver_groups(groups);
         let object_collider = colliders.insert_with_parent(c, object, &mut bodies);
-        let controllers = [0, 1, 2].map(|f| FingerController::new(rig.fingers[f].coupling.clone()));
+        let window = MovingMean::steps(p.block_window as f64, p.dt as f64);
+        let controllers = [0, 1, 2].map(|f| FingerController::new(rig.fingers[f].coupling.clone(), window));
         GraspWorld {
             rig,
+            integration,
             pipeline: PhysicsPipeline::new(),
             islands: IslandManager::new(),
             broad_phase: BroadPhaseBvh::new(),
@@ -392,7 +450,7 @@ impl<'r> GraspWorld<'r> {
     pub fn step(&mut self) {
         self.pipeline.step(
             self.field,
-            &self.rig.integration,
+            &self.integration,
             &mut self.islands,
             &mut self.broad_phase,
             &mut self.narrow_phase,
@@ -439,14 +497,60 @@ impl<'r> GraspWorld<'r> {
         out
     }
 
-    /// Whether each phalanx of each finger touches the object, from the contact distances.
-    pub fn phalanx_contacts(&self, dists: &[Option<f32>], within: f32) -> [[bool; 3]; NUM_FINGERS] {
-        let mut out = [[false; 3]; NUM_FINGERS];
+    /// Which rig finger and phalanx a hand collider is (None: the palm).
+    fn phalanx_of(&self, collider: ColliderHandle) -> Option<(usize, usize)> {
+        self.rig.fingers.iter().enumerate().find_map(|(f, rf)| rf.colliders.iter().position(|&c| c == collider).map(|k| (f, k)))
+    }
+
+    /// A rig joint's hinge in the world: a point on its axis and the axis (the joint's +x, about
+    /// which a positive angle closes the finger).
+    fn hinge(&self, j: &RigJoint) -> (Vector, Vector) {
+        let frame = *self.bodies[j.body1].position() * j.frame1;
+        (frame.translation, frame.rotation * Vector::X)
+    }
+
+    /// What the last step measured for each finger's controller: which phalanges touch the
+    /// object (contact distance within `within`), the torque with which the object's contact
+    /// forces (the step's normal impulses over the step) oppose each phalanx's closing about its
+    /// own joint, as a fraction of the joint's torque limit, and which motors acted at their
+    /// torque limit (rapier clamps a motor's impulse at its limit times the substep).
+    pub fn finger_senses(&self, dists: &[Option<f32>], within: f32, p: &SimParams) -> [FingerSense; NUM_FINGERS] {
+        let mut out = [FingerSense::default(); NUM_FINGERS];
         for (f, rf) in self.rig.fingers.iter().enumerate() {
-            out[f] = std::array::from_fn(|k| {
+            for k in 0..3 {
                 let i = self.rig.boxes.iter().position(|b| b.collider == rf.colliders[k]).expect("rig collider");
-                dists[i].is_some_and(|d| d <= within)
-            });
+                out[f].contact[k] = dists[i].is_some_and(|d| d <= within);
+            }
+        }
+        // torque[f][j]: about joint j of finger f, from the contacts on its phalanges j and beyond
+        let mut torque = [[0.0f32; 3]; NUM_FINGERS];
+        for pair in self.narrow_phase.contact_pairs_with(self.object_collider) {
+            let first = pair.collider1 != self.object_collider;
+            let hand = if first { pair.collider1 } else { pair.collider2 };
+            let Some((f, k)) = self.phalanx_of(hand) else { continue };
+            let hinges = self.rig.fingers[f].joints.each_ref().map(|j| self.hinge(j));
+            let at = *self.colliders[hand].position();
+            // the manifolds the solver saw (a composite object's are clustered by normal) hold
+            // the impulses it applied; their points are in the colliders' frames
+            for m in pair.solver_manifolds() {
+                // the contact pushes collider 1 along -normal and collider 2 along +normal
+                let push = if first { -m.data.normal } else { m.data.normal };
+                for c in &m.points {
+                    let x = at * if first { c.local_p1 } else { c.local_p2 };
+                    for (j, (o, axis)) in hinges.iter().enumerate().take(k + 1) {
+                        torque[f][j] += (x - *o).cross(push * c.data.impulse).dot(*axis);
+                    }
+                }
+            }
+        }
+        let substep = p.dt / p.solver_iterations as f32;
+        for (f, rf) in self.rig.fingers.iter().enumerate() {
+            for (k, j) in rf.joints.iter().enumerate() {
+                // the step's angular impulse as a mean torque, either way: the joint is loaded
+                out[f].resistance[k] = (torque[f][k].abs() / p.dt / j.torque) as f64;
+                let motor = self.joints.get(j.handle).map_or(0.0, |x| x.data.motors[JointAxis::AngX as usize].impulse);
+                out[f].saturated[k] = motor.abs() >= 0.999 * j.torque * substep;
+            }
         }
         out
     }
@@ -460,20 +564,21 @@ impl<'r> GraspWorld<'r> {
         out
     }
 
-    /// One control tick of every finger, then the motor targets for the next step.
-    pub fn control(&mut self, p: &SimParams, contacts: &[[bool; 3]; NUM_FINGERS]) {
+    /// One control tick of every finger from what the last step measured, then the motor
+    /// targets for the next step.
+    pub fn control(&mut self, p: &SimParams, senses: &[FingerSense; NUM_FINGERS]) {
         let angles = self.finger_angles();
         let dt = p.dt as f64;
         let sat = (p.saturation_error_deg as f32).to_radians();
+        let rules = ControlRules {
+            speed: p.closing_speed,
+            block_torque_fraction: p.block_torque_fraction,
+            saturation_time: p.saturation_time as f64,
+        };
         for f in 0..NUM_FINGERS {
             let rf = &self.rig.fingers[f];
             let ctl = &mut self.controllers[f];
-            let actual = angles[f].map(|a| (a as f64).to_degrees());
-            let mut saturated = [false; 3];
-            for k in 0..3 {
-                saturated[k] = self.targets[f][k] - angles[f][k] >= sat;
-            }
-            let (cmd, rate) = ctl.tick(dt, p.closing_speed, p.blocked_threshold_deg, p.saturation_ticks, actual, contacts[f], saturated);
+            let (cmd, rate) = ctl.tick(dt, &rules, &senses[f]);
             let blocked = ctl.blocked_at.map(|b| b.is_some());
             let hold = ctl.stop != FingerStop::Running;
             if hold && self.holding[f] {
@@ -492,8 +597,6 @@ impl<'r> GraspWorld<'r> {
                 } else if hold {
                     joint.data.set_motor(JointAxis::AngX, target, 0.0, j.stiffness, j.damping);
                 } else {
-                    // the velocity feed-forward carries the joint from where it should be now
-                    // (the previous command) to the new command during the step.
                     let vel = (rate[k] as f32).to_radians();
                     let now = (target - vel * p.dt).clamp(j.lower, j.upper);
                     joint.data.set_motor(JointAxis::AngX, now, vel, j.stiffness, j.damping);
