@@ -58,6 +58,13 @@ pub(crate) fn fixture_objects() -> Vec<(&'static str, Arc<ObjectShape>)> {
     ]
 }
 
+/// A 5 cm diameter cylinder across the fingers' curl planes (axis along hand y), centred on the
+/// approach axis 8.5 cm above the palm origin (its surface 9 mm from the palm face), and that
+/// pose (object in the hand frame).
+fn cylinder_wrap() -> (Arc<ObjectShape>, Pose) {
+    (cylinder(0.025, 0.14, 32), Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2)))
+}
+
 /// Simulates the object placed at `obj_in_hand` (its pose in the hand frame).
 fn run_obj(hand: &HandModel, obj: &Arc<ObjectShape>, obj_in_hand: Pose, p: &SimParams) -> GraspOutcome {
     let out = simulate(hand, obj, &[obj_in_hand.inverse()], 3, p, &DecompositionParams::default()).unwrap();
@@ -155,12 +162,9 @@ fn unobstructed_closing_reproduces_the_coupling_table() {
 
 #[test]
 fn fingers_wrap_a_cylinder() {
-    // 5 cm diameter cylinder across the fingers' curl planes (axis along hand y), centred on
-    // the approach axis 8.5 cm above the palm origin (its surface 9 mm from the palm face).
     let hand = HandModel::robotiq();
     let p = SimParams::for_hand(&hand);
-    let cyl = cylinder(0.025, 0.14, 32);
-    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    let (cyl, pose) = cylinder_wrap();
     assert!(qualified(&hand, &cyl, &pose.inverse()));
     let out = run_obj(&hand, &cyl, pose, &p);
     show("cylinder wrap", &out);
@@ -403,8 +407,7 @@ fn blocking_does_not_depend_on_the_step() {
     // so the block happens at the same command (within 2 % of the closing) at every step.
     let hand = HandModel::robotiq();
     let p = SimParams::for_hand(&hand);
-    let cyl = cylinder(0.025, 0.14, 32);
-    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    let (cyl, pose) = cylinder_wrap();
     let mut g1 = Vec::new();
     for (name, q) in [
         ("defaults", p.clone()),
@@ -462,8 +465,7 @@ fn light_and_heavy_objects_do_not_sink_into_the_fingers() {
     // 1 mm inside the object.
     let hand = HandModel::robotiq();
     let p = SimParams::for_hand(&hand);
-    let cyl = cylinder(0.025, 0.14, 32);
-    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    let (cyl, pose) = cylinder_wrap();
     for mass in [0.01, 2.0] {
         for grip in [15.0, 60.0] {
             let out = run_obj(&hand, &cyl, pose, &SimParams { object_mass: Some(mass), grip_force: grip, shakes: 1, ..p.clone() });
@@ -479,9 +481,8 @@ fn clear_cut_grasps_keep_their_labels_as_the_step_is_refined() {
     // whose closing misses the object (failed): the same label at 1/240 s and 1/960 s.
     let hand = HandModel::robotiq();
     let p = SimParams { shakes: 3, ..SimParams::for_hand(&hand) };
-    let cyl = cylinder(0.025, 0.14, 32);
+    let (cyl, wrap) = cylinder_wrap();
     let cube = cuboid([0.06, 0.06, 0.06]);
-    let wrap = Pose::from_parts(Vector::new(0.0, 0.0, 0.085), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
     let brush =
         Pose::from_parts(Vector::new(0.05, 0.0, 0.171 + 0.03 * 2f32.sqrt()), Rotation::from_rotation_y(std::f32::consts::FRAC_PI_4));
     let beside = Pose::from_translation(Vector::new(0.0, 0.11, 0.12));
