@@ -102,6 +102,7 @@ def sample_qualified(
     step: float = 0.005,
     closing: Sequence[float] | None = None,
     offset_fraction: float = 0.5,
+    spacing: float = 0.0,
     max_lines: int = 200_000,
     threads: int | None = None,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
@@ -159,8 +160,9 @@ def camera_fits(radius: float, camera: dict[str, int | float | str]) -> bool: ..
 # object_final (n, 4, 4) in the hand frame, displacement (n, 3), rotation (n,),
 # speed_after_closing (n, 2), touching (n, L) bool, finger_angles / finger_targets / blocked_at
 # (n, 3, 3), finger_command (n, 3), finger_stop (n, 3) int8 (SIM_FINGER_STOP_NAMES), sim_time,
-# closing_time, shake_slip, max_penetration, max_speed (n,) float64, steps (n,) int64,
-# left_region (n,) bool, cpu_seconds (n, 3) (set-up, closing, shaking).
+# closing_time, shake_slip, max_penetration, penetration_after_closing, max_speed (n,) float64,
+# steps (n,) int64, refinements (n,) int32, left_region (n,) bool, cpu_seconds (n, 3) (set-up,
+# closing, shaking; every attempt).
 SIM_LABEL_NAMES: list[str]
 SIM_INVALID_NAMES: list[str]
 SIM_FINGER_STOP_NAMES: list[str]

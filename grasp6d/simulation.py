@@ -91,6 +91,7 @@ class SimulationResult:
     max_penetration: np.ndarray  #: (n,) deepest hand-object penetration seen (m)
     penetration_after_closing: np.ndarray  #: (n,) deepest hand-object penetration at the end of closing (m)
     max_speed: np.ndarray  #: (n,) fastest body speed seen (m/s)
+    refinements: np.ndarray  #: (n,) times the substeps were doubled to resolve the grasp
     cpu_seconds: np.ndarray  #: (n, 3) CPU time of set-up, closing, shaking (not deterministic)
     link_names: list = field(default_factory=list)  #: names of the L links of `touching`
     label_names: tuple = LABEL_NAMES

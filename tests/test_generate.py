@@ -297,3 +297,39 @@ def test_dataset_commands(small_dataset, tmp_path):
         )
         == 2
     )
+
+
+def test_sampling_options_are_recorded_and_checked(small_dataset, tmp_path):
+    from grasp6d.cli.generate import main
+
+    m = json.loads((small_dataset / "manifest.json").read_text())
+    assert m["config"]["sampling"]["spacing"] == 0.0 and m["config"]["sampling"]["step"] == pytest.approx(0.005)
+    with pytest.raises(ValueError, match="another configuration"):
+        generate(
+            GenerateConfig(objects="procedural:3", **SMALL, sampling={"spacing": 0.02}), small_dataset, progress=False
+        )
+    assert (
+        main(["--objects", "procedural:1", "--out", str(tmp_path / "bad"), "--sampling", "gap=1", "--no-progress"]) == 2
+    )
+    assert not (tmp_path / "bad").exists()
+    out = tmp_path / "spaced"
+    args = ["--objects", "procedural:1", "--out", str(out), "--grasps-per-object", "6", "--images-per-object", "1"]
+    assert main([*args, "--shakes", "1", "--sampling", "spacing=0.02", "--no-progress"]) == 0
+    assert json.loads((out / "manifest.json").read_text())["config"]["sampling"]["spacing"] == pytest.approx(0.02)
+
+
+def test_sources_joined_by_plus_are_one_dataset_with_their_mix_recorded(tmp_path):
+    from grasp6d.objects import discover
+
+    refs = discover("procedural:2:5+fixtures")
+    assert [r.kind for r in refs] == ["procedural"] * 2 + ["mesh"] * len(discover("fixtures"))
+    with pytest.raises(ValueError, match="empty source"):
+        discover("procedural:2+")
+    m = generate(
+        GenerateConfig(objects="procedural:2:5+fixtures", **{**SMALL, "grasps_per_object": 4}), tmp_path, progress=False
+    )
+    assert m["sources"] == [
+        {"source": "procedural:2:5", "objects": 2, "kinds": ["procedural"]},
+        {"source": "fixtures", "objects": len(refs) - 2, "kinds": ["mesh"]},
+    ]
+    assert m["done"] == len(refs)

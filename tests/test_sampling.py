@@ -105,3 +105,20 @@ def test_the_default_closing_commands_are_the_cores(hand, box_object):
         grasp6d.sample_qualified(hand, box_object, 30, seed=4, closing=DEFAULT_CLOSING),
     )
     assert grasp6d.geometry.sampling_defaults()["closing"] == DEFAULT_CLOSING
+
+
+def test_spacing_spreads_the_grasps_over_more_lines(hand, box_object):
+    every, st0 = grasp6d.sample_qualified_with_stats(hand, box_object, 120, seed=2)
+    spaced, st = grasp6d.sample_qualified_with_stats(hand, box_object, 120, seed=2, spacing=0.02)
+    assert grasp6d.geometry.sampling_defaults()["spacing"] == 0.0
+    assert st.lines > 2 * st0.lines
+    # positions closer than the spacing to the last kept one are not even tested
+    assert st.line_positions.sum() / st.lines < st0.line_positions.sum() / st0.lines
+    for line in np.unique(st.line):
+        centres = spaced[st.line == line, :3, 3]
+        assert (np.linalg.norm(np.diff(centres, axis=0), axis=1) >= 0.02 - 1e-6).all()
+    # a line's kept poses are its qualified ones, thinned
+    first = every[st0.line == 0]
+    assert all(any(np.allclose(p, q) for q in first) for p in spaced[st.line == 0])
+    with pytest.raises(ValueError, match="spacing"):
+        grasp6d.sample_qualified(hand, box_object, 5, spacing=-1.0)

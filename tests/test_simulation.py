@@ -73,6 +73,8 @@ def test_result_arrays_have_their_shapes(hand, box_object, qualified):
     assert r.object_final.shape == (n, 4, 4) and r.touching.shape == (n, L)
     assert r.finger_angles.shape == (n, 3, 3) and r.blocked_at.shape == (n, 3, 3)
     assert r.cpu_seconds.shape == (n, 3) and (r.cpu_seconds >= 0).all()
+    assert r.refinements.shape == (n,) and ((r.refinements >= 0) & (r.refinements <= 2)).all()
+    assert (r.penetration_after_closing[r.labels != INVALID] <= 1e-3).all()
     assert ((r.shakes_survived >= 0) & (r.shakes_survived <= 2)).all()
     assert (r.shakes_survived[r.labels == ROBUST] == 2).all()
     assert (r.shakes_survived[r.labels == FAILED] == 0).all()
@@ -141,6 +143,7 @@ def test_parameters(hand, cylinder):
     assert d["dt"] == pytest.approx(1 / 120) and d["grip_force"] == 30.0 and d["friction"] == 1.0 and d["shakes"] == 10
     assert d["simplified_friction"] is False and d["contact_stiffness"] == 2e6
     assert d["block_torque_fraction"] == pytest.approx(0.02) and d["block_window"] == pytest.approx(1 / 60)
+    assert d["penetration_tolerance"] == pytest.approx(1e-3) and d["max_refinements"] == 2
     r = simulate(hand, cylinder, wrap_pose(), shakes=0, grip_force=60.0, object_density=800.0)
     assert r.names == ["robust"] and r.shakes_survived[0] == 0
     assert r.params["grip_force"] == 60.0
@@ -168,6 +171,8 @@ def test_parameters(hand, cylinder):
         ({"shake_amplitude": float("nan")}, "shake_amplitude"),
         ({"friction": True}, "friction"),
         ({"simplified_friction": 1}, "True or False"),
+        ({"solver_iterations": 100}, "once refined"),
+        ({"max_refinements": 9}, "max_refinements"),
     ],
 )
 def test_bad_parameters_are_refused(hand, cylinder, kwargs, match):

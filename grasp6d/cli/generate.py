@@ -47,6 +47,12 @@ def main(argv=None) -> int:
         metavar="NAME=VALUE",
         help="a simulation parameter override (repeatable), e.g. dt=0.0041667 simplified_friction=false; see grasp6d.simulation.default_params()",
     )
+    ap.add_argument(
+        "--sampling",
+        action="append",
+        metavar="NAME=VALUE",
+        help="a sampling option (repeatable), e.g. spacing=0.02 (m between kept positions of a line); see grasp6d.geometry.sampling.sampling_defaults()",
+    )
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
     try:
@@ -58,6 +64,7 @@ def main(argv=None) -> int:
             seed=a.seed,
             shakes=a.shakes,
             compression=a.compression,
+            sampling=parse_overrides(a.sampling),
             simulation=parse_overrides(a.sim),
         )
         m = generate(

@@ -26,8 +26,8 @@ from .._internal import seeds
 from .._internal.io import write_atomic
 from ..geometry.depth import Camera, random_rotations, render_depth
 from ..geometry.hand import Hand
-from ..geometry.sampling import sample_qualified_with_stats
-from ..objects.sources import ObjectRef, discover, portable_text
+from ..geometry.sampling import sample_qualified_with_stats, sampling_defaults
+from ..objects.sources import ObjectRef, discover, portable_text, source_parts
 from ..simulation import check_overrides, default_params, simulate
 from .schema import (
     MANIFEST,
@@ -53,17 +53,19 @@ class GenerateConfig:
     seed: int = 0
     shakes: int = 10
     camera: dict = field(default_factory=dict)  #: grasp6d.Camera fields (defaults if empty)
-    sampling: dict = field(default_factory=dict)  #: extra keyword arguments of sample_qualified
+    sampling: dict = field(default_factory=dict)  #: extra keyword arguments of sample_qualified (`spacing`, ...)
     #: extra keyword arguments of simulate (the manifest records them all, defaults resolved)
     simulation: dict = field(default_factory=dict)
     compression: str | None = None  #: None, "lzf" or "gzip" (images and poses)
 
     def to_dict(self) -> dict:
-        """The configuration with the camera and every simulation parameter resolved: a dataset
-        made under other simulation defaults has another hash, so a resume never mixes labels of
-        two physics settings."""
+        """The configuration with the camera, every sampling option and every simulation
+        parameter resolved: a dataset made under other defaults has another hash, so a resume
+        never mixes grasps or labels of two settings."""
         d = asdict(self)
         d["camera"] = Camera(**self.camera).to_dict()
+        sampling = {**sampling_defaults(), **self.sampling}
+        d["sampling"] = {k: list(v) if isinstance(v, tuple) else v for k, v in sampling.items()}
         sim = {k: v for k, v in default_params(Hand.default()).items() if k not in ("shakes", "record_every")}
         d["simulation"] = {**sim, **self.simulation}
         return d
@@ -79,6 +81,9 @@ class GenerateConfig:
         if self.compression not in (None, "lzf", "gzip"):
             raise ValueError(f"compression must be None, 'lzf' or 'gzip', got {self.compression!r}")
         check_overrides(self.simulation)
+        unknown = set(self.sampling) - set(sampling_defaults())
+        if unknown:
+            raise ValueError(f"unknown sampling option(s) {sorted(unknown)}; known: {sorted(sampling_defaults())}")
 
 
 def _skip_file(final: Path) -> Path:
@@ -164,7 +169,20 @@ def build_manifest(out: Path, cfg: GenerateConfig, refs) -> dict:
             objects.append(s)
         elif (record := _is_skipped(final, chash)) is not None:
             skipped.append(record)
-    return write_manifest(out, cfg.to_dict(), len(refs), objects, skipped)
+    return write_manifest(out, cfg.to_dict(), len(refs), objects, skipped, source_mix(cfg.objects, refs))
+
+
+def source_mix(objects: str, refs: list[ObjectRef]) -> list[dict]:
+    """How many objects, of which kinds, each single source of `objects` gave (in order; a
+    folder by its name only)."""
+    parts = source_parts(objects)
+    counts = [len(refs)] if len(parts) == 1 else [len(discover(part)) for part in parts]
+    mix, start = [], 0
+    for part, n in zip(parts, counts, strict=True):
+        name = part if part.startswith("procedural:") or part == "fixtures" else Path(part).name
+        mix.append({"source": name, "objects": n, "kinds": sorted({r.kind for r in refs[start : start + n]})})
+        start += n
+    return mix
 
 
 def pending_units(out: Path, cfg: GenerateConfig, refs) -> list[int]:

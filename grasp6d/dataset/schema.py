@@ -122,8 +122,11 @@ def read_shard_summary(path: Path, config_hash: str) -> dict | None:
         return None
 
 
-def write_manifest(out: Path, config: dict, units: int, objects: list[dict], skipped: list[dict]) -> dict:
-    """Writes the manifest of the shards summarised in `objects` (and the skip records) atomically."""
+def write_manifest(
+    out: Path, config: dict, units: int, objects: list[dict], skipped: list[dict], sources: list[dict]
+) -> dict:
+    """Writes the manifest of the shards summarised in `objects` (and the skip records) atomically;
+    `sources` is the mix of object sources (`source`, `objects`, `kinds` of each)."""
     totals: dict[str, int] = {}
     for s in objects:
         for k, v in s["labels"].items():
@@ -134,6 +137,7 @@ def write_manifest(out: Path, config: dict, units: int, objects: list[dict], ski
         "config": config,
         "config_hash": config_hash(config),
         "units": units,
+        "sources": sources,
         "done": len(objects) + len(skipped),
         "objects": objects,
         "skipped": skipped,

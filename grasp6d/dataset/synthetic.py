@@ -74,5 +74,7 @@ def write_synthetic_dataset(
         summary = read_shard_summary(path, chash)
         assert summary is not None, f"shard {path} did not read back"
         summaries.append(summary)
-    write_manifest(out, config, objects, summaries, [])
+    write_manifest(
+        out, config, objects, summaries, [], [{"source": "synthetic", "objects": objects, "kinds": ["synthetic"]}]
+    )
     return out

@@ -30,7 +30,7 @@ DEFAULT_CLOSING = (64.0, 96.0, 128.0, 160.0, 192.0, 224.0, 255.0)
 def sampling_defaults() -> dict:
     """The sampling options with their defaults, as the extension declares them."""
     params = inspect.signature(_core.sample_qualified).parameters
-    out = {k: params[k].default for k in ("step", "offset_fraction", "max_lines")}
+    out = {k: params[k].default for k in ("step", "offset_fraction", "spacing", "max_lines")}
     return {**out, "closing": DEFAULT_CLOSING}
 
 
@@ -40,7 +40,7 @@ class SampleStats:
 
     line: np.ndarray  #: (n,) line index of each pose
     line_positions: np.ndarray  #: (L,) positions tested on each line
-    line_qualified: np.ndarray  #: (L,) qualified positions found on each line
+    line_qualified: np.ndarray  #: (L,) qualified positions found (and kept) on each line
     seconds: float  #: wall time
 
     @property
@@ -71,12 +71,13 @@ def sample_qualified_with_stats(
     step: float | None = None,
     closing=None,
     offset_fraction: float | None = None,
+    spacing: float | None = None,
     max_lines: int | None = None,
     threads: int | None = None,
 ) -> tuple[np.ndarray, SampleStats]:
     """Like `sample_qualified`, also returning the per-line diagnostics."""
     n = as_count(n, "n")
-    options = {"step": step, "offset_fraction": offset_fraction, "max_lines": max_lines}
+    options = {"step": step, "offset_fraction": offset_fraction, "spacing": spacing, "max_lines": max_lines}
     given: dict[str, Any] = {k: (int(v) if k == "max_lines" else float(v)) for k, v in options.items() if v is not None}
     if closing is not None:
         given["closing"] = [float(g) for g in closing]
@@ -96,6 +97,8 @@ def sample_qualified(hand, obj, n: int, seed: int = 0, **options) -> np.ndarray:
 
     Options (`sampling_defaults()`): `step` (m) between positions on a line; `closing`, the
     commands at which the closing hand is tested; `offset_fraction`, the line offset disk radius
-    over the object radius; `max_lines`, when to give up (fewer poses are returned, with a
+    over the object radius; `spacing` (m), the least distance along a line between two kept
+    positions (0 keeps every qualified one, as the paper does; more spreads the grasps over more
+    lines, so neighbours are less alike); `max_lines`, when to give up (fewer poses are returned, with a
     warning); `threads` (default all cores; the result does not depend on it)."""
     return sample_qualified_with_stats(hand, obj, n, seed, **options)[0]

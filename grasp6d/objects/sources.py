@@ -2,7 +2,8 @@
 folders (pybullet's `random_urdfs`), any folder of meshes, or one mesh file.
 
 `discover(src)` lists lightweight `ObjectRef`s (nothing is loaded); workers call `ref.load()`.
-Source strings: ``procedural:N[:SEED]``, ``fixtures``, a mesh file, or a folder.
+Source strings: ``procedural:N[:SEED]``, ``fixtures``, a mesh file, or a folder; several joined
+by ``+`` are their objects one source after the other (``procedural:500:1+objects/random_urdfs``).
 
 Locations: a procedural object is ``seed:index``; a fixture object is ``fixtures:<path>``, relative
 to the package's fixtures, so that it loads wherever the package is installed; any other object is
@@ -28,6 +29,20 @@ from .mesh import MESH_SUFFIXES, Object
 PSB_SCALE = 0.3
 #: Prefix of a location inside the package's fixtures: ``fixtures:objects/bottle.ply``.
 FIXTURES_PREFIX = "fixtures:"
+#: Joins several sources into one (their objects in that order).
+SOURCE_SEPARATOR = "+"
+
+
+def source_parts(src: str | Path) -> list[str]:
+    """The single sources of a source string (itself, unless it joins several with ``+`` and is
+    not itself an existing path)."""
+    s = str(src)
+    if SOURCE_SEPARATOR not in s or Path(s).exists():
+        return [s]
+    parts = s.split(SOURCE_SEPARATOR)
+    if not all(parts):
+        raise ValueError(f"empty source in {s!r}")
+    return parts
 
 
 def resolve_location(location: str) -> Path:
@@ -75,11 +90,13 @@ class ObjectRef:
         if self.kind == "procedural" or self.location.startswith(FIXTURES_PREFIX):
             return self.location
         path = Path(self.location)
-        try:
-            rel = path.relative_to(Path(source))
-        except ValueError:
-            return path.name
-        return rel.as_posix() if rel.parts else path.name
+        for part in source_parts(source):
+            try:
+                rel = path.relative_to(Path(part))
+            except ValueError:
+                continue
+            return rel.as_posix() if rel.parts else path.name
+        return path.name
 
 
 def urdf_mesh(urdf: Path) -> tuple[Path, float]:
@@ -127,7 +144,10 @@ def _psb(folder: Path, scale: float) -> list[ObjectRef]:
 def discover(src: str | Path, scale: float | None = None) -> list[ObjectRef]:
     """The objects of a source, in a deterministic order. `scale` defaults to 0.3 for a Princeton
     Shape Benchmark folder (the paper's) and 1 otherwise."""
-    s = str(src)
+    parts = source_parts(src)
+    if len(parts) > 1:
+        return [ref for part in parts for ref in discover(part, scale)]
+    s = parts[0]
     if s.startswith("procedural:"):
         parts = s.split(":")
         if len(parts) not in (2, 3) or not all(p.isdigit() for p in parts[1:]):
@@ -177,10 +197,11 @@ def portable_text(text: str, source: str) -> str:
     """`text` (an error message) with the paths of the object source's folder and of the package's
     fixtures taken out: the files it names relative to them, as a shard's `location` names them."""
     roots = {str(FIXTURES.resolve()): FIXTURES_PREFIX, str(FIXTURES): FIXTURES_PREFIX}
-    if not source.startswith("procedural:") and source != "fixtures":
-        src = Path(source)
-        folder = src if src.is_dir() else src.parent
-        roots |= {str(folder.resolve()): "", str(folder): ""}
+    for part in source_parts(source):
+        if not part.startswith("procedural:") and part != "fixtures":
+            src = Path(part)
+            folder = src if src.is_dir() else src.parent
+            roots |= {str(folder.resolve()): "", str(folder): ""}
     for root in sorted(roots, key=len, reverse=True):  # the longest first: a folder inside another
         if root not in ("", "."):
             text = text.replace(root + os.sep, roots[root])

@@ -7,7 +7,9 @@
 //! object's centre of mass; the hand slides along it with R fixed, its grasp centre at o + t d,
 //! t stepping by `step` across every position where the hand's bounding sphere meets the
 //! object's. A position is qualified when the open hand (g = 0) is free and the unobstructed
-//! hand at one of the `closing` commands intersects the object.
+//! hand at one of the `closing` commands intersects the object. Neighbouring positions of a line
+//! are nearly the same grasp; `spacing` keeps only positions at least that far apart along it,
+//! so that a given number of grasps comes from more lines (more orientations and offsets).
 
 use crate::collision::hand_intersects;
 use crate::error::{Error, Result};
@@ -31,6 +33,10 @@ pub struct SamplingParams {
     pub closing: Vec<f64>,
     /// Radius of the disk of line offsets, as a fraction of the object's radius.
     pub offset_fraction: f32,
+    /// Least distance (m) along a line between two kept qualified positions: from the first
+    /// qualified one, a position is kept when it is at least this far from the last kept one.
+    /// 0 (the default, the paper's) keeps every qualified position.
+    pub spacing: f32,
     /// Most lines evaluated per parallel batch (results are in line order whatever the threads).
     pub batch_lines: usize,
     /// Give up after this many lines.
@@ -43,6 +49,7 @@ impl Default for SamplingParams {
             step: 0.005,
             closing: vec![64.0, 96.0, 128.0, 160.0, 192.0, 224.0, 255.0],
             offset_fraction: 0.5,
+            spacing: 0.0,
             batch_lines: 64,
             max_lines: 200_000,
         }
@@ -61,6 +68,9 @@ impl SamplingParams {
         if !(self.offset_fraction.is_finite() && self.offset_fraction >= 0.0) {
             return Err(Error::Invalid("offset_fraction must be >= 0".into()));
         }
+        if !(self.spacing.is_finite() && self.spacing >= 0.0) {
+            return Err(Error::Invalid(format!("spacing must be >= 0 m, got {}", self.spacing)));
+        }
         if self.batch_lines == 0 || self.max_lines == 0 {
             return Err(Error::Invalid("batch_lines and max_lines must be positive".into()));
         }
@@ -71,9 +81,10 @@ impl SamplingParams {
 /// What one line produced.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct LineStats {
-    /// Positions tested (inside the bounding-sphere range).
+    /// Positions tested (inside the bounding-sphere range; with a `spacing`, those closer than
+    /// that to the last kept one are not tested).
     pub positions: u32,
-    /// Of those, qualified.
+    /// Of those, qualified (and kept).
     pub qualified: u32,
 }
 
@@ -121,8 +132,13 @@ fn sample_line(
     let n = (2.0 * h / p.step).floor() as i64;
     let mut poses = Vec::new();
     let mut stats = LineStats::default();
+    let mut last_kept = f32::NEG_INFINITY;
     for k in 0..=n {
         let t = -h + k as f32 * p.step;
+        // (a thousandth of the step absorbs the rounding of t)
+        if t - last_kept < p.spacing - 1e-3 * p.step {
+            continue;
+        }
         let pose = Pose::from_parts(origin + dir * t - rot * center, rot);
         stats.positions += 1;
         if hand_intersects(obj, &pose, hand.open_boxes()) {
@@ -130,6 +146,7 @@ fn sample_line(
         }
         if closing.iter().any(|boxes| hand_intersects(obj, &pose, boxes)) {
             stats.qualified += 1;
+            last_kept = t;
             poses.push(pose);
         }
     }
@@ -198,12 +215,38 @@ mod tests {
     }
 
     #[test]
+    fn spacing_keeps_positions_that_far_apart_on_each_line() {
+        let h = HandModel::robotiq();
+        let o = cube(0.05);
+        let every = sample_qualified(&h, &o, 300, 5, &SamplingParams::default()).unwrap();
+        let spaced = SamplingParams { spacing: 0.02, ..Default::default() };
+        let s = sample_qualified(&h, &o, 300, 5, &spaced).unwrap();
+        assert_eq!(s.poses.len(), 300);
+        // on each line the kept grasp centres are at least 2 cm apart (same orientation, along
+        // the line's direction), and the first line's kept poses are among its qualified ones
+        for l in 0..s.lines.len() as u32 {
+            let centres: Vec<Vector> = s.line.iter().zip(&s.poses).filter(|(&k, _)| k == l).map(|(_, p)| p.translation).collect();
+            for w in centres.windows(2) {
+                assert!((w[1] - w[0]).length() >= 0.02 - 1e-5, "line {l}: {:?}", w);
+            }
+        }
+        let first: Vec<&Pose> = every.line.iter().zip(&every.poses).filter(|(&k, _)| k == 0).map(|(_, p)| p).collect();
+        assert!(s.line.iter().zip(&s.poses).filter(|(&k, _)| k == 0).all(|(_, p)| first.contains(&p)));
+        // the same number of grasps from about 4 times as many lines (5 mm steps, 2 cm apart)
+        let (ne, ns) = (every.lines.len() as f64, s.lines.len() as f64);
+        println!("300 grasps from {ne} lines at every position, {ns} at 2 cm spacing");
+        assert!(ns > 3.0 * ne, "{ns} lines vs {ne}");
+    }
+
+    #[test]
     fn bad_parameters_are_refused() {
         let h = HandModel::robotiq();
         let o = cube(0.05);
         let p = SamplingParams { step: 0.0, ..Default::default() };
         assert!(sample_qualified(&h, &o, 1, 0, &p).is_err());
         let p = SamplingParams { closing: vec![300.0], ..Default::default() };
+        assert!(sample_qualified(&h, &o, 1, 0, &p).is_err());
+        let p = SamplingParams { spacing: -0.01, ..Default::default() };
         assert!(sample_qualified(&h, &o, 1, 0, &p).is_err());
     }
 }

@@ -16,7 +16,7 @@ type Arr<'py, T, D> = Bound<'py, numpy::PyArray<T, D>>;
 /// Samples n qualified grasps; returns (poses (n,4,4), line of each pose (n,),
 /// positions tested per line (L,), qualified per line (L,)).
 #[pyfunction]
-#[pyo3(signature = (hand, obj, n, seed, step=0.005, closing=None, offset_fraction=0.5, max_lines=200_000, threads=None))]
+#[pyo3(signature = (hand, obj, n, seed, step=0.005, closing=None, offset_fraction=0.5, spacing=0.0, max_lines=200_000, threads=None))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn sample_qualified<'py>(
     py: Python<'py>,
@@ -27,10 +27,11 @@ fn sample_qualified<'py>(
     step: f32,
     closing: Option<Vec<f64>>,
     offset_fraction: f32,
+    spacing: f32,
     max_lines: usize,
     threads: Option<usize>,
 ) -> PyResult<(Arr<'py, f64, numpy::Ix3>, Arr<'py, i64, numpy::Ix1>, Arr<'py, i64, numpy::Ix1>, Arr<'py, i64, numpy::Ix1>)> {
-    let mut p = SamplingParams { step, offset_fraction, max_lines, ..Default::default() };
+    let mut p = SamplingParams { step, offset_fraction, spacing, max_lines, ..Default::default() };
     if let Some(c) = closing {
         p.closing = c;
     }

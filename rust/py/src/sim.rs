@@ -48,6 +48,9 @@ macro_rules! sim_fields {
         $m!(max_speed, f32);
         $m!(max_angular_speed, f32);
         $m!(max_penetration, f32);
+        $m!(max_joint_drift, f32);
+        $m!(penetration_tolerance, f32);
+        $m!(max_refinements, u32);
         $m!(record_every, u32);
     };
 }
@@ -229,6 +232,7 @@ fn outcomes_dict<'py>(py: Python<'py>, out: &[GraspOutcome], num_links: usize) -
     d.set_item("max_penetration", PyArray1::from_vec(py, f64s(out.iter().map(|r| r.max_penetration))))?;
     d.set_item("penetration_after_closing", PyArray1::from_vec(py, f64s(out.iter().map(|r| r.penetration_after_closing))))?;
     d.set_item("max_speed", PyArray1::from_vec(py, f64s(out.iter().map(|r| r.max_speed))))?;
+    d.set_item("refinements", PyArray1::from_vec(py, out.iter().map(|r| r.refinements as i32).collect()))?;
     let t: Vec<f64> = out.iter().flat_map(|r| [r.times.setup, r.times.closing, r.times.shaking]).collect();
     d.set_item("cpu_seconds", PyArray1::from_vec(py, t).reshape([n, 3])?)?;
     Ok(d)

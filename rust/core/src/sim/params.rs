@@ -111,6 +111,16 @@ pub struct SimParams {
     pub max_penetration: f32,
     /// A joint whose anchors separate by more than this (m) broke: invalid. Default 0.01.
     pub max_joint_drift: f32,
+    // --- refinement ---
+    /// The solver has not resolved a grasp whose closing ends with a phalanx more than this (m)
+    /// inside the object, or that blew up (non-finite, runaway, deeper than `max_penetration`):
+    /// such a grasp is simulated again with twice the substeps (same step, same control, same
+    /// shakes). A geometric tolerance, independent of the step. Default 0.001 (1 mm).
+    pub penetration_tolerance: f32,
+    /// How many times an unresolved grasp may be simulated again, doubling the substeps each
+    /// time; one still unresolved after that is invalid (`unresolved`). 0 turns refinement off.
+    /// Default 2 (up to 4 times the substeps).
+    pub max_refinements: u32,
     // --- recording ---
     /// Record one replay frame every this many steps (replay only). Default 4.
     pub record_every: u32,
@@ -152,6 +162,8 @@ impl SimParams {
             max_angular_speed: 500.0,
             max_penetration: 0.01,
             max_joint_drift: 0.01,
+            penetration_tolerance: 0.001,
+            max_refinements: 2,
             record_every: 4,
         }
     }
@@ -168,8 +180,12 @@ impl SimParams {
         if !(pos(self.dt as f64) && self.dt <= 0.02) {
             return bad("dt", self.dt, "in (0, 0.02] s");
         }
-        if !(1..=64).contains(&self.solver_iterations) {
-            return bad("solver_iterations", self.solver_iterations, "in 1..=64");
+        if !(1..=256).contains(&self.solver_iterations) {
+            return bad("solver_iterations", self.solver_iterations, "in 1..=256");
+        }
+        if self.solver_iterations << self.max_refinements.min(8) > 256 {
+            let v = format!("{} with max_refinements {}", self.solver_iterations, self.max_refinements);
+            return bad("solver_iterations", v, "at most 256 once refined (solver_iterations x 2^max_refinements)");
         }
         if !(1..=64).contains(&self.pgs_iterations) {
             return bad("pgs_iterations", self.pgs_iterations, "in 1..=64");
@@ -256,10 +272,14 @@ impl SimParams {
             ("max_angular_speed", self.max_angular_speed),
             ("max_penetration", self.max_penetration),
             ("max_joint_drift", self.max_joint_drift),
+            ("penetration_tolerance", self.penetration_tolerance),
         ] {
             if !pos(v as f64) {
                 return bad(n, v, "> 0");
             }
+        }
+        if self.max_refinements > 5 {
+            return bad("max_refinements", self.max_refinements, "at most 5 (32 times the substeps)");
         }
         if self.record_every == 0 {
             return bad("record_every", 0, ">= 1");

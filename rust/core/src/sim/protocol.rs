@@ -72,10 +72,22 @@ pub enum InvalidKind {
     RunawaySpin = 4,
     /// A hand-object penetration deeper than `max_penetration`.
     Penetration = 5,
+    /// A joint whose anchors separated by more than `max_joint_drift`.
+    JointDrift = 6,
+    /// Closing ended deeper than `penetration_tolerance` inside a phalanx even at the finest
+    /// refinement of the solver.
+    Unresolved = 7,
 }
 
 impl InvalidKind {
-    pub const NAMES: [&'static str; 6] = ["valid", "open_hand_intersects", "non_finite", "runaway_speed", "runaway_spin", "penetration"];
+    pub const NAMES: [&'static str; 8] =
+        ["valid", "open_hand_intersects", "non_finite", "runaway_speed", "runaway_spin", "penetration", "joint_drift", "unresolved"];
+
+    /// A failure of the solver (a blow-up), which finer substeps may avoid; the open hand
+    /// intersecting the object is a fact of the grasp.
+    pub fn is_solver_failure(self) -> bool {
+        !matches!(self, InvalidKind::Valid | InvalidKind::OpenIntersects)
+    }
 }
 
 /// CPU time (s, of the thread that ran it) spent in each phase; not deterministic, for
@@ -134,6 +146,10 @@ pub struct GraspOutcome {
     pub penetration_after_closing: f32,
     /// Largest speed (m/s) of any body seen.
     pub max_speed: f32,
+    /// How many times the substeps were doubled before the solver resolved the grasp (see
+    /// `SimParams::penetration_tolerance`).
+    pub refinements: u32,
+    /// CPU time of every attempt together.
     pub times: PhaseTimes,
 }
 
@@ -163,6 +179,7 @@ impl GraspOutcome {
             max_penetration: 0.0,
             penetration_after_closing: 0.0,
             max_speed: 0.0,
+            refinements: 0,
             times: PhaseTimes::default(),
         }
     }
@@ -188,6 +205,12 @@ pub struct Replay {
     /// [frame][link] poses.
     pub links: Vec<Vec<Pose>>,
     pub object: Vec<Pose>,
+}
+
+impl Replay {
+    fn clear(&mut self) {
+        *self = Replay::default();
+    }
 }
 
 /// The convex hull of a set of points, as its support function.
@@ -217,12 +240,15 @@ pub(super) fn hull_distance(points: &[Vector], x: Vector) -> f32 {
     }
 }
 
-/// Everything a batch shares: the rig, the object's dynamics shapes, the parameters.
+/// Everything a batch shares: the rig, the object's dynamics shapes, the parameters, and the
+/// simulators that refine unresolved grasps.
 pub struct Simulator<'a> {
     pub hand: &'a HandModel,
     pub rig: HandRig,
     pub object: &'a SimObject,
     pub params: SimParams,
+    /// Refinement levels 1..=max_refinements: 2, 4, ... times the substeps.
+    refined: Vec<Simulator<'a>>,
 }
 
 enum Stop {
@@ -311,12 +337,62 @@ impl<'a> Simulator<'a> {
     pub fn new(hand: &'a HandModel, object: &'a SimObject, params: SimParams) -> crate::Result<Self> {
         params.validate(hand)?;
         let rig = HandRig::new(hand, &params)?;
-        Ok(Simulator { hand, rig, object, params })
+        let refined = (1..=params.max_refinements)
+            .map(|level| {
+                let finer = SimParams { solver_iterations: params.solver_iterations << level, max_refinements: 0, ..params.clone() };
+                Simulator::new(hand, object, finer)
+            })
+            .collect::<crate::Result<_>>()?;
+        Ok(Simulator { hand, rig, object, params, refined })
     }
 
     /// Simulates the grasp `grasp` (hand pose in the object frame), number `index` of its batch
     /// (which, with `seed`, picks its shakes). With `replay`, records the time series.
-    pub fn run(&self, grasp: &Pose, seed: u64, index: u64, replay: Option<&mut Replay>) -> GraspOutcome {
+    ///
+    /// A grasp the solver leaves unresolved (see `SimParams::penetration_tolerance`) is
+    /// simulated again with twice the substeps, up to `max_refinements` times; the outcome is
+    /// the last attempt's, with the CPU time of all of them, and invalid (`unresolved`) if even
+    /// that one left a phalanx too deep inside.
+    pub fn run(&self, grasp: &Pose, seed: u64, index: u64, mut replay: Option<&mut Replay>) -> GraspOutcome {
+        let mut out = self.run_once(grasp, seed, index, replay.as_deref_mut());
+        let mut spent = out.times;
+        for level in 1..=self.params.max_refinements {
+            if !self.unresolved(&out) {
+                break;
+            }
+            let sim = &self.refined[level as usize - 1];
+            if let Some(r) = replay.as_deref_mut() {
+                r.clear();
+            }
+            out = sim.run_once(grasp, seed, index, replay.as_deref_mut());
+            out.refinements = level;
+            spent.setup += out.times.setup;
+            spent.closing += out.times.closing;
+            spent.shaking += out.times.shaking;
+        }
+        out.times = spent;
+        if out.label != Label::Invalid && self.unresolved(&out) {
+            out.label = Label::Invalid;
+            out.invalid_kind = InvalidKind::Unresolved;
+            out.invalid_reason = Some(format!(
+                "closing ended {:.1} mm inside a phalanx (tolerance {:.1}) after {} refinements of the solver",
+                out.penetration_after_closing * 1e3,
+                self.params.penetration_tolerance * 1e3,
+                out.refinements
+            ));
+        }
+        out
+    }
+
+    /// Whether the solver left the outcome unresolved: a blow-up, or closing that ended with a
+    /// phalanx deeper than the tolerance inside the object.
+    fn unresolved(&self, out: &GraspOutcome) -> bool {
+        out.invalid_kind.is_solver_failure()
+            || (out.label != Label::Invalid && out.penetration_after_closing > self.params.penetration_tolerance)
+    }
+
+    /// One attempt at the grasp with this simulator's settings.
+    fn run_once(&self, grasp: &Pose, seed: u64, index: u64, replay: Option<&mut Replay>) -> GraspOutcome {
         let t0 = thread_seconds();
         let p = &self.params;
         let mut out = GraspOutcome::at_start(grasp.inverse(), self.rig.num_links);
@@ -525,6 +601,13 @@ impl<'a> Simulator<'a> {
         }
         if om.is_nan() || om > p.max_angular_speed {
             return Some((InvalidKind::RunawaySpin, format!("runaway spin {om:.1} rad/s (limit {}) at t = {t:.3} s", p.max_angular_speed)));
+        }
+        let drift = w.max_joint_drift();
+        if drift.is_nan() || drift > p.max_joint_drift {
+            return Some((
+                InvalidKind::JointDrift,
+                format!("a finger joint came apart by {:.1} mm (limit {:.1}) at t = {t:.3} s", drift * 1e3, p.max_joint_drift * 1e3),
+            ));
         }
         if let Some(d) = dists.iter().flatten().copied().reduce(f32::min) {
             if d < -p.max_penetration {

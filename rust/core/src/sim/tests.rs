@@ -496,3 +496,32 @@ fn clear_cut_grasps_keep_their_labels_as_the_step_is_refined() {
         assert!(labels[0] == labels[1] && want.contains(&labels[0]), "{name}: {labels:?}");
     }
 }
+
+#[test]
+fn grasps_the_solver_leaves_unresolved_are_refined_until_no_phalanx_sinks() {
+    // A light 2 cm rod (19 g), jammed between the three fingers, is where the default substeps
+    // leave a phalanx millimetres inside at the end of closing. Every grasp that is not invalid
+    // ends closing within the tolerance; those that needed it were refined, and a refined
+    // outcome is exactly what the doubled substeps give directly.
+    let hand = HandModel::robotiq();
+    let p = SimParams::for_hand(&hand);
+    let rod = cylinder(0.01, 0.12, 24);
+    let s = sample_qualified(&hand, &rod, 40, 3, &SamplingParams::default()).unwrap();
+    let out = simulate(&hand, &rod, &s.poses, 0, &p, &DecompositionParams::default()).unwrap();
+    let once = simulate(&hand, &rod, &s.poses, 0, &SimParams { max_refinements: 0, ..p.clone() }, &DecompositionParams::default()).unwrap();
+    let refined: Vec<usize> = (0..out.len()).filter(|&i| out[i].refinements > 0).collect();
+    let deepest_once = once.iter().map(|r| r.penetration_after_closing).fold(0.0, f32::max);
+    println!("{} of {} rod grasps refined; deepest after closing {:.2} mm unrefined", refined.len(), out.len(), deepest_once * 1e3);
+    assert!(!refined.is_empty() && deepest_once > p.penetration_tolerance, "the rod no longer exercises refinement");
+    for (i, r) in out.iter().enumerate() {
+        assert!(r.label == Label::Invalid || r.penetration_after_closing <= p.penetration_tolerance, "grasp {i}: {r:?}");
+        if r.refinements == 0 {
+            assert_eq!((r.label, r.penetration_after_closing), (once[i].label, once[i].penetration_after_closing), "grasp {i}");
+        }
+    }
+    let i = refined[0];
+    let level = out[i].refinements;
+    let finer = SimParams { solver_iterations: p.solver_iterations << level, max_refinements: 0, ..p.clone() };
+    let direct = simulate(&hand, &rod, &s.poses, 0, &finer, &DecompositionParams::default()).unwrap();
+    assert_eq!((direct[i].label, direct[i].object_final), (out[i].label, out[i].object_final));
+}

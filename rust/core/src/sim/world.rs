@@ -470,6 +470,14 @@ impl<'r> GraspWorld<'r> {
         !self.pipeline.quarantine().is_empty()
     }
 
+    /// The largest separation (m) of a rig joint's anchors in its two bodies: 0 for joints
+    /// that hold exactly.
+    pub fn max_joint_drift(&self) -> f32 {
+        let anchor = |b: RigidBodyHandle, frame: &Pose| *self.bodies[b].position() * frame.translation;
+        let joints = self.rig.fingers.iter().flat_map(|f| f.joints.iter());
+        joints.map(|j| (anchor(j.body1, &j.frame1) - anchor(j.body2, &j.frame2)).length()).fold(0.0, f32::max)
+    }
+
     /// Angle (rad) of a rig joint from its bodies' poses.
     pub fn joint_angle(&self, j: &RigJoint) -> f32 {
         let r1 = *self.bodies[j.body1].rotation() * j.frame1.rotation;
