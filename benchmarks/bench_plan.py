@@ -105,7 +105,8 @@ def print_report(res: dict, starts: int) -> None:
     c, f, b, th = res["cached_features"], res["full_network"], res["batched"], res["threads"]
     blas = ", ".join(f"{k}: {v}" for k, v in th["blas"].items()) or "none found"
     print(
-        f"planning benchmark, {res['model']}, fixture object {res['object']!r}, {th['cores']} cores, {res['busy_processes']} kept busy"
+        f"planning benchmark, {res['model']}, fixture object {res['object']!r} ({res['triangles']} triangles), "
+        f"{th['cores']} cores, {res['busy_processes']} kept busy"
     )
     print(f"threads: BLAS {blas} (1 inside the planner); torch {th['torch']}; rayon {th['rayon']}")
     print(f"{'':24}{'one BFGS run (median)':>24}{f'{starts} starts':>14}{'iterations':>12}")
@@ -127,7 +128,11 @@ def print_report(res: dict, starts: int) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="grasp6d bench plan", description=__doc__)
     ap.add_argument("--model", type=Path)
-    ap.add_argument("--object", default="bottle", help="fixture object (default %(default)s)")
+    ap.add_argument(
+        "--object",
+        action="append",
+        help="fixture object (repeatable; default: bottle, 1k triangles, and knot16k, a real-size mesh of 16k)",
+    )
     ap.add_argument("--starts", type=int, default=64)
     ap.add_argument("--threads", type=int, help="torch threads (default: the environment's, as a user would run it)")
     ap.add_argument(
@@ -144,16 +149,19 @@ def main(argv=None) -> int:
         model, note = MixinCNN(ModelConfig.from_camera(Camera())), "untrained model (no pretrained model found)"
     assert model.config.camera is not None  # set by ModelConfig.__post_init__
     camera = Camera.from_dict(model.config.camera)
-    hand, obj = Hand.default(), fixture_object(a.object)
-    depth = render_depth(obj, np.eye(3)[None], camera=camera)[0]
-    planner = Planner(model, hand, obj, depth, camera, config=PlanConfig())
-    starts = encode(planner.object_in_camera @ sample_qualified(hand, obj, a.starts, seed=0))
-    planner.plan(starts[0])  # warm-up
-    res: dict[str, Any] = {"model": note, "object": a.object, "busy_processes": a.busy, "threads": thread_settings()}
-    res |= measure(planner, starts, a.busy)
-    print_report(res, a.starts)
+    results = []
+    for name in a.object or ["bottle", "knot16k"]:
+        hand, obj = Hand.default(), fixture_object(name)
+        depth = render_depth(obj, np.eye(3)[None], camera=camera)[0]
+        planner = Planner(model, hand, obj, depth, camera, config=PlanConfig())
+        starts = encode(planner.object_in_camera @ sample_qualified(hand, obj, a.starts, seed=0))
+        planner.plan(starts[0])  # warm-up
+        res: dict[str, Any] = {"model": note, "object": name, "triangles": len(obj.shape.faces)}
+        res |= {"busy_processes": a.busy, "threads": thread_settings()} | measure(planner, starts, a.busy)
+        print_report(res, a.starts)
+        results.append(res)
     if a.json:
-        a.json.write_text(json.dumps(res, indent=2))
+        a.json.write_text(json.dumps(results, indent=2))
     return 0
 
 

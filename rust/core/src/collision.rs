@@ -1,12 +1,13 @@
 //! Hand-object intersection: the test that qualified-grasp sampling is made of.
 //!
-//! A box intersects the object when it crosses the surface (parry, box solid against the mesh
-//! triangles, so a triangle inside the box counts) or lies inside a closed object.
+//! A box intersects the object when it crosses the surface (the solid box against the mesh
+//! triangles by separating axes, so a triangle inside the box counts; `obb`) or lies inside a
+//! closed object.
 
 use crate::hand::PlacedBox;
+use crate::obb::{box_crosses_mesh, Box64};
 use crate::object::ObjectShape;
 use rapier3d::math::Pose;
-use rapier3d::parry::query;
 
 /// Whether one box at `pose` (object frame) intersects the object.
 pub fn box_intersects(obj: &ObjectShape, pose: &Pose, b: &PlacedBox) -> bool {
@@ -15,8 +16,7 @@ pub fn box_intersects(obj: &ObjectShape, pose: &Pose, b: &PlacedBox) -> bool {
     if world.translation.length() > obj.radius + b.cuboid.half_extents.length() {
         return false;
     }
-    let hit = query::intersection_test(&world, &b.cuboid, &Pose::IDENTITY, &*obj.mesh).map(|r| r.intersecting).unwrap_or(false);
-    hit || obj.contains(world.translation)
+    box_crosses_mesh(&obj.mesh, &Box64::new(&world, b)) || obj.contains(world.translation)
 }
 
 /// Whether any of `boxes` (hand frame) intersects the object when the hand is at `hand_pose`.

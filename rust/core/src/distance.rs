@@ -13,9 +13,10 @@
 use crate::hand::PlacedBox;
 use crate::object::ObjectShape;
 use rapier3d::math::{Pose, Vector};
-use rapier3d::parry::bounding_volume::Aabb;
 use rapier3d::parry::partitioning::BvhNode;
 use rapier3d::parry::query;
+
+use crate::obb::{add, box_crosses_mesh, d2, dot, obb_aabb_gap, scale, sub, v32, v64, Box64, V3};
 
 /// Distance of the hand to the object at one pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,31 +30,6 @@ pub struct HandDistance {
     /// Witness points on the hand and on the object (object frame).
     pub hand_point: Vector,
     pub object_point: Vector,
-}
-
-type V3 = [f64; 3];
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn add(a: V3, b: V3) -> V3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-fn scale(a: V3, s: f64) -> V3 {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn d2(a: V3, b: V3) -> f64 {
-    let d = sub(a, b);
-    dot(d, d)
-}
-fn v64(v: Vector) -> V3 {
-    [v.x as f64, v.y as f64, v.z as f64]
-}
-fn v32(v: V3) -> Vector {
-    Vector::new(v[0] as f32, v[1] as f32, v[2] as f32)
 }
 
 /// Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection, 5.1.5).
@@ -125,40 +101,6 @@ fn closest_segments(p1: V3, q1: V3, p2: V3, q2: V3) -> (V3, V3) {
     (add(p1, scale(d1, s)), add(p2, scale(d2v, t)))
 }
 
-/// A box in the object frame, in f64: centre, unit axes, half extents.
-struct Box64 {
-    c: V3,
-    axes: [V3; 3],
-    h: V3,
-}
-
-impl Box64 {
-    fn new(world: &Pose, b: &PlacedBox) -> Self {
-        let r = world.rotation;
-        Box64 {
-            c: v64(world.translation),
-            axes: [v64(r * Vector::X), v64(r * Vector::Y), v64(r * Vector::Z)],
-            h: v64(b.cuboid.half_extents),
-        }
-    }
-    fn vertex(&self, i: usize) -> V3 {
-        let mut p = self.c;
-        for k in 0..3 {
-            let s = if i >> k & 1 == 1 { self.h[k] } else { -self.h[k] };
-            p = add(p, scale(self.axes[k], s));
-        }
-        p
-    }
-    fn closest(&self, p: V3) -> V3 {
-        let d = sub(p, self.c);
-        let mut q = self.c;
-        for k in 0..3 {
-            q = add(q, scale(self.axes[k], dot(d, self.axes[k]).clamp(-self.h[k], self.h[k])));
-        }
-        q
-    }
-}
-
 /// Exact closest points (on the box, on the triangle) of a box and a triangle that do not
 /// intersect: the minimum over vertex-face and edge-edge feature pairs.
 fn box_triangle_closest(b: &Box64, t: [V3; 3]) -> (f64, V3, V3) {
@@ -191,36 +133,6 @@ fn box_triangle_closest(b: &Box64, t: [V3; 3]) -> (f64, V3, V3) {
     (best.0.sqrt(), best.1, best.2)
 }
 
-/// A lower bound of the distance between an oriented box and an axis-aligned box: the largest
-/// gap between their projections on the 6 face normals of the two and on the line joining their
-/// centres (separating-axis distances).
-fn obb_aabb_gap(b: &Box64, a: &Aabb) -> f64 {
-    let (amin, amax) = (v64(a.mins), v64(a.maxs));
-    let ac = scale(add(amin, amax), 0.5);
-    let ah = scale(sub(amax, amin), 0.5);
-    let dc = sub(b.c, ac);
-    // projection radii on a unit axis u: the AABB's sum_i |u_i| ah_i, the box's sum_j |u.axis_j| h_j
-    let aabb_radius = |u: V3| u[0].abs() * ah[0] + u[1].abs() * ah[1] + u[2].abs() * ah[2];
-    let box_radius = |u: V3| (0..3).map(|j| dot(u, b.axes[j]).abs() * b.h[j]).sum::<f64>();
-    let mut gap = 0.0f64;
-    for k in 0..3 {
-        // world axis k
-        let r = (0..3).map(|j| b.axes[j][k].abs() * b.h[j]).sum::<f64>();
-        gap = gap.max(dc[k].abs() - r - ah[k]);
-        // box axis k
-        let ax = b.axes[k];
-        gap = gap.max(dot(dc, ax).abs() - b.h[k] - aabb_radius(ax));
-    }
-    // the axis joining the centres: tight when the box is far in an oblique direction, where
-    // the 6 face normals alone bound the distance by as little as 1/sqrt(3) of it
-    let len = dot(dc, dc).sqrt();
-    if len > 0.0 {
-        let u = scale(dc, 1.0 / len);
-        gap = gap.max(len - box_radius(u) - aabb_radius(u));
-    }
-    gap.max(0.0)
-}
-
 /// The closest (box, triangle) pair of a hand that does not intersect the surface: for every
 /// box a closer-child-first branch-and-bound over the mesh's BVH (parry's `find_best`), pruning
 /// nodes whose separating-axis gap to the box exceeds the best exact distance so far (shared by
@@ -249,7 +161,13 @@ fn closest_disjoint(obj: &ObjectShape, world: &[Pose], boxes: &[PlacedBox]) -> (
             |node: &BvhNode, _| lower(obb_aabb_gap(bx, &node.aabb())),
             |t, _| {
                 let tri = mesh.triangle(t);
-                let (d, ph, po) = box_triangle_closest(bx, [v64(tri.a), v64(tri.b), v64(tri.c)]);
+                let tri = [v64(tri.a), v64(tri.b), v64(tri.c)];
+                // a cheap bound first: most leaves the BVH cannot prune are no closer than the best
+                let lb = bx.gap_to_points(&tri);
+                if lb >= best.get().1 {
+                    return Some(lb as f32);
+                }
+                let (d, ph, po) = box_triangle_closest(bx, tri);
                 if d < best.get().1 {
                     best.set((i, d, ph, po));
                 }
@@ -265,9 +183,7 @@ pub fn hand_distance(obj: &ObjectShape, hand_pose: &Pose, boxes: &[PlacedBox]) -
     let world: Vec<Pose> = boxes.iter().map(|b| *hand_pose * b.pose).collect();
     let id = Pose::IDENTITY;
     let mesh = &*obj.mesh;
-    let crossing: Vec<usize> = (0..boxes.len())
-        .filter(|&i| query::intersection_test(&world[i], &boxes[i].cuboid, &id, mesh).map(|r| r.intersecting).unwrap_or(false))
-        .collect();
+    let crossing: Vec<usize> = (0..boxes.len()).filter(|&i| box_crosses_mesh(mesh, &Box64::new(&world[i], &boxes[i]))).collect();
     // boxes wholly inside a closed object (they cross no triangle)
     let inside: Vec<usize> = (0..boxes.len()).filter(|i| !crossing.contains(i) && obj.contains(world[*i].translation)).collect();
     let (i, d, n, ph, po) = if crossing.is_empty() && inside.is_empty() {
@@ -354,6 +270,34 @@ mod tests {
             let fd = (hand_distance(&o, &step(1.0), h.open_boxes()).distance - hand_distance(&o, &step(-1.0), h.open_boxes()).distance)
                 / (2.0 * eps);
             assert!((fd - r.gradient[k]).abs() < 2e-3 * (1.0 + r.gradient[k].abs()), "component {k}: fd {fd} vs {}", r.gradient[k]);
+        }
+    }
+
+    #[test]
+    fn branch_and_bound_finds_the_brute_force_closest_triangle() {
+        // every box of the open hand against every triangle of a 9k-triangle torus, at 50
+        // random poses around it that touch nothing: the pruned search returns the exact minimum
+        let obj = crate::obb::tests::torus(0.05, 0.015, 96, 48);
+        let boxes = HandModel::robotiq().open_boxes().to_vec();
+        let mut rng = crate::rng::Rng::for_item(2, 0, 0);
+        let mut checked = 0;
+        while checked < 50 {
+            let pose = Pose::from_parts(rng.direction() * rng.range(0.05, 0.2) as f32, rng.rotation());
+            if crate::collision::hand_intersects(&obj, &pose, &boxes) {
+                continue;
+            }
+            let world: Vec<Pose> = boxes.iter().map(|b| pose * b.pose).collect();
+            let (_, d, _, _) = closest_disjoint(&obj, &world, &boxes);
+            let mut brute = f64::INFINITY;
+            for (w, b) in world.iter().zip(&boxes) {
+                let bx = Box64::new(w, b);
+                for t in 0..obj.mesh.indices().len() as u32 {
+                    let tri = obj.mesh.triangle(t);
+                    brute = brute.min(box_triangle_closest(&bx, [v64(tri.a), v64(tri.b), v64(tri.c)]).0);
+                }
+            }
+            assert!((d - brute).abs() < 1e-12, "pose {checked}: {d} vs {brute}");
+            checked += 1;
         }
     }
 }

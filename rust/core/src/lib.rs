@@ -11,6 +11,7 @@ pub mod distance;
 pub mod error;
 pub mod hand;
 pub mod math;
+pub mod obb;
 pub mod object;
 pub mod parallel;
 pub mod rng;
