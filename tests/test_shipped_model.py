@@ -117,3 +117,41 @@ def test_demo_plans_with_the_shipped_model(tmp_path):
     assert rows[0]["object"] == "box" and rows[0]["planned_label"] in ("robust", "loose", "failed", "invalid")
     assert (tmp_path / "box-plan.png").read_bytes()[:4] == b"\x89PNG"
     assert "planned_label" in r.stdout and "pictures written to" in r.stdout
+
+
+def test_verified_planning_returns_a_plan_that_held_in_its_own_simulation(model, tmp_path):
+    from grasp6d import render_depth
+    from grasp6d.cli import main
+    from grasp6d.planning import Planner, verify
+    from grasp6d.planning.verify import DISTINCT_TRANSLATION, distinct_best
+    from grasp6d.poses import encode
+    from grasp6d.simulation import simulate
+
+    hand, obj = grasp6d.Hand.default(), grasp6d.objects.fixture_object("cylinder")
+    camera = Camera.from_dict(model.config.camera)
+    pl = Planner(model, hand, obj, render_depth(obj, np.eye(3)[None], camera=camera)[0], camera)
+    results = pl.plan_many(encode(pl.C @ grasp6d.sample_qualified(hand, obj, 12, seed=5)))
+    tried = distinct_best(results, 4)
+    assert 1 <= len(tried) <= 4 and [r.score for r in tried] == sorted((r.score for r in tried), reverse=True)
+    for i, a in enumerate(tried):  # distinct: no two palms within 1 cm with the same orientation
+        for b in tried[:i]:
+            same_rot = np.allclose(a.pose_object[:3, :3], b.pose_object[:3, :3], atol=0.05)
+            assert not (np.linalg.norm(a.pose_object[:3, 3] - b.pose_object[:3, 3]) < DISTINCT_TRANSLATION and same_rot)
+    v = verify(pl, results, k=4, seed=1)
+    assert all(a is b for a, b in zip(v.tried, tried, strict=True)) and v.result is tried[v.chosen]
+    if v.held:  # the chosen plan is the best predicted of those its simulation labelled robust
+        assert v.chosen == v.labels.index("robust")
+    else:
+        assert "robust" not in v.labels
+    # the verification's own shakes: simulating the chosen plan again with them gives its label
+    sim = simulate(
+        hand, obj, np.stack([r.pose_object for r in tried]), seed=grasp6d._internal.seeds.item_seed(1, "verify")
+    )
+    assert sim.names == v.labels
+    with pytest.raises(ValueError, match="k must be"):
+        verify(pl, results, k=0)
+    out = tmp_path / "plan.json"
+    cmd = ["plan", "--object", str(grasp6d.objects.sources.fixture_object_paths()[0]), "--starts", "4"]
+    assert main([*cmd, "--verify", "2", "--out", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["verified"]["tried"] <= 2 and len(d["verified"]["labels"]) == d["verified"]["tried"]

@@ -56,6 +56,8 @@ STREAMS: dict[str, Stream] = {
     "bootstrap": Stream(0xB007, "salt", "bootstrap intervals of an accuracy"),
     "planning-problems": Stream(0x9B, "salt", "the planning study's problems"),
     "planning-uniform": Stream(0xBA5E, "salt", "the planning study's uniform random poses"),
+    "verify": Stream(0x5E1F, "salt", "verified planning's shakes (never those an evaluation tests with)"),
+    "verify-problems": Stream(0x5E20, "salt,index", "the planning study's verification seeds (index: the problem)"),
     "toy-train": Stream(0x70E, "salt", "the toy problem's training matrices"),
     "toy-test": Stream(0x7E57, "salt", "the toy problem's test and ascent matrices"),
     "toy-ascent": Stream(0xA5C, "salt", "the toy problem's ascent starts"),

@@ -123,6 +123,13 @@ def planner(argv=None) -> int:
         default=default_of(evaluate_planner, "random_starts"),
         help="starts of the full pipeline per problem",
     )
+    ap.add_argument(
+        "--verify",
+        type=int,
+        default=default_of(evaluate_planner, "verify_k"),
+        metavar="K",
+        help="verified planning's plans simulated per problem (default %(default)s; 0: no verified row)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--figures", type=Path, help="folder for before/after pictures (Fig. 8)")
     add_barrier_options(ap)
@@ -134,7 +141,15 @@ def planner(argv=None) -> int:
         objects = [r.load() for r in discover(a.objects)]
         config = PlanConfig(alpha=a.alpha, eps=a.eps)
         res = evaluate_planner(
-            model, objects, a.problems, a.seed, a.random_starts, a.figures, progress=not a.no_progress, config=config
+            model,
+            objects,
+            a.problems,
+            a.seed,
+            a.random_starts,
+            a.figures,
+            progress=not a.no_progress,
+            config=config,
+            verify_k=a.verify,
         )
     except (ValueError, FileNotFoundError) as e:
         return fail("evaluate planner", e)

@@ -14,7 +14,7 @@ from ..geometry.hand import Hand
 from ..geometry.sampling import sample_qualified
 from ..model.files import default_model_path, load_model
 from ..objects.mesh import Object
-from ..planning import METHODS, PlanConfig, Planner
+from ..planning import METHODS, PlanConfig, Planner, verify
 from ..poses import encode
 from ..simulation import robust_after_shakes
 from ..viz.figures import plan_figure
@@ -58,6 +58,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--picture", type=Path, help="PNG of the hand before and after, and the score")
     ap.add_argument(
         "--simulate", action="store_true", help="simulate the planned grasp (label after 1 and after 10 shakes)"
+    )
+    ap.add_argument(
+        "--verify",
+        type=int,
+        metavar="K",
+        help="verified planning: simulate the K best distinct plans (with shakes of their own) and return the best that held",
     )
     return ap
 
@@ -104,12 +110,15 @@ def main(argv=None) -> int:
         else:
             starts = sample_qualified(hand, planner.obj, a.starts, seed=a.seed)
             results = planner.plan_many(encode(planner.object_in_camera @ starts))
+        checked = verify(planner, results, k=a.verify, seed=a.seed) if a.verify is not None else None
     except (ValueError, FileNotFoundError) as e:
         return fail("plan", e)
-    best = planner.best(results)
+    best = checked.result if checked is not None else planner.best(results)
     out = best.to_dict()
     out["starts"] = len(results)
     out["total_seconds"] = sum(r.seconds for r in results)
+    if checked is not None:
+        out["verified"] = checked.to_dict()
     if a.simulate:
         sim = robust_after_shakes(hand, planner.obj, best.pose_object[None], seed=a.seed)
         out["simulated"] = {
@@ -122,6 +131,11 @@ def main(argv=None) -> int:
     print(
         f"planned from {len(results)} start(s): x1 {best.start_score:.2f} -> {best.score:.2f}, distance {1000 * best.distance:.1f} mm, {best.iterations} iterations, {1000 * best.seconds:.0f} ms"
     )
+    if checked is not None:
+        held = "held" if checked.held else "none held; kept the one that lasted longest"
+        print(
+            f"verified: {len(checked.tried)} plans simulated ({', '.join(checked.labels)}): {held}, {checked.seconds:.2f} s"
+        )
     if a.simulate:
         print(f"simulated: {out['simulated']['label']}")
     if a.picture:

@@ -5,7 +5,10 @@ orientation perturbed, kept only if still qualified; the object seen in a random
 Each problem is optimised with BFGS and the result simulated: the fraction robust under one shake
 and under ten. Also: the same problems without the barrier, the starts themselves, a uniform
 random pose baseline, and the full pipeline from random qualified starts (many starts, the best
-predicted kept), which needs no robust pose to start from.
+predicted kept), which needs no robust pose to start from. Beyond the paper, verified planning:
+the K best distinct plans of that pipeline (and of the problem's own start) simulated with shakes
+of their own, the best that held kept (`grasp6d.planning.verify`); it is evaluated, like every
+row, with the study's shakes, which it never saw.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from ..geometry.hand import Hand
 from ..geometry.queries import hand_intersects
 from ..geometry.sampling import DEFAULT_CLOSING, sample_qualified
 from ..model.network import MixinCNN
-from ..planning import PlanConfig, Planner
+from ..planning import PlanConfig, Planner, verify
 from ..poses import encode
 from ..simulation import robust_after_shakes
 from ..viz.figures import plan_figure
@@ -106,12 +109,16 @@ def _plan_problems(
     figures,
     progress: bool,
     config: PlanConfig,
+    verify_k: int,
 ):
-    """The poses each method ends at, problem by problem, and the seconds of each BFGS run."""
+    """The poses each method ends at, problem by problem, the seconds of each BFGS run and of
+    each verification."""
     assert model.config.camera is not None  # set by ModelConfig.__post_init__
     camera = Camera.from_dict(model.config.camera)
     rows: dict[str, list[np.ndarray]] = {"start": [], "bfgs": [], "bfgs_no_barrier": [], "pipeline": []}
-    seconds = []
+    if verify_k:
+        rows["verified"] = []
+    seconds, verify_seconds = [], []
     for j, pr in enumerate(tqdm(problems, desc="planning", disable=not progress)):
         obj = objects[pr.object_index]
         depth = render_depth(obj, pr.rotation[None], camera=camera)[0]
@@ -122,14 +129,19 @@ def _plan_problems(
         no_barrier = dataclasses.replace(config, barrier=False)
         r_nb = Planner(model, hand, obj, depth, camera, rotation=pr.rotation, config=no_barrier).plan(g0)
         starts = sample_qualified(hand, obj, random_starts, seed=seed + 1000 + j)
-        best = pl.best(pl.plan_many(encode(pl.object_in_camera @ starts)))
+        many = pl.plan_many(encode(pl.object_in_camera @ starts))
+        best = pl.best(many)
+        if verify_k:
+            checked = verify(pl, [r, *many], k=verify_k, seed=seeds.item_seed(seed, "verify-problems", j))
+            rows["verified"].append(checked.result.pose_object)
+            verify_seconds.append(checked.seconds)
         rows["start"].append(pr.start)
         rows["bfgs"].append(r.pose_object)
         rows["bfgs_no_barrier"].append(r_nb.pose_object)
         rows["pipeline"].append(best.pose_object)
         if figures is not None and j < 6:
             plan_figure(pl, r, Path(figures) / f"problem-{j:03d}.png")
-    return rows, seconds
+    return rows, seconds, verify_seconds
 
 
 def _robust_fractions(hand, objects, problems: list[Problem], poses: list[np.ndarray], seed: int) -> dict:
@@ -157,18 +169,24 @@ def evaluate_planner(
     figures: Path | None = None,
     progress: bool = True,
     config: PlanConfig | None = None,
+    verify_k: int = 4,
 ) -> dict:
     """Runs the whole study; returns the figures (fractions and timings). `config`: the PlanConfig
-    of every optimisation (default: PlanConfig())."""
+    of every optimisation (default: PlanConfig()); `verify_k`: the plans verified planning
+    simulates per problem (0: no verified row)."""
     hand = Hand.default()
     t0 = time.perf_counter()
     config = config or PlanConfig()
     probs = make_problems(hand, objects, problems, seed)
-    rows, seconds = _plan_problems(model, hand, objects, probs, seed, random_starts, figures, progress, config)
+    rows, seconds, verify_seconds = _plan_problems(
+        model, hand, objects, probs, seed, random_starts, figures, progress, config, verify_k
+    )
     res: dict = {
         "problems": len(probs),
         "objects": len(objects),
         "seconds_per_bfgs_run": float(np.mean(seconds)) if seconds else None,
+        "verify_k": verify_k,
+        "seconds_per_verification": float(np.mean(verify_seconds)) if verify_seconds else None,
         "config": dataclasses.asdict(config),
     }
     for name, poses in rows.items():
@@ -194,7 +212,10 @@ def table_text(res: dict) -> str:
         ("bfgs", "BFGS (ours)"),
         ("bfgs_no_barrier", "BFGS without barrier"),
         ("pipeline", "random starts, best kept"),
+        ("verified", f"verified, {res.get('verify_k')} simulated"),
     ]:
+        if name not in res:
+            continue
         lines.append(f"{label:<28}{100 * res[name]['robust_1']:>17.1f}%{100 * res[name]['robust_10']:>19.1f}%")
     lines.append(
         f"{'BFGS (paper)':<28}{100 * PLANNING['bfgs_robust_1']:>17.1f}%{100 * PLANNING['bfgs_robust_10']:>19.1f}%"
@@ -204,4 +225,9 @@ def table_text(res: dict) -> str:
     )
     if res.get("seconds_per_bfgs_run") is not None:
         lines.append(f"one BFGS run: {1000 * res['seconds_per_bfgs_run']:.0f} ms on average")
+    if res.get("seconds_per_verification") is not None:
+        lines.append(
+            f"verification: {1000 * res['seconds_per_verification']:.0f} ms per problem on average "
+            f"(the {res['verify_k']} simulations, after the random starts' planning)"
+        )
     return "\n".join(lines)
