@@ -145,7 +145,11 @@ def test_verified_planning_returns_a_plan_that_held_in_its_own_simulation(model,
         assert "robust" not in v.labels
     # the verification's own shakes: simulating the chosen plan again with them gives its label
     sim = simulate(
-        hand, obj, np.stack([r.pose_object for r in tried]), seed=grasp6d._internal.seeds.item_seed(1, "verify")
+        hand,
+        obj,
+        np.stack([r.pose_object for r in tried]),
+        shakes=20,
+        seed=grasp6d._internal.seeds.item_seed(1, "verify"),
     )
     assert sim.names == v.labels
     with pytest.raises(ValueError, match="k must be"):

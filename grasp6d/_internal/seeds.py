@@ -57,6 +57,11 @@ STREAMS: dict[str, Stream] = {
     "planning-problems": Stream(0x9B, "salt", "the planning study's problems"),
     "planning-uniform": Stream(0xBA5E, "salt", "the planning study's uniform random poses"),
     "verify": Stream(0x5E1F, "salt", "verified planning's shakes (never those an evaluation tests with)"),
+    "ceiling": Stream(0xCE11, "salt", "the label ceiling's sample of a dataset's grasps"),
+    "ceiling-moves": Stream(
+        0xCE12, "salt,index", "the label ceiling's small moves of an object's grasps (index: the object)"
+    ),
+    "ceiling-shakes": Stream(0xCE13, "salt,index", "the label ceiling's shakes (index: the repeat)"),
     "verify-problems": Stream(0x5E20, "salt,index", "the planning study's verification seeds (index: the problem)"),
     "toy-train": Stream(0x70E, "salt", "the toy problem's training matrices"),
     "toy-test": Stream(0x7E57, "salt", "the toy problem's test and ascent matrices"),

@@ -30,6 +30,7 @@ DATASET = {
 EVALUATIONS = {
     "classifier": ("evaluate:classifier", "the paper's Table I: accuracy on seen and unseen objects"),
     "planner": ("evaluate:planner", "the paper's planning study: robust after 1 and 10 shakes"),
+    "ceiling": ("evaluate:ceiling", "the label ceiling: how often a dataset's labels flip when re-simulated"),
 }
 #: benchmark -> (module of benchmarks/, help)
 BENCHES = {

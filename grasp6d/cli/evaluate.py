@@ -1,5 +1,5 @@
-"""`grasp6d evaluate classifier` and `grasp6d evaluate planner`: the paper's Table I and its
-planning study, beside its numbers."""
+"""`grasp6d evaluate classifier`, `grasp6d evaluate planner` and `grasp6d evaluate ceiling`: the
+paper's Table I and its planning study, beside its numbers, and the ceiling of the labels."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import torch
 
 from ..dataset.reader import DatasetFolder
 from ..evaluation import classifier as table_i
+from ..evaluation.ceiling import ceiling_text, label_ceiling
 from ..evaluation.planner_study import evaluate_planner, table_text
 from ..model.files import default_model_path, load_model, model_path
 from ..objects.sources import discover
@@ -130,6 +131,12 @@ def planner(argv=None) -> int:
         metavar="K",
         help="verified planning's plans simulated per problem (default %(default)s; 0: no verified row)",
     )
+    ap.add_argument(
+        "--verify-shakes",
+        type=int,
+        default=default_of(evaluate_planner, "verify_shakes"),
+        help="shakes each verified plan must hold through (default %(default)s)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--figures", type=Path, help="folder for before/after pictures (Fig. 8)")
     add_barrier_options(ap)
@@ -150,10 +157,43 @@ def planner(argv=None) -> int:
             progress=not a.no_progress,
             config=config,
             verify_k=a.verify,
+            verify_shakes=a.verify_shakes,
         )
     except (ValueError, FileNotFoundError) as e:
         return fail("evaluate planner", e)
     print(table_text(res))
     if a.json:
         a.json.write_text(json.dumps(res, indent=2))
+    return 0
+
+
+def ceiling(argv=None) -> int:
+    from ..evaluation import ceiling as module
+
+    ap = parser("evaluate ceiling", module.__doc__)
+    ap.add_argument("--data", required=True, type=Path, help="dataset folder")
+    ap.add_argument("--grasps", type=int, default=default_of(label_ceiling, "grasps"), help="grasps re-simulated")
+    ap.add_argument("--repeats", type=int, default=default_of(label_ceiling, "repeats"), help="simulations of each")
+    ap.add_argument(
+        "--translation", type=float, default=default_of(label_ceiling, "translation"), help="largest move (m)"
+    )
+    ap.add_argument(
+        "--rotation", type=float, default=default_of(label_ceiling, "rotation_deg"), help="largest turn (deg)"
+    )
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--no-progress", action="store_true")
+    a = ap.parse_args(argv)
+    try:
+        if a.grasps < 1 or a.repeats < 1:
+            raise ValueError("--grasps and --repeats must be >= 1")
+        res = label_ceiling(
+            DatasetFolder(a.data), a.grasps, a.repeats, a.seed, a.translation, a.rotation, progress=not a.no_progress
+        )
+    except (ValueError, FileNotFoundError) as e:
+        return fail("evaluate ceiling", e)
+    print(ceiling_text(res))
+    if a.json:
+        a.json.parent.mkdir(parents=True, exist_ok=True)
+        a.json.write_text(json.dumps(res))
     return 0

@@ -14,7 +14,7 @@ from ..geometry.hand import Hand
 from ..geometry.sampling import sample_qualified
 from ..model.files import default_model_path, load_model
 from ..objects.mesh import Object
-from ..planning import METHODS, PlanConfig, Planner, verify
+from ..planning import METHODS, VERIFY_SHAKES, PlanConfig, Planner, verify
 from ..poses import encode
 from ..simulation import robust_after_shakes
 from ..viz.figures import plan_figure
@@ -65,6 +65,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="K",
         help="verified planning: simulate the K best distinct plans (with shakes of their own) and return the best that held",
     )
+    ap.add_argument(
+        "--verify-shakes",
+        type=int,
+        default=VERIFY_SHAKES,
+        help="shakes each verified plan must hold through (default %(default)s)",
+    )
     return ap
 
 
@@ -110,7 +116,7 @@ def main(argv=None) -> int:
         else:
             starts = sample_qualified(hand, planner.obj, a.starts, seed=a.seed)
             results = planner.plan_many(encode(planner.object_in_camera @ starts))
-        checked = verify(planner, results, k=a.verify, seed=a.seed) if a.verify is not None else None
+        checked = verify(planner, results, a.verify, a.verify_shakes, a.seed) if a.verify is not None else None
     except (ValueError, FileNotFoundError) as e:
         return fail("plan", e)
     best = checked.result if checked is not None else planner.best(results)

@@ -28,7 +28,7 @@ from ..geometry.hand import Hand
 from ..geometry.queries import hand_intersects
 from ..geometry.sampling import DEFAULT_CLOSING, sample_qualified
 from ..model.network import MixinCNN
-from ..planning import PlanConfig, Planner, verify
+from ..planning import VERIFY_K, VERIFY_SHAKES, PlanConfig, Planner, verify
 from ..poses import encode
 from ..simulation import robust_after_shakes
 from ..viz.figures import plan_figure
@@ -110,6 +110,7 @@ def _plan_problems(
     progress: bool,
     config: PlanConfig,
     verify_k: int,
+    verify_shakes: int,
 ):
     """The poses each method ends at, problem by problem, the seconds of each BFGS run and of
     each verification."""
@@ -132,7 +133,8 @@ def _plan_problems(
         many = pl.plan_many(encode(pl.object_in_camera @ starts))
         best = pl.best(many)
         if verify_k:
-            checked = verify(pl, [r, *many], k=verify_k, seed=seeds.item_seed(seed, "verify-problems", j))
+            vseed = seeds.item_seed(seed, "verify-problems", j)
+            checked = verify(pl, [r, *many], k=verify_k, shakes=verify_shakes, seed=vseed)
             rows["verified"].append(checked.result.pose_object)
             verify_seconds.append(checked.seconds)
         rows["start"].append(pr.start)
@@ -169,23 +171,25 @@ def evaluate_planner(
     figures: Path | None = None,
     progress: bool = True,
     config: PlanConfig | None = None,
-    verify_k: int = 4,
+    verify_k: int = VERIFY_K,
+    verify_shakes: int = VERIFY_SHAKES,
 ) -> dict:
     """Runs the whole study; returns the figures (fractions and timings). `config`: the PlanConfig
     of every optimisation (default: PlanConfig()); `verify_k`: the plans verified planning
-    simulates per problem (0: no verified row)."""
+    simulates per problem (0: no verified row), each through `verify_shakes` shakes."""
     hand = Hand.default()
     t0 = time.perf_counter()
     config = config or PlanConfig()
     probs = make_problems(hand, objects, problems, seed)
     rows, seconds, verify_seconds = _plan_problems(
-        model, hand, objects, probs, seed, random_starts, figures, progress, config, verify_k
+        model, hand, objects, probs, seed, random_starts, figures, progress, config, verify_k, verify_shakes
     )
     res: dict = {
         "problems": len(probs),
         "objects": len(objects),
         "seconds_per_bfgs_run": float(np.mean(seconds)) if seconds else None,
         "verify_k": verify_k,
+        "verify_shakes": verify_shakes,
         "seconds_per_verification": float(np.mean(verify_seconds)) if verify_seconds else None,
         "config": dataclasses.asdict(config),
     }
@@ -228,6 +232,6 @@ def table_text(res: dict) -> str:
     if res.get("seconds_per_verification") is not None:
         lines.append(
             f"verification: {1000 * res['seconds_per_verification']:.0f} ms per problem on average "
-            f"(the {res['verify_k']} simulations, after the random starts' planning)"
+            f"({res['verify_k']} simulations of {res.get('verify_shakes')} shakes, after the random starts' planning)"
         )
     return "\n".join(lines)

@@ -6,6 +6,17 @@ before answering (`verify`)."""
 from .config import METHODS, PlanConfig, PlanResult
 from .head import NumpyHead
 from .planner import Planner, one_blas_thread
-from .verify import VerifiedPlan, verify
+from .verify import VERIFY_K, VERIFY_SHAKES, VerifiedPlan, verify
 
-__all__ = ["METHODS", "NumpyHead", "PlanConfig", "PlanResult", "Planner", "VerifiedPlan", "one_blas_thread", "verify"]
+__all__ = [
+    "METHODS",
+    "VERIFY_K",
+    "VERIFY_SHAKES",
+    "NumpyHead",
+    "PlanConfig",
+    "PlanResult",
+    "Planner",
+    "VerifiedPlan",
+    "one_blas_thread",
+    "verify",
+]

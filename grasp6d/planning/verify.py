@@ -1,7 +1,9 @@
 """Verified planning, beyond the paper: the barrier already needs the object's model, so the
 planner can also simulate its best plans on it before answering. The K best distinct plans (by
 predicted score, clear of the object) are simulated with their own shakes (the `verify` seed
-stream, never the shakes an evaluation tests with), and the best one that held is returned."""
+stream, never the shakes an evaluation tests with), and the best one that held is returned. By
+default a plan must hold through twice the paper's ten shakes: a margin, since the shakes it
+will meet are others."""
 
 from __future__ import annotations
 
@@ -19,6 +21,9 @@ from .config import PlanResult
 #: this angle (rad): closer plans would be simulated as almost the same grasp.
 DISTINCT_TRANSLATION = 0.01
 DISTINCT_ROTATION = np.radians(15.0)
+#: Plans simulated, and the shakes each must hold through, by default.
+VERIFY_K = 8
+VERIFY_SHAKES = 20
 
 
 @dataclass
@@ -63,7 +68,9 @@ def _close(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(dt < DISTINCT_TRANSLATION and np.arccos(np.clip(cos, -1.0, 1.0)) < DISTINCT_ROTATION)
 
 
-def verify(planner, results: list[PlanResult], k: int = 4, shakes: int = 10, seed: int = 0) -> VerifiedPlan:
+def verify(
+    planner, results: list[PlanResult], k: int = VERIFY_K, shakes: int = VERIFY_SHAKES, seed: int = 0
+) -> VerifiedPlan:
     """Simulates the `k` best distinct of `results` on the planner's object and returns the best
     predicted one that held (robust); if none did, the one that survived the most shakes."""
     if k < 1:

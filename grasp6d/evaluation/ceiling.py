@@ -1,0 +1,141 @@
+"""The label ceiling: how far a dataset's single-run labels are from what the physics says.
+
+Marginal grasps are chaotic: the same grasp moved by a fraction of a millimetre, or shaken by
+other draws, can change label. A sample of a dataset's grasps is simulated again `repeats` times,
+each time moved within `translation` and turned within `rotation_deg` and shaken with shakes of
+its own. Reported: how often a label flips against the dataset's, the grasps whose repeats
+disagree among themselves, and the accuracy of an oracle that knows each grasp's majority label,
+scored against the single-run labels (robust against not robust, and on the robust-or-failed
+grasps that Table I is made of): no classifier of the single-run labels can be expected to beat
+it. The robust fraction over the repeats is the grasp's soft label.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from tqdm import tqdm
+
+from .._internal import seeds
+from ..dataset.reader import DatasetFolder
+from ..geometry.hand import Hand
+from ..labels import FAILED, INVALID, ROBUST
+from ..simulation import simulate
+
+
+def perturbed(poses: np.ndarray, rng: np.random.Generator, translation: float, rotation_deg: float) -> np.ndarray:
+    """`poses` each moved uniformly within a ball of `translation` (m) and turned about a random
+    axis by up to `rotation_deg`, about the palm origin."""
+    n = len(poses)
+    d = rng.normal(size=(n, 3))
+    d *= (translation * rng.uniform(size=n) ** (1 / 3) / np.linalg.norm(d, axis=1))[:, None]
+    axes = rng.normal(size=(n, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    turn = Rotation.from_rotvec(axes * np.radians(rotation_deg) * rng.uniform(size=n)[:, None]).as_matrix()
+    out = poses.copy()
+    out[:, :3, :3] = poses[:, :3, :3] @ turn
+    out[:, :3, 3] += d
+    return out
+
+
+def sample_grasps(data: DatasetFolder, n: int, seed: int) -> dict[int, np.ndarray]:
+    """`n` valid grasps drawn uniformly from the whole dataset: grasp indices by object."""
+    counts = np.array([len(data.labels(i)) for i in range(len(data))])
+    rng = seeds.rng(seed, "ceiling")
+    flat = rng.choice(int(counts.sum()), size=min(n * 2, int(counts.sum())), replace=False)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    by_object: dict[int, list[int]] = {}
+    taken = 0
+    for f in flat:
+        i = int(np.searchsorted(starts, f, side="right") - 1)
+        k = int(f - starts[i])
+        if data.labels(i)[k] != INVALID and taken < n:
+            by_object.setdefault(i, []).append(k)
+            taken += 1
+    return {i: np.array(sorted(ks)) for i, ks in sorted(by_object.items())}
+
+
+def label_ceiling(
+    data: DatasetFolder,
+    grasps: int = 500,
+    repeats: int = 8,
+    seed: int = 0,
+    translation: float = 5e-4,
+    rotation_deg: float = 0.5,
+    shakes: int = 10,
+    progress: bool = True,
+) -> dict:
+    """Re-simulates `grasps` of `data` `repeats` times each (see the module); returns the figures
+    and every grasp's stored label and repeated labels."""
+    hand = Hand.default()
+    t0 = time.perf_counter()
+    chosen = sample_grasps(data, grasps, seed)
+    stored, again = [], []
+    for i, ks in tqdm(chosen.items(), desc="ceiling", disable=not progress):
+        obj, poses = data.mesh(i), data.poses(i)[ks]
+        rng = seeds.rng(seed, "ceiling-moves", i)
+        runs = []
+        for r in range(repeats):
+            moved = perturbed(poses, rng, translation, rotation_deg)
+            runs.append(
+                simulate(hand, obj, moved, shakes=shakes, seed=seeds.item_seed(seed, "ceiling-shakes", r)).labels
+            )
+        stored.append(data.labels(i)[ks])
+        again.append(np.stack(runs, axis=1))
+    return {"grasps": int(sum(len(k) for k in chosen.values())), "repeats": repeats, "seed": seed} | ceiling_figures(
+        np.concatenate(stored), np.concatenate(again), translation, rotation_deg, time.perf_counter() - t0
+    )
+
+
+def ceiling_figures(
+    stored: np.ndarray, again: np.ndarray, translation: float, rotation_deg: float, seconds: float
+) -> dict:
+    """The figures of stored (n,) labels against their repeats (n, K)."""
+    robust = again == ROBUST
+    soft = robust.mean(axis=1)  # the soft label
+    majority = soft > 0.5
+    ties = soft == 0.5
+    s_robust = stored == ROBUST
+    table_i = (stored == ROBUST) | (stored == FAILED)
+    oracle = np.where(ties, s_robust, majority) == s_robust  # a tie: the oracle may as well agree
+    return {
+        "translation_m": translation,
+        "rotation_deg": rotation_deg,
+        "flip_rate": float(np.mean(again != stored[:, None])),
+        "robust_flip_rate": float(np.mean(robust != s_robust[:, None])),
+        "marginal_fraction": float(np.mean((soft > 0) & (soft < 1))),
+        "oracle_accuracy": float(oracle.mean()),
+        "oracle_accuracy_robust_or_failed": float(oracle[table_i].mean()) if table_i.any() else None,
+        # Table I's pairs are balanced: the mean of the oracle's accuracy on each class
+        "oracle_balanced": _balanced(oracle, stored),
+        "robust_fraction_stored": float(s_robust.mean()),
+        "robust_fraction_repeats": float(robust.mean()),
+        "seconds": seconds,
+        "stored": stored.tolist(),
+        "repeats_labels": again.tolist(),
+    }
+
+
+def _balanced(oracle: np.ndarray, stored: np.ndarray) -> float | None:
+    parts = [oracle[stored == c].mean() for c in (ROBUST, FAILED) if (stored == c).any()]
+    return float(np.mean(parts)) if len(parts) == 2 else None
+
+
+def ceiling_text(res: dict) -> str:
+    """The ceiling's figures in words."""
+    return "\n".join(
+        [
+            f"label ceiling: {res['grasps']} grasps, each simulated again {res['repeats']} times "
+            f"(moved within {1000 * res['translation_m']:.1f} mm and {res['rotation_deg']} deg, other shakes)",
+            f"  a repeat's label differs from the dataset's: {100 * res['flip_rate']:.1f} % "
+            f"(robust vs not: {100 * res['robust_flip_rate']:.1f} %)",
+            f"  grasps whose repeats disagree (marginal): {100 * res['marginal_fraction']:.1f} %",
+            f"  oracle of the majority label against the single-run labels: {100 * res['oracle_accuracy']:.1f} % "
+            f"robust vs not; on robust-or-failed grasps {100 * (res['oracle_accuracy_robust_or_failed'] or 0):.1f} %, "
+            f"balanced as Table I's pairs {100 * (res['oracle_balanced'] or 0):.1f} %",
+            f"  robust: {100 * res['robust_fraction_stored']:.1f} % of the single-run labels, "
+            f"{100 * res['robust_fraction_repeats']:.1f} % of the repeats ({res['seconds']:.0f} s)",
+        ]
+    )

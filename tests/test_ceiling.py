@@ -1,0 +1,76 @@
+"""The label ceiling: its perturbations stay within their bounds, its figures are what they say on
+hand-made labels, and the command runs end to end on the fixture data."""
+
+import json
+
+import numpy as np
+import pytest
+
+from grasp6d._internal.shipped import DATA_DIR
+from grasp6d.evaluation.ceiling import ceiling_figures, perturbed
+from grasp6d.labels import FAILED, LOOSE, ROBUST
+
+
+def test_perturbations_stay_within_their_bounds():
+    rng = np.random.default_rng(0)
+    P = np.tile(np.eye(4), (2000, 1, 1))
+    P[:, :3, 3] = rng.normal(size=(2000, 3))
+    Q = perturbed(P, rng, 5e-4, 0.5)
+    moved = np.linalg.norm(Q[:, :3, 3] - P[:, :3, 3], axis=1)
+    turned = np.degrees(
+        np.arccos(
+            np.clip((np.trace(np.transpose(P[:, :3, :3], (0, 2, 1)) @ Q[:, :3, :3], axis1=1, axis2=2) - 1) / 2, -1, 1)
+        )
+    )
+    assert moved.max() <= 5e-4 + 1e-12 and moved.mean() > 3e-4  # uniform in the ball: mean 3/4 of the radius
+    assert turned.max() <= 0.5 + 1e-6 and turned.mean() > 0.2
+    assert np.allclose(Q[:, :3, :3] @ np.transpose(Q[:, :3, :3], (0, 2, 1)), np.eye(3), atol=1e-9)
+
+
+def test_figures_of_hand_made_labels():
+    stored = np.array([ROBUST, ROBUST, FAILED, FAILED, LOOSE])
+    again = np.array(
+        [
+            [ROBUST, ROBUST, ROBUST, ROBUST],  # steady
+            [FAILED, FAILED, FAILED, ROBUST],  # the single run was the odd one: the oracle says not robust
+            [FAILED, FAILED, FAILED, FAILED],
+            [ROBUST, FAILED, ROBUST, FAILED],  # a tie: the oracle agrees with the single run
+            [LOOSE, LOOSE, LOOSE, LOOSE],
+        ]
+    )
+    f = ceiling_figures(stored, again, 5e-4, 0.5, 1.0)
+    assert f["flip_rate"] == pytest.approx(5 / 20)
+    assert f["robust_flip_rate"] == pytest.approx(5 / 20)
+    assert f["marginal_fraction"] == pytest.approx(2 / 5)
+    assert f["oracle_accuracy"] == pytest.approx(4 / 5)
+    assert f["oracle_accuracy_robust_or_failed"] == pytest.approx(3 / 4)
+    assert f["oracle_balanced"] == pytest.approx((1 / 2 + 1) / 2)
+    assert f["robust_fraction_stored"] == pytest.approx(2 / 5)
+
+
+def test_the_command_runs_on_the_fixture_data(tmp_path):
+    from grasp6d.cli import main
+
+    out = tmp_path / "c.json"
+    assert (
+        main(
+            [
+                "evaluate",
+                "ceiling",
+                "--data",
+                str(DATA_DIR),
+                "--grasps",
+                "6",
+                "--repeats",
+                "2",
+                "--json",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    d = json.loads(out.read_text())
+    assert d["grasps"] == 6 and np.array(d["repeats_labels"]).shape == (6, 2)
+    assert 0 <= d["flip_rate"] <= 1 and 0 <= d["oracle_accuracy"] <= 1
+    assert main(["evaluate", "ceiling", "--data", str(DATA_DIR), "--grasps", "0"]) == 2
