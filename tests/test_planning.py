@@ -147,3 +147,21 @@ def test_bad_starts_and_settings_are_refused(planner):
     for bad in ({"step_translation": 0.0}, {"workspace_weight": -1.0}, {"batch_max_iter": 0}, {"method": "Newton"}):
         with pytest.raises(ValueError):
             PlanConfig(**bad).validate()
+
+
+def test_the_margin_score_is_the_mean_of_the_neighbours_and_its_gradient_is_exact(planner):
+    import dataclasses
+
+    cfg = dataclasses.replace(planner.config, margin_translation=0.004, margin_rotation=0.05)
+    pl = Planner(
+        planner.model, planner.hand, planner.obj, planner.depth[0, 0].numpy(), planner.camera, planner.rotation, cfg
+    )
+    g = start_g(pl)[1]
+    s, gs = pl.score_batch(g[None])
+    step = np.diag([0.004] * 3 + [0.05] * 3)
+    around = [pl.logit(g + o, with_grad=False)[0] for o in [np.zeros(6), *step, *-step]]
+    assert s[0] == pytest.approx(np.mean(around), rel=1e-9)
+    fd = central(lambda x: pl.score_batch(x[None])[0][0], g, 1e-6)
+    np.testing.assert_allclose(gs[0], fd, rtol=1e-4, atol=1e-6)
+    with pytest.raises(ValueError, match="margin"):
+        dataclasses.replace(planner.config, margin_rotation=-1.0).validate()

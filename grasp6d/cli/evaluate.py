@@ -16,9 +16,8 @@ from ..evaluation.ceiling import ceiling_text, label_ceiling
 from ..evaluation.planner_study import evaluate_planner, table_text
 from ..model.files import default_model_path, load_model, model_path
 from ..objects.sources import discover
-from ..planning import PlanConfig
 from .options import default_of, fail, parser
-from .plan import add_barrier_options
+from .plan import add_barrier_options, plan_config
 
 CLASSIFIER = """`grasp6d evaluate classifier --model RUN --data DIR`: the paper's Table I (IV.A).
 
@@ -146,7 +145,7 @@ def planner(argv=None) -> int:
     try:
         model = load_model(a.model or default_model_path())
         objects = [r.load() for r in discover(a.objects)]
-        config = PlanConfig(alpha=a.alpha, eps=a.eps)
+        config = plan_config(a)
         res = evaluate_planner(
             model,
             objects,

@@ -22,7 +22,8 @@ from .options import fail, parser
 
 
 def add_barrier_options(ap: argparse.ArgumentParser) -> None:
-    """--alpha and --eps: the planner's collision barrier alpha / (eps + d)."""
+    """--alpha and --eps: the planner's collision barrier alpha / (eps + d); --margin-translation
+    and --margin-rotation: the score that prefers margins."""
     ap.add_argument("--alpha", type=float, default=PlanConfig.alpha, help="barrier height (default %(default)s m)")
     ap.add_argument(
         "--eps",
@@ -30,6 +31,24 @@ def add_barrier_options(ap: argparse.ArgumentParser) -> None:
         default=PlanConfig.eps,
         help="barrier offset (default %(default)s m; alpha/eps is the penalty at contact)",
     )
+    ap.add_argument(
+        "--margin-translation",
+        type=float,
+        default=PlanConfig.margin_translation,
+        help="score the mean logit of each pose and its neighbours this far (m) along x, y, z (default %(default)s: off)",
+    )
+    ap.add_argument(
+        "--margin-rotation",
+        type=float,
+        default=PlanConfig.margin_rotation,
+        help="... and this far (rad) in roll, pitch, yaw (default %(default)s: off)",
+    )
+
+
+def plan_config(a: argparse.Namespace, **kw) -> PlanConfig:
+    """The PlanConfig of the barrier and margin options (and `kw`)."""
+    margins = {"margin_translation": a.margin_translation, "margin_rotation": a.margin_rotation}
+    return PlanConfig(alpha=a.alpha, eps=a.eps, **margins, **kw)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -102,7 +121,7 @@ def make_planner(a: argparse.Namespace, hand: Hand) -> Planner:
         stored = getattr(model.config, "camera", None)
         camera = Camera.from_dict(stored) if stored else Camera()
         depth = render_depth(obj, R[None], camera=camera)[0]
-    config = PlanConfig(method=a.method, barrier=not a.no_barrier, alpha=a.alpha, eps=a.eps)
+    config = plan_config(a, method=a.method, barrier=not a.no_barrier)
     return Planner(model, hand, obj, depth, camera, rotation=R, config=config)
 
 

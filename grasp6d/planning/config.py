@@ -35,6 +35,11 @@ class PlanConfig:
     step_rotation: float = 1e-3  #: BFGS initial inverse Hessian, rotation (rad^2 per unit objective)
     workspace_margin: float = 0.15  #: m beyond the object's bounding sphere the palm may go freely
     workspace_weight: float = 1e4  #: penalty per m^2 beyond it (1 at 1 cm)
+    #: a score that prefers margins (beyond the paper; 0 turns it off): the objective's logit is the
+    #: mean over the pose and its 12 neighbours +- margin_translation (m) and +- margin_rotation (rad)
+    #: along each coordinate of g, so a plan on a narrow ridge of the score counts less
+    margin_translation: float = 0.0
+    margin_rotation: float = 0.0
     batched: bool = True  #: plan_many with BFGS: all starts as one vectorised batch (else scipy, one by one)
     threads: int | None = 1  #: Rust threads for a batch's distances (1: one core; None: all)
 
@@ -54,6 +59,8 @@ class PlanConfig:
             and self.workspace_weight >= 0
         ):
             raise ValueError("need step_translation, step_rotation, workspace_margin > 0 and workspace_weight >= 0")
+        if not (self.margin_translation >= 0 and self.margin_rotation >= 0):
+            raise ValueError("need margin_translation >= 0 and margin_rotation >= 0")
 
 
 @dataclass

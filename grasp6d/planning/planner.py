@@ -155,12 +155,24 @@ class Planner:
         self._last = (np.array(g, dtype=np.float64), float(S[0]), float(D[0]))
         return float(F[0]), Gr[0]
 
+    def score_batch(self, G: np.ndarray):
+        """The objective's logit (n,) and its gradient (n, 6) for a batch G: x1, or with a margin
+        (`PlanConfig.margin_translation`, `margin_rotation`) its mean over each pose and its 12
+        neighbours, in one call of the FC stage."""
+        c = self.config
+        if not (c.margin_translation or c.margin_rotation):
+            return self._head.batch(wrap(G))
+        step = np.diag([c.margin_translation] * 3 + [c.margin_rotation] * 3)
+        offsets = np.concatenate([np.zeros((1, 6)), step, -step])
+        s, gs = self._head.batch(wrap((G[:, None, :] + offsets[None]).reshape(-1, 6)))
+        return s.reshape(len(G), -1).mean(axis=1), gs.reshape(len(G), -1, 6).mean(axis=1)
+
     def objective_batch(self, G: np.ndarray):
-        """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), x1 (n,), d (n,)), with one
-        call of the FC stage and one (rayon) distance call for all of them."""
+        """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), its logit (n,), d (n,)),
+        with one call of the FC stage and one (rayon) distance call for all of them."""
         c = self.config
         G = np.asarray(G, dtype=np.float64)
-        s, gs = self._head.batch(wrap(G))
+        s, gs = self.score_batch(G)
         T = self.camera_in_object[None] @ decode(G)
         wp, gw = self._workspace_batch(G, T)
         f, gf = s - wp, gs - gw
