@@ -11,6 +11,7 @@ from pathlib import Path
 import torch
 
 from ..dataset.reader import DatasetFolder
+from ..evaluation import ceiling as ceiling_study
 from ..evaluation import classifier as table_i
 from ..evaluation.ceiling import ceiling_text, label_ceiling
 from ..evaluation.planner_study import evaluate_planner, table_text
@@ -167,9 +168,7 @@ def planner(argv=None) -> int:
 
 
 def ceiling(argv=None) -> int:
-    from ..evaluation import ceiling as module
-
-    ap = parser("evaluate ceiling", module.__doc__)
+    ap = parser("evaluate ceiling", ceiling_study.__doc__)
     ap.add_argument("--data", required=True, type=Path, help="dataset folder")
     ap.add_argument("--grasps", type=int, default=default_of(label_ceiling, "grasps"), help="grasps re-simulated")
     ap.add_argument("--repeats", type=int, default=default_of(label_ceiling, "repeats"), help="simulations of each")
