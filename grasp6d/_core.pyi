@@ -27,6 +27,7 @@ __all__ = [
     "project_points",
     "render_depth",
     "sample_qualified",
+    "sampling_defaults",
     "sim_check_params",
     "sim_convex_parts",
     "sim_decomposition_defaults",
@@ -99,13 +100,14 @@ def sample_qualified(
     obj: ObjectShape,
     n: int,
     seed: int,
-    step: float = 0.005,
+    step: float | None = None,
     closing: Sequence[float] | None = None,
-    offset_fraction: float = 0.5,
-    spacing: float = 0.0,
-    max_lines: int = 200_000,
+    offset_fraction: float | None = None,
+    spacing: float | None = None,
+    max_lines: int | None = None,
     threads: int | None = None,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
+def sampling_defaults() -> dict[str, float | int | list[float]]: ...
 def hand_distance(
     hand: Hand,
     obj: ObjectShape,

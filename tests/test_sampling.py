@@ -98,8 +98,14 @@ def test_stats_and_errors(hand, box_object):
         grasp6d.sample_qualified(hand, box_object, 5, threads=0)
 
 
-def test_the_default_closing_commands_are_the_cores(hand, box_object):
-    # DEFAULT_CLOSING restates the core's default (the extension does not export it): the same grasps
+def test_the_defaults_are_the_cores(hand, box_object):
+    # the defaults come from the core: passing them changes nothing
+    d = grasp6d.geometry.sampling_defaults()
+    assert d["step"] == pytest.approx(0.005) and d["spacing"] == 0.0 and d["max_lines"] == 200_000
+    np.testing.assert_array_equal(
+        grasp6d.sample_qualified(hand, box_object, 30, seed=4),
+        grasp6d.sample_qualified(hand, box_object, 30, seed=4, **d),
+    )
     np.testing.assert_array_equal(
         grasp6d.sample_qualified(hand, box_object, 30, seed=4),
         grasp6d.sample_qualified(hand, box_object, 30, seed=4, closing=DEFAULT_CLOSING),

@@ -8,7 +8,6 @@ generator (seed, line index), so results are identical for any thread count.
 
 from __future__ import annotations
 
-import inspect
 import time
 import warnings
 from dataclasses import dataclass
@@ -21,17 +20,16 @@ from .._internal.checks import as_count, as_seed, as_threads
 from ..objects.mesh import core_object
 from .hand import core_hand
 
-#: The closing commands tested by default: the core's `SamplingParams::default().closing`, which
-#: the extension does not export (tests/test_sampling.py checks that the two agree). The paper
-#: tests the closed hand; the way there counts too.
-DEFAULT_CLOSING = (64.0, 96.0, 128.0, 160.0, 192.0, 224.0, 255.0)
-
 
 def sampling_defaults() -> dict:
-    """The sampling options with their defaults, as the extension declares them."""
-    params = inspect.signature(_core.sample_qualified).parameters
-    out = {k: params[k].default for k in ("step", "offset_fraction", "spacing", "max_lines")}
-    return {**out, "closing": DEFAULT_CLOSING}
+    """The sampling options with their defaults, from the core (`SamplingParams::default()`);
+    `closing` as a tuple."""
+    d: dict[str, Any] = dict(_core.sampling_defaults())
+    return {**d, "closing": tuple(float(g) for g in d["closing"])}
+
+
+#: The closing commands tested by default (the paper tests the closed hand; the way there counts too).
+DEFAULT_CLOSING: tuple[float, ...] = sampling_defaults()["closing"]
 
 
 @dataclass

@@ -16,7 +16,7 @@ type Arr<'py, T, D> = Bound<'py, numpy::PyArray<T, D>>;
 /// Samples n qualified grasps; returns (poses (n,4,4), line of each pose (n,),
 /// positions tested per line (L,), qualified per line (L,)).
 #[pyfunction]
-#[pyo3(signature = (hand, obj, n, seed, step=0.005, closing=None, offset_fraction=0.5, spacing=0.0, max_lines=200_000, threads=None))]
+#[pyo3(signature = (hand, obj, n, seed, step=None, closing=None, offset_fraction=None, spacing=None, max_lines=None, threads=None))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn sample_qualified<'py>(
     py: Python<'py>,
@@ -24,17 +24,22 @@ fn sample_qualified<'py>(
     obj: &PyObjectShape,
     n: usize,
     seed: u64,
-    step: f32,
+    step: Option<f32>,
     closing: Option<Vec<f64>>,
-    offset_fraction: f32,
-    spacing: f32,
-    max_lines: usize,
+    offset_fraction: Option<f32>,
+    spacing: Option<f32>,
+    max_lines: Option<usize>,
     threads: Option<usize>,
 ) -> PyResult<(Arr<'py, f64, numpy::Ix3>, Arr<'py, i64, numpy::Ix1>, Arr<'py, i64, numpy::Ix1>, Arr<'py, i64, numpy::Ix1>)> {
-    let mut p = SamplingParams { step, offset_fraction, spacing, max_lines, ..Default::default() };
-    if let Some(c) = closing {
-        p.closing = c;
-    }
+    let d = SamplingParams::default();
+    let p = SamplingParams {
+        step: step.unwrap_or(d.step),
+        closing: closing.unwrap_or(d.closing),
+        offset_fraction: offset_fraction.unwrap_or(d.offset_fraction),
+        spacing: spacing.unwrap_or(d.spacing),
+        max_lines: max_lines.unwrap_or(d.max_lines),
+        ..d
+    };
     let (h, o) = (hand.inner.clone(), obj.inner.clone());
     let s = py.detach(|| guard(|| with_threads(threads, || core_sample(&h, &o, n, seed, &p))?))?;
     Ok((
@@ -43,6 +48,22 @@ fn sample_qualified<'py>(
         PyArray1::from_vec(py, s.lines.iter().map(|l| l.positions as i64).collect()),
         PyArray1::from_vec(py, s.lines.iter().map(|l| l.qualified as i64).collect()),
     ))
+}
+
+/// The sampling options of `sample_qualified` with their defaults (the core's `SamplingParams`).
+#[pyfunction]
+fn sampling_defaults(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
+    let d = SamplingParams::default();
+    // f32 options as the shortest decimals that name them (0.005, not 0.004999999888), in the
+    // order datasets have always recorded them: both enter a dataset's configuration hash
+    let decimal = |x: f32| x.to_string().parse::<f64>().unwrap_or(x as f64);
+    let out = pyo3::types::PyDict::new(py);
+    out.set_item("step", decimal(d.step))?;
+    out.set_item("offset_fraction", decimal(d.offset_fraction))?;
+    out.set_item("spacing", decimal(d.spacing))?;
+    out.set_item("max_lines", d.max_lines)?;
+    out.set_item("closing", d.closing)?;
+    Ok(out)
 }
 
 /// Batches smaller than this are computed on the calling thread: handing a single query to a
@@ -131,6 +152,7 @@ fn hand_intersects<'py>(
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sample_qualified, m)?)?;
+    m.add_function(wrap_pyfunction!(sampling_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(hand_distance, m)?)?;
     m.add_function(wrap_pyfunction!(hand_intersects, m)?)?;
     Ok(())
