@@ -333,3 +333,22 @@ def test_sources_joined_by_plus_are_one_dataset_with_their_mix_recorded(tmp_path
         {"source": "fixtures", "objects": len(refs) - 2, "kinds": ["mesh"]},
     ]
     assert m["done"] == len(refs)
+
+
+def test_the_model_card_names_sources_without_machine_paths():
+    from grasp6d.evaluation.model_card import _generate_command, _mix
+
+    cfg = GenerateConfig(
+        objects="procedural:3:5+/some/where/random_urdfs",
+        seed=2,
+        sampling={"spacing": 0.02},
+        simulation={"dt": 1 / 240},
+    ).to_dict()
+    cmd = _generate_command(cfg)
+    assert "--objects procedural:3:5+random_urdfs" in cmd and "/some/where" not in cmd
+    assert "--sampling spacing=0.02" in cmd and "--sim dt=" in cmd and "--sampling step" not in cmd
+    mix = [
+        {"source": "procedural:3:5", "objects": 3, "kinds": ["procedural"]},
+        {"source": "random_urdfs", "objects": 7, "kinds": ["urdf"]},
+    ]
+    assert _mix({"sources": mix}, cfg) == "procedural:3:5: 3 (procedural) + random_urdfs: 7 (urdf)"

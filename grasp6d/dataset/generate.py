@@ -27,7 +27,7 @@ from .._internal.io import write_atomic
 from ..geometry.depth import Camera, random_rotations, render_depth
 from ..geometry.hand import Hand
 from ..geometry.sampling import sample_qualified_with_stats, sampling_defaults
-from ..objects.sources import ObjectRef, discover, portable_text, source_parts
+from ..objects.sources import ObjectRef, discover, portable_source, portable_text, source_parts
 from ..simulation import check_overrides, default_params, simulate
 from .schema import (
     MANIFEST,
@@ -179,7 +179,7 @@ def source_mix(objects: str, refs: list[ObjectRef]) -> list[dict]:
     counts = [len(refs)] if len(parts) == 1 else [len(discover(part)) for part in parts]
     mix, start = [], 0
     for part, n in zip(parts, counts, strict=True):
-        name = part if part.startswith("procedural:") or part == "fixtures" else Path(part).name
+        name = portable_source(part)
         mix.append({"source": name, "objects": n, "kinds": sorted({r.kind for r in refs[start : start + n]})})
         start += n
     return mix

@@ -10,8 +10,11 @@ from pathlib import Path
 import torch
 
 from ..dataset.reader import DatasetFolder
+from ..geometry.sampling import sampling_defaults
 from ..model.files import load_model, save_model
 from ..model.network import MixinCNN
+from ..objects.sources import portable_source
+from ..simulation import default_params
 from ..training.config import TrainConfig
 from ..training.loop import TRAIN_CONFIG
 from .classifier import classifier_splits, evaluate_classifier
@@ -49,9 +52,11 @@ def _train_command(tc: dict) -> str:
 
 
 def _generate_command(cfg: dict) -> str:
+    """The command that makes the dataset again: every option that differs from the defaults,
+    the object source with folders by their names."""
     gen = [
         "grasp6d generate",
-        f"--objects {cfg['objects']}",
+        f"--objects {portable_source(cfg['objects'])}",
         "--out DATA",
         f"--grasps-per-object {cfg.get('grasps_per_object')}",
         f"--images-per-object {cfg.get('images_per_object')}",
@@ -60,6 +65,13 @@ def _generate_command(cfg: dict) -> str:
     ]
     if cfg.get("compression"):
         gen.append(f"--compression {cfg['compression']}")
+    sampling, sim = sampling_defaults(), default_params()
+    for key, value in cfg.get("sampling", {}).items():
+        if key in sampling and value != sampling[key] and not (key == "closing" and tuple(value) == sampling[key]):
+            gen.append(f"--sampling {key}={value}")
+    for key, value in cfg.get("simulation", {}).items():
+        if key in sim and value != sim[key]:
+            gen.append(f"--sim {key}={value}")
     return " ".join(gen)
 
 
@@ -142,11 +154,19 @@ def _data_section(d: DatasetFolder) -> list[str]:
         "## Data",
         "",
         f"- generation: `{_generate_command(cfg)}` (manifest hash `{d.manifest['config_hash']}`, grasp6d {d.manifest.get('code_version')})",
-        f"- full generation config: `{json.dumps(cfg, sort_keys=True)}`",
-        f"- objects: {info_d['objects']} ({cfg['objects']}); grasps {info_d['grasps']}, images {info_d['images']}",
+        f"- full generation config: `{json.dumps(cfg | {'objects': portable_source(cfg['objects'])}, sort_keys=True)}`",
+        f"- objects: {info_d['objects']} ({_mix(d.manifest, cfg)}); grasps {info_d['grasps']}, images {info_d['images']}",
         "- labels: "
         + ", ".join(f"{k} {v} ({100 * info_d['fractions'][k]:.1f} %)" for k, v in info_d["labels"].items()),
     ]
+
+
+def _mix(manifest: dict, cfg: dict) -> str:
+    """The object sources and how many objects each gave."""
+    mix = manifest.get("sources")
+    if not mix:
+        return portable_source(cfg["objects"])
+    return " + ".join(f"{m['source']}: {m['objects']} ({', '.join(m['kinds'])})" for m in mix)
 
 
 def _training_section(info: dict, tc: dict, history: list) -> list[str]:

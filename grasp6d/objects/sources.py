@@ -141,6 +141,12 @@ def _psb(folder: Path, scale: float) -> list[ObjectRef]:
     return refs
 
 
+def portable_source(src: str | Path) -> str:
+    """A source string with no path of this machine: each folder or file by its name only."""
+    named = [p if p.startswith("procedural:") or p == "fixtures" else Path(p).name for p in source_parts(src)]
+    return SOURCE_SEPARATOR.join(named)
+
+
 def discover(src: str | Path, scale: float | None = None) -> list[ObjectRef]:
     """The objects of a source, in a deterministic order. `scale` defaults to 0.3 for a Princeton
     Shape Benchmark folder (the paper's) and 1 otherwise."""
