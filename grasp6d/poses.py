@@ -114,6 +114,33 @@ def rpy_jacobian(rpy) -> np.ndarray:
     return E
 
 
+def features_of_rpy(g, encoding: str) -> tuple[np.ndarray, np.ndarray]:
+    """The CNN's pose features F (n, d) of rpy poses g (n, 6) in `encoding` ("rpy" or "6d"), and
+    their Jacobian dF/dg (n, d, 6): what a planner that optimises g needs to feed any such network.
+    For "6d", with R = Rz(y) Ry(p) Rx(r): dR/dr = R [e_x]x, dR/dp = Rz Ry [e_y]x Rx, dR/dy = [e_z]x R."""
+    g = np.asarray(g, dtype=np.float64)
+    n = len(g)
+    if encoding == "rpy":
+        return wrap(g), np.broadcast_to(np.eye(6), (n, 6, 6))
+    if encoding != "6d":
+        raise ValueError(f"planning needs the 'rpy' or '6d' encoding, got {encoding!r}")
+    r, p, y = g[:, 3], g[:, 4], g[:, 5]
+    Rx = rpy_to_matrix(np.stack([r, 0 * r, 0 * r], axis=-1))
+    Ry = rpy_to_matrix(np.stack([0 * p, p, 0 * p], axis=-1))
+    Rz = rpy_to_matrix(np.stack([0 * y, 0 * y, y], axis=-1))
+    R = Rz @ Ry @ Rx
+    hat = [np.array([[0, 0, 0], [0, 0, -1], [0, 1, 0.0]]), np.array([[0, 0, 1], [0, 0, 0], [-1, 0, 0.0]])]
+    hat.append(np.array([[0, -1, 0], [1, 0, 0], [0, 0, 0.0]]))
+    dR = [R @ hat[0], Rz @ Ry @ hat[1] @ Rx, hat[2] @ R]
+    F = np.concatenate([g[:, :3], R[:, :, 0], R[:, :, 1]], axis=-1)
+    J = np.zeros((n, 9, 6))
+    J[:, :3, :3] = np.eye(3)
+    for k in range(3):
+        J[:, 3:6, 3 + k] = dR[k][:, :, 0]
+        J[:, 6:9, 3 + k] = dR[k][:, :, 1]
+    return F, J
+
+
 def twist_matrix(xi) -> np.ndarray:
     """The 4x4 transform of a twist xi = (v, w) in the first-order convention of the gradients
     (p -> R p + v): rotation exp(w^) by Rodrigues' formula, translation v. (Not the SE(3)

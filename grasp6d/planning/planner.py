@@ -23,7 +23,7 @@ from threadpoolctl import ThreadpoolController
 
 from ..geometry import depth as depth_images
 from ..geometry.queries import hand_distance
-from ..poses import decode, rpy_jacobian, wrap
+from ..poses import decode, features_of_rpy, rpy_jacobian
 from .config import PlanConfig, PlanResult
 from .head import NumpyHead
 from .optimisers import optimise, optimise_batch
@@ -66,10 +66,12 @@ class Planner:
         self.model, self.hand, self.obj, self.camera = model, hand, obj, camera
         self.config = config or PlanConfig()
         self.config.validate()
-        if model.config.encoding != "rpy":
+        if model.config.encoding not in ("rpy", "6d"):
             raise ValueError(
-                f"the planner optimises the paper's (x, y, z, roll, pitch, yaw); model encoding is {model.config.encoding!r}"
+                "the planner optimises the paper's (x, y, z, roll, pitch, yaw) and feeds the network its 'rpy' or "
+                f"'6d' features; model encoding is {model.config.encoding!r}"
             )
+        self.encoding = model.config.encoding
         depth = np.asarray(depth, dtype=np.float32)
         if depth.ndim != 2:
             raise ValueError(f"depth must be one (H, W) image, got shape {depth.shape}")
@@ -98,16 +100,18 @@ class Planner:
     def logit(self, g, with_grad: bool = True, features=None):
         """x1(g) and its gradient (6,) w.r.t. g (the network sees wrapped angles). With `features`,
         through the torch head on them (the paper's way: see bench plan)."""
+        F, J = features_of_rpy(np.asarray(g, dtype=np.float64)[None], self.encoding)
         if features is None:
-            return self._head(wrap(g), with_grad)
+            s, gF = self._head.batch(F, with_grad)
+            return float(s[0]), (None if gF is None else gF[0] @ J[0])
         dtype = self.features.dtype
-        x = torch.tensor(wrap(g)[None], dtype=dtype, requires_grad=with_grad)
+        x = torch.tensor(F, dtype=dtype, requires_grad=with_grad)
         with torch.set_grad_enabled(with_grad):
-            s = self.model.score(features, x)[0]
+            t = self.model.score(features, x)[0]
         if not with_grad:
-            return float(s), None
-        (grad,) = torch.autograd.grad(s, x)
-        return float(s.detach()), grad[0].double().numpy()
+            return float(t), None
+        (grad,) = torch.autograd.grad(t, x)
+        return float(t.detach()), grad[0].double().numpy() @ J[0]
 
     def pose_object(self, g) -> np.ndarray:
         """The hand pose in the object frame for g."""
@@ -161,11 +165,17 @@ class Planner:
         neighbours, in one call of the FC stage."""
         c = self.config
         if not (c.margin_translation or c.margin_rotation):
-            return self._head.batch(wrap(G))
+            return self._plain_scores(G)
         step = np.diag([c.margin_translation] * 3 + [c.margin_rotation] * 3)
         offsets = np.concatenate([np.zeros((1, 6)), step, -step])
-        s, gs = self._head.batch(wrap((G[:, None, :] + offsets[None]).reshape(-1, 6)))
+        s, gs = self._plain_scores((G[:, None, :] + offsets[None]).reshape(-1, 6))
         return s.reshape(len(G), -1).mean(axis=1), gs.reshape(len(G), -1, 6).mean(axis=1)
+
+    def _plain_scores(self, G: np.ndarray):
+        """x1 (n,) and its gradient (n, 6) w.r.t. g, through the network's pose features."""
+        F, J = features_of_rpy(G, self.encoding)
+        s, gF = self._head.batch(F)
+        return s, np.einsum("nd,ndk->nk", gF, J)
 
     def objective_batch(self, G: np.ndarray):
         """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), its logit (n,), d (n,)),
