@@ -131,7 +131,7 @@ def model_and_planning(work: Path) -> dict:
     from grasp6d.model import default_model_path, load_model
     from grasp6d.objects import fixture_object
     from grasp6d.planning import PlanConfig, Planner
-    from grasp6d.poses import encode
+    from grasp6d.poses import decode, encode
     from grasp6d.simulation import robust_after_shakes
 
     out: dict = {}
@@ -140,7 +140,8 @@ def model_and_planning(work: Path) -> dict:
     camera = grasp6d.Camera.from_dict(model.config.camera)
     depth = grasp6d.render_depth(bottle, grasp6d.random_rotations(3, seed=7), camera=camera)
     with torch.no_grad():
-        logits = model(torch.from_numpy(depth)[:, None], torch.from_numpy(fixed_poses()).float())
+        poses = encode(decode(fixed_poses()), model.config.encoding)  # in the shipped model's encoding
+        logits = model(torch.from_numpy(depth)[:, None], torch.from_numpy(poses).float())
     out["shipped_model_logits"] = array_hash(logits.numpy())
 
     image = grasp6d.render_depth(bottle, np.eye(3)[None], camera=camera)[0]
