@@ -18,7 +18,7 @@ from ..evaluation.planner_study import evaluate_planner, table_text
 from ..model.files import default_model_path, load_model, model_path
 from ..objects.sources import discover
 from .options import default_of, fail, parser
-from .plan import add_barrier_options, plan_config
+from .plan import add_barrier_options, add_verify_options, plan_config
 
 CLASSIFIER = """`grasp6d evaluate classifier --model RUN --data DIR`: the paper's Table I (IV.A).
 
@@ -124,18 +124,10 @@ def planner(argv=None) -> int:
         default=default_of(evaluate_planner, "random_starts"),
         help="starts of the full pipeline per problem",
     )
-    ap.add_argument(
-        "--verify",
-        type=int,
-        default=default_of(evaluate_planner, "verify_k"),
-        metavar="K",
-        help="verified planning's plans simulated per problem (default %(default)s; 0: no verified row)",
-    )
-    ap.add_argument(
-        "--verify-shakes",
-        type=int,
-        default=default_of(evaluate_planner, "verify_shakes"),
-        help="shakes each verified plan must hold through (default %(default)s)",
+    add_verify_options(
+        ap,
+        default_of(evaluate_planner, "verify_k"),
+        "verified planning's plans simulated per problem (default %(default)s; 0: no verified row)",
     )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--figures", type=Path, help="folder for before/after pictures (Fig. 8)")

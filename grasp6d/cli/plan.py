@@ -78,19 +78,19 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--simulate", action="store_true", help="simulate the planned grasp (label after 1 and after 10 shakes)"
     )
-    ap.add_argument(
-        "--verify",
-        type=int,
-        metavar="K",
-        help="verified planning: simulate the K best distinct plans (with shakes of their own) and return the best that held",
-    )
+    add_verify_options(ap, None, "verified planning: simulate the K best distinct plans and return the best that held")
+    return ap
+
+
+def add_verify_options(ap: argparse.ArgumentParser, k: int | None, help_k: str) -> None:
+    """--verify K (default `k`) and --verify-shakes: verified planning's plans and their shakes."""
+    ap.add_argument("--verify", type=int, default=k, metavar="K", help=help_k)
     ap.add_argument(
         "--verify-shakes",
         type=int,
         default=VERIFY_SHAKES,
-        help="shakes each verified plan must hold through (default %(default)s)",
+        help="shakes of its own each verified plan must hold through (default %(default)s)",
     )
-    return ap
 
 
 def start_from_json(path: Path, planner: Planner) -> np.ndarray:

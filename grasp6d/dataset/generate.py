@@ -27,7 +27,7 @@ from .._internal.io import write_atomic
 from ..geometry.depth import Camera, random_rotations, render_depth
 from ..geometry.hand import Hand
 from ..geometry.sampling import sample_qualified_with_stats, sampling_defaults
-from ..objects.sources import ObjectRef, discover, portable_source, portable_text, source_parts
+from ..objects.sources import ObjectRef, discover_parts, portable_source, portable_text
 from ..simulation import check_overrides, default_params, simulate
 from .schema import (
     MANIFEST,
@@ -158,8 +158,9 @@ def _is_skipped(final: Path, chash: str) -> dict | None:
     return None
 
 
-def build_manifest(out: Path, cfg: GenerateConfig, refs) -> dict:
-    """Scans the shards (the source of truth) and writes the manifest atomically."""
+def build_manifest(out: Path, cfg: GenerateConfig, refs, mix: list[dict]) -> dict:
+    """Scans the shards (the source of truth) and writes the manifest atomically; `mix` is
+    `source_mix` of the sources."""
     chash = cfg.hash()
     objects, skipped = [], []
     for unit, ref in enumerate(refs):
@@ -169,20 +170,16 @@ def build_manifest(out: Path, cfg: GenerateConfig, refs) -> dict:
             objects.append(s)
         elif (record := _is_skipped(final, chash)) is not None:
             skipped.append(record)
-    return write_manifest(out, cfg.to_dict(), len(refs), objects, skipped, source_mix(cfg.objects, refs))
+    return write_manifest(out, cfg.to_dict(), len(refs), objects, skipped, mix)
 
 
-def source_mix(objects: str, refs: list[ObjectRef]) -> list[dict]:
-    """How many objects, of which kinds, each single source of `objects` gave (in order; a
+def source_mix(parts: list[tuple[str, list[ObjectRef]]]) -> list[dict]:
+    """How many objects, of which kinds, each single source gave (`discover_parts`; in order, a
     folder by its name only)."""
-    parts = source_parts(objects)
-    counts = [len(refs)] if len(parts) == 1 else [len(discover(part)) for part in parts]
-    mix, start = [], 0
-    for part, n in zip(parts, counts, strict=True):
-        name = portable_source(part)
-        mix.append({"source": name, "objects": n, "kinds": sorted({r.kind for r in refs[start : start + n]})})
-        start += n
-    return mix
+    return [
+        {"source": portable_source(part), "objects": len(refs), "kinds": sorted({r.kind for r in refs})}
+        for part, refs in parts
+    ]
 
 
 def pending_units(out: Path, cfg: GenerateConfig, refs) -> list[int]:
@@ -208,8 +205,8 @@ def pending_units(out: Path, cfg: GenerateConfig, refs) -> list[int]:
 class _Progress:
     """After each unit: the manifest rebuilt, the skip reported, the bar moved."""
 
-    def __init__(self, out: Path, cfg: GenerateConfig, refs, done: int, counts: dict, show: bool):
-        self.out, self.cfg, self.refs, self.counts = out, cfg, refs, dict(counts)
+    def __init__(self, out: Path, cfg: GenerateConfig, refs, mix: list[dict], done: int, counts: dict, show: bool):
+        self.out, self.cfg, self.refs, self.mix, self.counts = out, cfg, refs, mix, dict(counts)
         self.grasps, self.t0 = 0, time.perf_counter()
         self.bar = (
             tqdm(total=len(refs), initial=done, unit="obj", desc="generate", dynamic_ncols=True) if show else None
@@ -222,7 +219,7 @@ class _Progress:
             self.grasps += summary["grasps"]
             for k, v in summary["labels"].items():
                 self.counts[k] = self.counts.get(k, 0) + v
-        build_manifest(self.out, self.cfg, self.refs)
+        build_manifest(self.out, self.cfg, self.refs, self.mix)
         if self.bar is not None:
             rate = self.grasps / max(time.perf_counter() - self.t0, 1e-9)
             self.bar.update(1)
@@ -257,18 +254,19 @@ def generate(
     out = Path(out)
     (out / SHARDS).mkdir(parents=True, exist_ok=True)
     _check_resumable(out, cfg)
-    refs = discover(cfg.objects, cfg.scale)
+    parts = discover_parts(cfg.objects, cfg.scale)
+    refs, mix = [ref for _, found in parts for ref in found], source_mix(parts)
     if not refs:
         raise ValueError(f"no objects in {cfg.objects!r}")
     todo = pending_units(out, cfg, refs)
-    manifest = build_manifest(out, cfg, refs)
+    manifest = build_manifest(out, cfg, refs, mix)
     if not todo:
         return manifest
     if executor not in ("local", "ray"):
         raise ValueError(f"executor must be 'local' or 'ray', got {executor!r}")
     workers = workers or os.cpu_count() or 1
     threads = 1 if workers > 1 else None  # one Rust thread per worker process, or all cores
-    done = _Progress(out, cfg, refs, len(refs) - len(todo), manifest["labels"], progress)
+    done = _Progress(out, cfg, refs, mix, len(refs) - len(todo), manifest["labels"], progress)
     units: list[_Unit] = [(asdict(cfg), u, refs[u].to_dict(), str(out)) for u in todo]
     try:
         if executor == "ray":
@@ -280,7 +278,7 @@ def generate(
             _run_processes(units, done, workers, threads)
     finally:
         done.close()
-    return build_manifest(out, cfg, refs)
+    return build_manifest(out, cfg, refs, mix)
 
 
 def _run_processes(units: list[_Unit], done: Callable[[dict], None], workers: int, threads: int | None) -> None:

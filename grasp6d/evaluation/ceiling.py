@@ -41,7 +41,8 @@ def perturbed(poses: np.ndarray, rng: np.random.Generator, translation: float, r
 
 
 def sample_grasps(data: DatasetFolder, n: int, seed: int) -> dict[int, np.ndarray]:
-    """`n` valid grasps drawn uniformly from the whole dataset: grasp indices by object."""
+    """Up to `n` valid grasps (the valid ones among 2n drawn) uniformly from the whole dataset:
+    grasp indices by object."""
     counts = np.array([len(data.labels(i)) for i in range(len(data))])
     rng = seeds.rng(seed, "ceiling")
     flat = rng.choice(int(counts.sum()), size=min(n * 2, int(counts.sum())), replace=False)

@@ -150,10 +150,16 @@ def portable_source(src: str | Path) -> str:
 def discover(src: str | Path, scale: float | None = None) -> list[ObjectRef]:
     """The objects of a source, in a deterministic order. `scale` defaults to 0.3 for a Princeton
     Shape Benchmark folder (the paper's) and 1 otherwise."""
-    parts = source_parts(src)
-    if len(parts) > 1:
-        return [ref for part in parts for ref in discover(part, scale)]
-    s = parts[0]
+    return [ref for _, refs in discover_parts(src, scale) for ref in refs]
+
+
+def discover_parts(src: str | Path, scale: float | None = None) -> list[tuple[str, list[ObjectRef]]]:
+    """Each single source of `src` with its objects, in order (see `discover`)."""
+    return [(part, _discover_one(part, scale)) for part in source_parts(src)]
+
+
+def _discover_one(s: str, scale: float | None) -> list[ObjectRef]:
+    """The objects of one single source."""
     if s.startswith("procedural:"):
         parts = s.split(":")
         if len(parts) not in (2, 3) or not all(p.isdigit() for p in parts[1:]):

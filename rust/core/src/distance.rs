@@ -163,7 +163,7 @@ fn closest_disjoint(obj: &ObjectShape, world: &[Pose], boxes: &[PlacedBox]) -> (
                 let tri = mesh.triangle(t);
                 let tri = [v64(tri.a), v64(tri.b), v64(tri.c)];
                 // a cheap bound first: most leaves the BVH cannot prune are no closer than the best
-                let lb = bx.gap_to_points(&tri);
+                let lb = bx.gap_to_triangle(tri);
                 if lb >= best.get().1 {
                     return Some(lb as f32);
                 }

@@ -55,17 +55,21 @@ impl Box64 {
         }
         p
     }
-    /// A lower bound of the distance from the box to the convex hull of `points`: the gap
-    /// between the box and the points' bounding box in the box's own frame.
-    pub fn gap_to_points(&self, points: &[V3]) -> f64 {
+    /// A point in the box's own frame (centre at the origin, axes along x, y, z).
+    pub fn to_local(&self, p: V3) -> V3 {
+        let d = sub(p, self.c);
+        [dot(d, self.axes[0]), dot(d, self.axes[1]), dot(d, self.axes[2])]
+    }
+
+    /// A lower bound of the distance from the box to a triangle: the gap between the box and
+    /// the triangle's bounding box in the box's own frame.
+    pub fn gap_to_triangle(&self, t: [V3; 3]) -> f64 {
+        let v = t.map(|p| self.to_local(p));
         let mut g2 = 0.0;
-        for k in 0..3 {
-            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for &p in points {
-                let x = dot(sub(p, self.c), self.axes[k]);
-                (lo, hi) = (lo.min(x), hi.max(x));
-            }
-            let g = (lo - self.h[k]).max(-self.h[k] - hi).max(0.0);
+        for (k, &h) in self.h.iter().enumerate() {
+            let x = v.map(|q| q[k]);
+            let (lo, hi) = (x[0].min(x[1]).min(x[2]), x[0].max(x[1]).max(x[2]));
+            let g = (lo - h).max(-h - hi).max(0.0);
             g2 += g * g;
         }
         g2.sqrt()
@@ -118,12 +122,7 @@ fn cross(a: V3, b: V3) -> V3 {
 /// normals, the triangle's normal and the 9 cross products of their edges (Akenine-Moller).
 /// Touching counts as intersecting.
 pub(crate) fn box_crosses_triangle(b: &Box64, t: [V3; 3]) -> bool {
-    // the triangle in the box's frame
-    let local = |p: V3| {
-        let d = sub(p, b.c);
-        [dot(d, b.axes[0]), dot(d, b.axes[1]), dot(d, b.axes[2])]
-    };
-    let v = [local(t[0]), local(t[1]), local(t[2])];
+    let v = t.map(|p| b.to_local(p)); // the triangle in the box's frame
     let separated = |axis: V3| {
         let r = b.h[0] * axis[0].abs() + b.h[1] * axis[1].abs() + b.h[2] * axis[2].abs();
         let p = [dot(v[0], axis), dot(v[1], axis), dot(v[2], axis)];
