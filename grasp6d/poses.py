@@ -115,30 +115,61 @@ def rpy_jacobian(rpy) -> np.ndarray:
 
 
 def features_of_rpy(g, encoding: str) -> tuple[np.ndarray, np.ndarray]:
-    """The CNN's pose features F (n, d) of rpy poses g (n, 6) in `encoding` ("rpy" or "6d"), and
-    their Jacobian dF/dg (n, d, 6): what a planner that optimises g needs to feed any such network.
-    For "6d", with R = Rz(y) Ry(p) Rx(r): dR/dr = R [e_x]x, dR/dp = Rz Ry [e_y]x Rx, dR/dy = [e_z]x R."""
+    """The CNN's pose features F (n, d) of rpy poses g (n, 6) in any `encoding`, and their Jacobian
+    dF/dg (n, d, 6): what a planner that optimises g needs to feed any such network."""
     g = np.asarray(g, dtype=np.float64)
     n = len(g)
     if encoding == "rpy":
         return wrap(g), np.broadcast_to(np.eye(6), (n, 6, 6))
-    if encoding != "6d":
-        raise ValueError(f"planning needs the 'rpy' or '6d' encoding, got {encoding!r}")
-    r, p, y = g[:, 3], g[:, 4], g[:, 5]
-    Rx = rpy_to_matrix(np.stack([r, 0 * r, 0 * r], axis=-1))
-    Ry = rpy_to_matrix(np.stack([0 * p, p, 0 * p], axis=-1))
-    Rz = rpy_to_matrix(np.stack([0 * y, 0 * y, y], axis=-1))
-    R = Rz @ Ry @ Rx
-    hat = [np.array([[0, 0, 0], [0, 0, -1], [0, 1, 0.0]]), np.array([[0, 0, 1], [0, 0, 0], [-1, 0, 0.0]])]
-    hat.append(np.array([[0, -1, 0], [1, 0, 0], [0, 0, 0.0]]))
-    dR = [R @ hat[0], Rz @ Ry @ hat[1] @ Rx, hat[2] @ R]
-    F = np.concatenate([g[:, :3], R[:, :, 0], R[:, :, 1]], axis=-1)
-    J = np.zeros((n, 9, 6))
+    if encoding not in ENCODINGS:
+        raise ValueError(f"unknown pose encoding {encoding!r}; known: {sorted(ENCODINGS)}")
+    rotation, J_rotation = (_six_d_of_rpy if encoding == "6d" else _quat_of_rpy)(g[:, 3:6])
+    J = np.zeros((n, ENCODINGS[encoding], 6))
     J[:, :3, :3] = np.eye(3)
+    J[:, 3:, 3:] = J_rotation
+    return np.concatenate([g[:, :3], rotation], axis=-1), J
+
+
+def _six_d_of_rpy(rpy) -> tuple[np.ndarray, np.ndarray]:
+    """The first two columns of R = Rz(y) Ry(p) Rx(r) (n, 6) and their Jacobian (n, 6, 3), from
+    dR/dr = R [e_x]x, dR/dp = Rz Ry [e_y]x Rx, dR/dy = [e_z]x R."""
+    zero = np.zeros(len(rpy))
+    Rx, Ry, Rz = (rpy_to_matrix(np.stack([rpy[:, k] if j == k else zero for j in range(3)], axis=-1)) for k in range(3))
+    R = Rz @ Ry @ Rx
+    hat = np.zeros((3, 3, 3))
+    for k, (i, j) in enumerate([(2, 1), (0, 2), (1, 0)]):  # [e_k]x
+        hat[k, i, j], hat[k, j, i] = 1.0, -1.0
+    dR = np.stack([R @ hat[0], Rz @ Ry @ hat[1] @ Rx, hat[2] @ R], axis=-1)  # (n, 3, 3, 3 rates)
+    return np.concatenate([R[:, :, 0], R[:, :, 1]], axis=-1), np.concatenate([dR[:, :, 0], dR[:, :, 1]], axis=1)
+
+
+def _quat_of_rpy(rpy) -> tuple[np.ndarray, np.ndarray]:
+    """q = qz(y) qy(p) qx(r) as (w, x, y, z) with w >= 0 (n, 4), as `encode` gives it, and its
+    Jacobian (n, 4, 3). q is linear in each angle's (cos, sin) of the half angle, so its derivative
+    in an angle is q with that pair replaced by its derivative (-sin / 2, cos / 2)."""
+    half = 0.5 * rpy
+    c, s = np.cos(half), np.sin(half)
+
+    def q(cr, sr, cp, sp, cy, sy):
+        return np.stack(
+            [
+                cr * cp * cy + sr * sp * sy,
+                sr * cp * cy - cr * sp * sy,
+                cr * sp * cy + sr * cp * sy,
+                cr * cp * sy - sr * sp * cy,
+            ],
+            axis=-1,
+        )
+
+    pairs = [(c[:, k], s[:, k]) for k in range(3)]
+    value = q(*pairs[0], *pairs[1], *pairs[2])
+    rates = []
     for k in range(3):
-        J[:, 3:6, 3 + k] = dR[k][:, :, 0]
-        J[:, 6:9, 3 + k] = dR[k][:, :, 1]
-    return F, J
+        moved = list(pairs)
+        moved[k] = (-0.5 * s[:, k], 0.5 * c[:, k])
+        rates.append(q(*moved[0], *moved[1], *moved[2]))
+    sign = np.where(value[:, :1] < 0, -1.0, 1.0)  # the encoding's hemisphere: a jump at w = 0
+    return sign * value, sign[:, :, None] * np.stack(rates, axis=-1)
 
 
 def twist_matrix(xi) -> np.ndarray:

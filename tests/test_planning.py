@@ -167,30 +167,28 @@ def test_the_margin_score_is_the_mean_of_the_neighbours_and_its_gradient_is_exac
         dataclasses.replace(planner.config, margin_rotation=-1.0).validate()
 
 
-def test_a_6d_network_is_planned_through_the_jacobian_of_its_features(planner):
+@pytest.mark.parametrize("encoding", ["6d", "quat"])
+def test_a_6d_or_quaternion_network_is_planned_through_the_jacobian_of_its_features(planner, encoding):
     from grasp6d.poses import decode, features_of_rpy
     from grasp6d.poses import encode as encode_pose
 
-    # the features of g are the 6-D encoding of its pose, and their Jacobian is exact
+    # the features of g are its pose encoded, and their Jacobian is exact
     g = start_g(planner)[0]
-    F, J = features_of_rpy(g[None], "6d")
-    np.testing.assert_allclose(F[0], encode_pose(decode(g), "6d"), atol=1e-12)
+    F, J = features_of_rpy(g[None], encoding)
+    np.testing.assert_allclose(F[0], encode_pose(decode(g), encoding), atol=1e-12)
     for k in range(6):
         e = np.zeros(6)
         e[k] = 1e-6
-        fd = (features_of_rpy((g + e)[None], "6d")[0][0] - features_of_rpy((g - e)[None], "6d")[0][0]) / 2e-6
+        fd = (features_of_rpy((g + e)[None], encoding)[0][0] - features_of_rpy((g - e)[None], encoding)[0][0]) / 2e-6
         np.testing.assert_allclose(J[0, :, k], fd, atol=1e-8)
     torch.manual_seed(1)
-    model = MixinCNN(ModelConfig.from_camera(planner.camera, encoding="6d")).double()
+    model = MixinCNN(ModelConfig.from_camera(planner.camera, encoding=encoding)).double()
     pl = Planner(model, planner.hand, planner.obj, planner.depth[0, 0].numpy(), planner.camera, planner.rotation)
     for g in start_g(pl):
         s, grad = pl.logit(g)
-        fd = central(lambda x: pl.logit(x, with_grad=False)[0], g, 1e-5)
+        fd = central(lambda x: pl.logit(x, with_grad=False)[0], g, 1e-6)  # a ReLU kink lies within 1e-5 of one start
         np.testing.assert_allclose(grad, fd, rtol=1e-4, atol=1e-6)
         s_torch, grad_torch = pl.logit(g, features=pl.features)  # the torch head on the same features
         assert s_torch == pytest.approx(s, rel=1e-9) and np.allclose(grad_torch, grad, rtol=1e-7, atol=1e-10)
     r = pl.plan(start_g(pl)[0])
     assert r.objective >= -pl.objective(start_g(pl)[0])[0] - 1e-9  # never worse than its start
-    quat = MixinCNN(ModelConfig.from_camera(planner.camera, encoding="quat")).double()
-    with pytest.raises(ValueError, match="'6d'"):
-        Planner(quat, planner.hand, planner.obj, planner.depth[0, 0].numpy(), planner.camera, planner.rotation)

@@ -67,11 +67,6 @@ class Planner:
         model.config.check_hand(hand, "planning")
         self.config = config or PlanConfig()
         self.config.validate()
-        if model.config.encoding not in ("rpy", "6d"):
-            raise ValueError(
-                "the planner optimises the paper's (x, y, z, roll, pitch, yaw) and feeds the network its 'rpy' or "
-                f"'6d' features; model encoding is {model.config.encoding!r}"
-            )
         self.encoding = model.config.encoding
         depth = np.asarray(depth, dtype=np.float32)
         if depth.ndim != 2:
