@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from grasp6d._internal.shipped import DATA_DIR
-from grasp6d.evaluation.ceiling import ceiling_figures, perturbed
+from grasp6d.evaluation.ceiling import ceiling_figures, majority_figures, perturbed
 from grasp6d.labels import FAILED, LOOSE, ROBUST
 
 
@@ -46,6 +46,34 @@ def test_figures_of_hand_made_labels():
     assert f["oracle_accuracy_robust_or_failed"] == pytest.approx(3 / 4)
     assert f["oracle_balanced"] == pytest.approx((1 / 2 + 1) / 2)
     assert f["robust_fraction_stored"] == pytest.approx(2 / 5)
+
+
+def test_majority_figures_of_hand_made_predictions():
+    pred = np.array([True, True, False, False, True])
+    stored = np.array([True, False, False, True, True])
+    soft = np.array([1.0, 0.75, 0.0, 0.5, 0.25])  # the fourth ties: left out of the majority's figures
+    f = majority_figures(pred, stored, soft)
+    assert f["accuracy_single_run"] == pytest.approx(3 / 5)
+    assert f["ties"] == 1
+    assert f["accuracy_majority"] == pytest.approx(3 / 4)  # right on 1, 2, 3; wrong on the fifth
+    assert f["agreement_fresh_simulation"] == pytest.approx((1 + 0.75 + 1 + 0.5 + 0.25) / 5)
+    assert f["oracle_single_run"] == pytest.approx(2 / 4)  # the majority disagrees with grasps 2 and 5
+    assert f["robust_fraction_majority"] == pytest.approx(2 / 4)
+    assert f["marginal_fraction"] == pytest.approx(3 / 5)
+
+
+def test_the_command_scores_a_model_against_majority_labels(tmp_path):
+    from grasp6d._internal.shipped import MODEL_DIR
+    from grasp6d.cli import main
+
+    out = tmp_path / "m.json"
+    args = ["evaluate", "ceiling", "--data", str(DATA_DIR), "--model", str(MODEL_DIR), "--grasps", "8"]
+    assert main([*args, "--repeats", "2", "--json", str(out), "--no-progress"]) == 0
+    d = json.loads(out.read_text())
+    assert d["mode"].startswith("all objects unseen")  # the fixture data is not the model's training data
+    unseen = d["parts"]["unseen"]
+    assert unseen["n"] == 8 and d["parts"]["train"] == {"n": 0}
+    assert 0 <= unseen["accuracy_majority"] <= 1 and 0 <= unseen["agreement_fresh_simulation"] <= 1
 
 
 def test_the_command_runs_on_the_fixture_data(tmp_path):

@@ -62,6 +62,9 @@ STREAMS: dict[str, Stream] = {
         0xCE12, "salt,index", "the label ceiling's small moves of an object's grasps (index: the object)"
     ),
     "ceiling-shakes": Stream(0xCE13, "salt,index", "the label ceiling's shakes (index: the repeat)"),
+    "majority": Stream(
+        0xCE14, "salt,index", "Table I against majority labels: its grasps, images and moves (index: the part)"
+    ),
     "verify-problems": Stream(0x5E20, "salt,index", "the planning study's verification seeds (index: the problem)"),
     "toy-train": Stream(0x70E, "salt", "the toy problem's training matrices"),
     "toy-test": Stream(0x7E57, "salt", "the toy problem's test and ascent matrices"),

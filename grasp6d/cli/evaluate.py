@@ -13,7 +13,7 @@ import torch
 from ..dataset.reader import DatasetFolder
 from ..evaluation import ceiling as ceiling_study
 from ..evaluation import classifier as table_i
-from ..evaluation.ceiling import ceiling_text, label_ceiling
+from ..evaluation.ceiling import ceiling_text, label_ceiling, majority_text, table_i_against_majority
 from ..evaluation.planner_study import evaluate_planner, table_text
 from ..model.files import default_model_path, load_model, model_path
 from ..objects.sources import discover
@@ -171,6 +171,12 @@ def ceiling(argv=None) -> int:
     ap.add_argument(
         "--rotation", type=float, default=default_of(label_ceiling, "rotation_deg"), help="largest turn (deg)"
     )
+    ap.add_argument(
+        "--model",
+        type=Path,
+        help="also score this model (file or run) on Table I's parts against single-run and majority labels; "
+        "then --grasps counts per part",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", type=Path)
     ap.add_argument("--no-progress", action="store_true")
@@ -178,12 +184,23 @@ def ceiling(argv=None) -> int:
     try:
         if a.grasps < 1 or a.repeats < 1:
             raise ValueError("--grasps and --repeats must be >= 1")
-        res = label_ceiling(
-            DatasetFolder(a.data), a.grasps, a.repeats, a.seed, a.translation, a.rotation, progress=not a.no_progress
-        )
-    except (ValueError, FileNotFoundError) as e:
+        data = DatasetFolder(a.data)
+        if a.model is not None:
+            path = model_path(a.model)
+            model = load_model(path)
+            splits, mode = table_i.classifier_splits(a.model, model, data)
+            res = table_i_against_majority(
+                model, data, splits, a.grasps, a.repeats, a.seed, a.translation, a.rotation, progress=not a.no_progress
+            ) | {"mode": mode, "model": f"{path.resolve().parent.name}/{path.name}", "data": a.data.resolve().name}
+            text = majority_text(res)
+        else:
+            res = label_ceiling(
+                data, a.grasps, a.repeats, a.seed, a.translation, a.rotation, progress=not a.no_progress
+            )
+            text = ceiling_text(res)
+    except (ValueError, FileNotFoundError, RuntimeError) as e:
         return fail("evaluate ceiling", e)
-    print(ceiling_text(res))
+    print(text)
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps(res))

@@ -8,6 +8,9 @@ disagree among themselves, and the accuracy of an oracle that knows each grasp's
 scored against the single-run labels (robust against not robust, and on the robust-or-failed
 grasps that Table I is made of): no classifier of the single-run labels can be expected to beat
 it. The robust fraction over the repeats is the grasp's soft label.
+
+With a model, the same repeats score Table I twice on the same pairs (`table_i_against_majority`):
+against the single-run labels, as the paper scores it, and against the majority labels.
 """
 
 from __future__ import annotations
@@ -15,12 +18,15 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import torch
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from .._internal import seeds
 from ..dataset.reader import DatasetFolder
-from ..labels import FAILED, INVALID, ROBUST
+from ..dataset.splits import PARTS, Splits, part_pairs
+from ..labels import FAILED, INVALID, LABEL_NAMES, ROBUST
+from ..model.measure import robust_probability
 from ..simulation import simulate
 
 
@@ -74,19 +80,26 @@ def label_ceiling(
     chosen = sample_grasps(data, grasps, seed)
     stored, again = [], []
     for i, ks in tqdm(chosen.items(), desc="ceiling", disable=not progress):
-        obj, poses = data.mesh(i), data.poses(i)[ks]
         rng = seeds.rng(seed, "ceiling-moves", i)
-        runs = []
-        for r in range(repeats):
-            moved = perturbed(poses, rng, translation, rotation_deg)
-            runs.append(
-                simulate(hand, obj, moved, shakes=shakes, seed=seeds.item_seed(seed, "ceiling-shakes", r)).labels
+        again.append(
+            repeated_labels(
+                hand, data.mesh(i), data.poses(i)[ks], repeats, rng, seed, translation, rotation_deg, shakes
             )
+        )
         stored.append(data.labels(i)[ks])
-        again.append(np.stack(runs, axis=1))
     return {"grasps": int(sum(len(k) for k in chosen.values())), "repeats": repeats, "seed": seed} | ceiling_figures(
         np.concatenate(stored), np.concatenate(again), translation, rotation_deg, time.perf_counter() - t0
     )
+
+
+def repeated_labels(hand, obj, poses, repeats, rng, seed, translation, rotation_deg, shakes) -> np.ndarray:
+    """The labels (n, repeats) of `poses` each simulated `repeats` times, moved by `perturbed`
+    (drawing from `rng`) and shaken with the shakes of `seed`'s repeat r."""
+    runs = []
+    for r in range(repeats):
+        moved = perturbed(poses, rng, translation, rotation_deg)
+        runs.append(simulate(hand, obj, moved, shakes=shakes, seed=seeds.item_seed(seed, "ceiling-shakes", r)).labels)
+    return np.stack(runs, axis=1)
 
 
 def ceiling_figures(
@@ -121,6 +134,100 @@ def ceiling_figures(
 def _balanced(oracle: np.ndarray, stored: np.ndarray) -> float | None:
     parts = [oracle[stored == c].mean() for c in (ROBUST, FAILED) if (stored == c).any()]
     return float(np.mean(parts)) if len(parts) == 2 else None
+
+
+def table_i_against_majority(
+    model,
+    data: DatasetFolder,
+    splits: Splits,
+    grasps: int = 200,
+    repeats: int = 8,
+    seed: int = 0,
+    translation: float = 5e-4,
+    rotation_deg: float = 0.5,
+    shakes: int = 10,
+    progress: bool = True,
+) -> dict:
+    """Each part of Table I on `grasps` of its (balanced) grasps drawn uniformly, each seen in one
+    of the part's images of its object drawn at random and re-simulated `repeats` times: {part:
+    figures}. Accuracy against the single-run labels, against the majority labels (grasps whose
+    repeats tie are left out of it), and the expected agreement with one fresh simulation (the soft
+    label's view); the majority oracle's accuracy on the same grasps bounds the first."""
+    hand, out, robust = data.hand(), {}, data.label_code(LABEL_NAMES[ROBUST])
+    model.eval()
+    for n_part, part in enumerate(PARTS):
+        pairs, gr = part_pairs(data, splits, part)
+        flat = [(i, int(k)) for i, g in gr.items() for k in g]
+        if not flat:
+            out[part] = {"n": 0}
+            continue
+        rng = seeds.rng(seed, "majority", n_part)
+        chosen = sorted(flat[c] for c in rng.choice(len(flat), size=min(grasps, len(flat)), replace=False))
+        images = {}
+        for i, j in pairs:
+            images.setdefault(i, []).append(j)
+        p, y, soft = [], [], []
+        for i in tqdm(sorted({i for i, _ in chosen}), desc=f"majority {part}", disable=not progress):
+            ks = np.array([k for o, k in chosen if o == i])
+            again = repeated_labels(
+                hand, data.mesh(i), data.poses(i)[ks], repeats, rng, seed, translation, rotation_deg, shakes
+            )
+            soft.append((again == ROBUST).mean(axis=1))
+            y.append(data.labels(i)[ks] == robust)
+            seen_in = rng.choice(images[i], size=len(ks))  # one image of the part per grasp
+            p_i = np.empty(len(ks), np.float32)
+            with torch.no_grad():
+                for j in np.unique(seen_in):
+                    sel = seen_in == j
+                    feats = model.features(torch.from_numpy(data.depth(i, int(j)))[None, None])
+                    p_i[sel] = robust_probability(model, data, i, int(j), ks[sel], feats)
+            p.append(p_i)
+        out[part] = majority_figures(np.concatenate(p) >= 0.5, np.concatenate(y), np.concatenate(soft))
+    return {
+        "grasps_per_part": grasps,
+        "repeats": repeats,
+        "seed": seed,
+        "translation_m": translation,
+        "rotation_deg": rotation_deg,
+        "parts": out,
+    }
+
+
+def majority_figures(pred: np.ndarray, stored: np.ndarray, soft: np.ndarray) -> dict:
+    """Predictions (robust or not) scored against stored single-run labels and soft labels."""
+    decided = soft != 0.5
+    majority = soft > 0.5
+    return {
+        "n": len(pred),
+        "accuracy_single_run": float((pred == stored).mean()),
+        "accuracy_majority": float((pred == majority)[decided].mean()),
+        "ties": int((~decided).sum()),
+        "agreement_fresh_simulation": float(np.where(pred, soft, 1 - soft).mean()),
+        "oracle_single_run": float((majority == stored)[decided].mean()),
+        "robust_fraction_single_run": float(stored.mean()),
+        "robust_fraction_majority": float(majority[decided].mean()),
+        "marginal_fraction": float(((soft > 0) & (soft < 1)).mean()),
+    }
+
+
+def majority_text(res: dict) -> str:
+    """Table I against single-run and majority labels, side by side."""
+    lines = [
+        f"Table I against the physics' majority: {res['grasps_per_part']} grasps per part, each simulated "
+        f"again {res['repeats']} times; accuracy %",
+        f"{'part':<24}{'grasps':>7}{'single-run':>12}{'majority':>10}{'fresh sim':>11}{'oracle':>8}{'marginal':>10}",
+    ]
+    for part, m in res["parts"].items():
+        if not m.get("n"):
+            lines.append(f"{part:<24}{0:>7}")
+            continue
+        lines.append(
+            f"{part:<24}{m['n']:>7}{100 * m['accuracy_single_run']:>12.1f}{100 * m['accuracy_majority']:>10.1f}"
+            f"{100 * m['agreement_fresh_simulation']:>11.1f}{100 * m['oracle_single_run']:>8.1f}{100 * m['marginal_fraction']:>10.1f}"
+        )
+    lines.append("single-run: the paper's labels; majority: of the repeats (ties left out); fresh sim: the chance that")
+    lines.append("one more simulation agrees; oracle: the majority label scored against the single-run labels")
+    return "\n".join(lines)
 
 
 def ceiling_text(res: dict) -> str:

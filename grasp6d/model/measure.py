@@ -44,7 +44,7 @@ def predict_part(
     rng = seeds.rng(seed, "part-draws", list(PARTS).index(part))
     if images and len(pairs) > images:
         pairs = [pairs[k] for k in np.sort(rng.choice(len(pairs), size=images, replace=False))]
-    robust, enc = data.label_code(LABEL_NAMES[ROBUST]), model.config.encoding
+    robust = data.label_code(LABEL_NAMES[ROBUST])
     probs, labels, groups, objects = [], [], [], []
     model.eval()
     with torch.no_grad():
@@ -56,10 +56,7 @@ def predict_part(
                 g = gr[i]
                 if grasps_per_image and len(g) > grasps_per_image:
                     g = np.sort(rng.choice(g, size=grasps_per_image, replace=False))
-                T = data.object_in_camera(i)[j] @ data.poses(i)[g]  # the grasps in image j's camera frame
-                pose = torch.from_numpy(encode(T, enc).astype(np.float32)).to(device)
-                p = torch.softmax(model.head(feats[k : k + 1], pose), 1)[:, ROBUST_CLASS]
-                probs.append(p.float().cpu().numpy())
+                probs.append(robust_probability(model, data, i, j, g, feats[k : k + 1]))
                 labels.append((data.labels(i)[g] == robust).astype(np.int64))
                 groups.append(np.full(len(g), b0 + k))
                 objects.append(np.full(len(g), i))
@@ -76,6 +73,13 @@ def predict_part(
         "object": cat(objects, np.int64),
         "images": len(pairs),
     }
+
+
+def robust_probability(model: MixinCNN, data: DatasetFolder, i: int, j: int, g: np.ndarray, feats: torch.Tensor):
+    """P(robust) (float32) of object i's grasps g seen in its image j, whose features are `feats`."""
+    T = data.object_in_camera(i)[j] @ data.poses(i)[g]  # the grasps in image j's camera frame
+    pose = torch.from_numpy(encode(T, model.config.encoding).astype(np.float32)).to(feats.device)
+    return torch.softmax(model.head(feats, pose), 1)[:, ROBUST_CLASS].float().cpu().numpy()
 
 
 def roc_auc(p: np.ndarray, y: np.ndarray) -> float:
