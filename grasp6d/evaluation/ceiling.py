@@ -163,7 +163,7 @@ def table_i_against_majority(
             continue
         rng = seeds.rng(seed, "majority", n_part)
         chosen = sorted(flat[c] for c in rng.choice(len(flat), size=min(grasps, len(flat)), replace=False))
-        images = {}
+        images: dict[int, list[int]] = {}
         for i, j in pairs:
             images.setdefault(i, []).append(j)
         p, y, soft = [], [], []
