@@ -45,6 +45,8 @@ __all__ = [
     "check_overrides",
     "decomposition_defaults",
     "default_params",
+    "perturbed",
+    "repeated_labels",
     "replay",
     "robust_after_shakes",
     "simulate",
@@ -251,6 +253,34 @@ def replay(
         outcome=_result(d["outcome"], the_hand, params),
         link_names=list(the_hand.link_names),
     )
+
+
+def perturbed(poses: np.ndarray, rng: np.random.Generator, translation: float, rotation_deg: float) -> np.ndarray:
+    """`poses` each moved uniformly within a ball of `translation` (m) and turned about a random
+    axis by up to `rotation_deg`, about the palm origin."""
+    from scipy.spatial.transform import Rotation  # about a second to import: only where needed
+
+    n = len(poses)
+    d = rng.normal(size=(n, 3))
+    d *= (translation * rng.uniform(size=n) ** (1 / 3) / np.linalg.norm(d, axis=1))[:, None]
+    axes = rng.normal(size=(n, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    turn = Rotation.from_rotvec(axes * np.radians(rotation_deg) * rng.uniform(size=n)[:, None]).as_matrix()
+    out = poses.copy()
+    out[:, :3, :3] = poses[:, :3, :3] @ turn
+    out[:, :3, 3] += d
+    return out
+
+
+def repeated_labels(
+    hand, obj, poses, rng: np.random.Generator, shake_seeds, translation: float, rotation_deg: float, shakes: int = 10
+) -> np.ndarray:
+    """The labels (n, repeats) of `poses` simulated once per seed of `shake_seeds`, each time
+    moved by `perturbed` (drawing from `rng`): how chaotic each grasp's label is."""
+    runs = []
+    for s in shake_seeds:
+        runs.append(simulate(hand, obj, perturbed(poses, rng, translation, rotation_deg), shakes=shakes, seed=s).labels)
+    return np.stack(runs, axis=1) if runs else np.zeros((len(poses), 0), np.int8)
 
 
 def robust_after_shakes(hand, obj, poses_object, seed: int = 0, shakes: int = 10, threads=None) -> dict:

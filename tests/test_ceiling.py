@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from grasp6d._internal.shipped import DATA_DIR
-from grasp6d.evaluation.ceiling import ceiling_figures, majority_figures, perturbed
+from grasp6d.evaluation.ceiling import ceiling_figures, majority_figures
 from grasp6d.labels import FAILED, LOOSE, ROBUST
+from grasp6d.simulation import perturbed
 
 
 def test_perturbations_stay_within_their_bounds():

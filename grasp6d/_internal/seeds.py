@@ -65,6 +65,10 @@ STREAMS: dict[str, Stream] = {
     "majority": Stream(
         0xCE14, "salt,index", "Table I against majority labels: its grasps, images and moves (index: the part)"
     ),
+    "soft-moves": Stream(
+        0x50F1, "salt,index", "soft labels: the small moves of an object's grasps (index: the object)"
+    ),
+    "soft-shakes": Stream(0x50F2, "salt,index", "soft labels: the shakes (index: the repeat)"),
     "verify-problems": Stream(0x5E20, "salt,index", "the planning study's verification seeds (index: the problem)"),
     "toy-train": Stream(0x70E, "salt", "the toy problem's training matrices"),
     "toy-test": Stream(0x7E57, "salt", "the toy problem's test and ascent matrices"),

@@ -27,6 +27,7 @@ COMMANDS = {
 DATASET = {
     "info": ("dataset:info", "a dataset's summary"),
     "show": ("dataset:show", "one training sample drawn: dataset show DIR --sample I --out FILE.png"),
+    "relabel": ("dataset:relabel", "soft labels: each grasp re-simulated, its robust fraction (resumable)"),
 }
 EVALUATIONS = {
     "classifier": ("evaluate:classifier", "the paper's Table I: accuracy on seen and unseen objects"),

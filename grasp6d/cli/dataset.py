@@ -1,5 +1,5 @@
-"""`grasp6d dataset info DIR` and `grasp6d dataset show DIR`: a dataset's summary, and one
-training sample drawn as a person would check it."""
+"""`grasp6d dataset info DIR`, `grasp6d dataset show DIR` and `grasp6d dataset relabel DIR`: a
+dataset's summary, one training sample drawn as a person would check it, and soft labels."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import json
 import sys
 from pathlib import Path
 
+from ..dataset import soft
 from ..dataset.reader import DatasetFolder
 from ..dataset.splits import PARTS, make_splits
 from ..training.samples import PairDataset
@@ -64,5 +65,38 @@ def show(argv=None) -> int:
     path = sample_figure(data, i, image, grasp, a.out)
     print(
         f"object {data.objects[i]['name']}, image {image}, grasp {grasp} ({data.label_names[data.labels(i)[grasp]]}) -> {path}"
+    )
+    return 0
+
+
+def relabel(argv=None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="grasp6d dataset relabel",
+        description=soft.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument("root", type=Path)
+    ap.add_argument(
+        "--repeats", type=int, default=default_of(soft.make_soft_labels, "repeats"), help="default %(default)s"
+    )
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--translation", type=float, default=default_of(soft.make_soft_labels, "translation"), help="largest move (m)"
+    )
+    ap.add_argument(
+        "--rotation", type=float, default=default_of(soft.make_soft_labels, "rotation_deg"), help="largest turn (deg)"
+    )
+    ap.add_argument("--shakes", type=int, default=default_of(soft.make_soft_labels, "shakes"))
+    ap.add_argument("--no-progress", action="store_true")
+    a = ap.parse_args(argv)
+    try:
+        res = soft.make_soft_labels(
+            DatasetFolder(a.root), a.repeats, a.seed, a.translation, a.rotation, a.shakes, progress=not a.no_progress
+        )
+    except (ValueError, FileNotFoundError) as e:
+        return fail("dataset relabel", e)
+    print(
+        f"soft labels of {res['objects']} objects in {a.root / soft.SOFT_DIR}: {res['done_now']} made now "
+        f"({res['grasps_now']} grasps x {a.repeats} simulations); train on them with `grasp6d train --target soft`"
     )
     return 0

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from ..model.network import ACTIVATIONS
 from ..poses import ENCODINGS
-from ..training.config import TrainConfig, default_workers
+from ..training.config import TARGETS, TrainConfig, default_workers
 from ..training.loop import train
 from .options import fail, int_list, parser
 
@@ -43,6 +43,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--min-robust", type=int, default=d.min_robust, help="objects need this many robust grasps (paper: 10)"
     )
     ap.add_argument("--encoding", choices=tuple(ENCODINGS), default=d.encoding, help="pose input (paper: rpy)")
+    ap.add_argument(
+        "--target",
+        choices=TARGETS,
+        default=d.target,
+        help="single: the dataset's labels (the paper); soft: the robust fraction of re-simulations "
+        "(`grasp6d dataset relabel` makes them)",
+    )
     ap.add_argument("--activation", choices=tuple(ACTIVATIONS), default=d.activation)
     ap.add_argument("--dropout", type=float, default=d.dropout)
     ap.add_argument(

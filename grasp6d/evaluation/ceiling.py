@@ -19,7 +19,6 @@ import time
 
 import numpy as np
 import torch
-from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from .._internal import seeds
@@ -27,22 +26,7 @@ from ..dataset.reader import DatasetFolder
 from ..dataset.splits import PARTS, Splits, part_pairs
 from ..labels import FAILED, INVALID, LABEL_NAMES, ROBUST
 from ..model.measure import robust_probability
-from ..simulation import simulate
-
-
-def perturbed(poses: np.ndarray, rng: np.random.Generator, translation: float, rotation_deg: float) -> np.ndarray:
-    """`poses` each moved uniformly within a ball of `translation` (m) and turned about a random
-    axis by up to `rotation_deg`, about the palm origin."""
-    n = len(poses)
-    d = rng.normal(size=(n, 3))
-    d *= (translation * rng.uniform(size=n) ** (1 / 3) / np.linalg.norm(d, axis=1))[:, None]
-    axes = rng.normal(size=(n, 3))
-    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-    turn = Rotation.from_rotvec(axes * np.radians(rotation_deg) * rng.uniform(size=n)[:, None]).as_matrix()
-    out = poses.copy()
-    out[:, :3, :3] = poses[:, :3, :3] @ turn
-    out[:, :3, 3] += d
-    return out
+from ..simulation import repeated_labels
 
 
 def sample_grasps(data: DatasetFolder, n: int, seed: int) -> dict[int, np.ndarray]:
@@ -83,7 +67,14 @@ def label_ceiling(
         rng = seeds.rng(seed, "ceiling-moves", i)
         again.append(
             repeated_labels(
-                hand, data.mesh(i), data.poses(i)[ks], repeats, rng, seed, translation, rotation_deg, shakes
+                hand,
+                data.mesh(i),
+                data.poses(i)[ks],
+                rng,
+                _shake_seeds(seed, repeats),
+                translation,
+                rotation_deg,
+                shakes,
             )
         )
         stored.append(data.labels(i)[ks])
@@ -92,14 +83,8 @@ def label_ceiling(
     )
 
 
-def repeated_labels(hand, obj, poses, repeats, rng, seed, translation, rotation_deg, shakes) -> np.ndarray:
-    """The labels (n, repeats) of `poses` each simulated `repeats` times, moved by `perturbed`
-    (drawing from `rng`) and shaken with the shakes of `seed`'s repeat r."""
-    runs = []
-    for r in range(repeats):
-        moved = perturbed(poses, rng, translation, rotation_deg)
-        runs.append(simulate(hand, obj, moved, shakes=shakes, seed=seeds.item_seed(seed, "ceiling-shakes", r)).labels)
-    return np.stack(runs, axis=1)
+def _shake_seeds(seed: int, repeats: int) -> list[int]:
+    return [seeds.item_seed(seed, "ceiling-shakes", r) for r in range(repeats)]
 
 
 def ceiling_figures(
@@ -170,7 +155,14 @@ def table_i_against_majority(
         for i in tqdm(sorted({i for i, _ in chosen}), desc=f"majority {part}", disable=not progress):
             ks = np.array([k for o, k in chosen if o == i])
             again = repeated_labels(
-                hand, data.mesh(i), data.poses(i)[ks], repeats, rng, seed, translation, rotation_deg, shakes
+                hand,
+                data.mesh(i),
+                data.poses(i)[ks],
+                rng,
+                _shake_seeds(seed, repeats),
+                translation,
+                rotation_deg,
+                shakes,
             )
             soft.append((again == ROBUST).mean(axis=1))
             y.append(data.labels(i)[ks] == robust)

@@ -17,6 +17,9 @@ def default_workers() -> int:
     return 0 if n <= 2 else min(8, n // 2)
 
 
+TARGETS = ("single", "soft")  #: what the network learns (`grasp6d.dataset.soft` for soft labels)
+
+
 @dataclass
 class TrainConfig:
     """A training run. Fields in RESULT_FIELDS determine the weights: a resume must keep them."""
@@ -34,6 +37,7 @@ class TrainConfig:
     split_seed: int = 0  #: make_splits seed
     min_robust: int = 10
     encoding: str = "rpy"
+    target: str = "single"  #: "single": the dataset's labels (the paper); "soft": the robust fraction of re-simulations
     activation: str = "relu"
     dropout: float = 0.0
     conv_channels: list[int] | None = None  #: None: the paper's [50, 50, 50, 50] (smaller: tests, ablations)
@@ -69,6 +73,7 @@ class TrainConfig:
         "samples_per_epoch",
         "channels_last",
         "grasps_per_image",
+        "target",
     )
 
     def validate(self) -> None:
@@ -81,10 +86,17 @@ class TrainConfig:
             raise ValueError(f"schedule must be 'cosine' or 'constant', got {self.schedule!r}")
         if self.encoding not in ENCODINGS:
             raise ValueError(f"unknown pose encoding {self.encoding!r}; known: {sorted(ENCODINGS)}")
+        if self.target not in TARGETS:
+            raise ValueError(f"target must be one of {TARGETS}, got {self.target!r}")
         if self.samples_per_epoch is not None and self.samples_per_epoch < 1:
             raise ValueError("samples_per_epoch must be positive")
         if self.device not in ("cpu", "cuda") and not self.device.startswith("cuda:"):
             raise ValueError(f"device must be 'cpu' or 'cuda[:N]', got {self.device!r}")
+
+    @classmethod
+    def defaults(cls) -> dict:
+        """Every field's default (the value of a setting a run's checkpoint predates)."""
+        return {f.name: f.default for f in dataclasses.fields(cls)}
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

@@ -90,11 +90,17 @@ def train_step(
     image: torch.Tensor | None = None,
 ) -> tuple[float, int]:
     """One optimisation step on a batch: (mean cross-entropy, number of correct predictions).
+    `label` is the robust class (int64) or, for soft labels, P(robust) (float; "correct" then
+    means on the side of 0.5 the soft label is).
 
     With `image` (B,), `depth` holds each distinct image once and sample j uses depth[image[j]]:
     the same loss as on the expanded batch, with one convolutional pass per image."""
     logits = model(depth, pose) if image is None else model.head(model.features(depth)[image], pose)
-    loss = nn.functional.cross_entropy(logits, label)
+    if label.is_floating_point():  # soft labels: P(robust), the target distribution over the two classes
+        loss = nn.functional.cross_entropy(logits, torch.stack([1 - label, label], 1).to(logits.dtype))
+        label = (label > 0.5).long()
+    else:
+        loss = nn.functional.cross_entropy(logits, label)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     optimizer.step()
@@ -209,7 +215,9 @@ def _open_run(cfg: TrainConfig, data: DatasetFolder) -> tuple[Path, dict | None,
     state = load_checkpoint(ckpt_path) if ckpt_path.exists() else None
     if state is not None:
         old = json.loads(state["config"])
-        diff = {k: (old.get(k), v) for k, v in cfg.result_dict().items() if old.get(k) != v}
+        # a setting newer than the checkpoint counts as its default
+        defaults = TrainConfig.defaults()
+        diff = {k: (old.get(k, defaults[k]), v) for k, v in cfg.result_dict().items() if old.get(k, defaults[k]) != v}
         if diff:
             raise ValueError(
                 f"{run} holds a run with other settings {diff} (saved, now); use another --out or the same options to resume"
@@ -263,7 +271,7 @@ def _prepare(cfg: TrainConfig, log: Callable[[str], None]) -> tuple[_Run, dict |
     if len(data) == 0:
         raise ValueError(f"dataset {cfg.data} has no objects")
     run_dir, state, splits = _open_run(cfg, data)
-    samples = PairDataset(data, splits, "train", cfg.encoding)
+    samples = PairDataset(data, splits, "train", cfg.encoding, soft=cfg.target == "soft")
     if len(samples) == 0:
         n_ok = len(splits.seen) + len(splits.unseen)
         raise ValueError(
@@ -393,7 +401,7 @@ class _Epochs:
         r.sums["loss"] += loss * n
         r.sums["correct"] += correct
         r.sums["n"] += n
-        r.sums["robust"] += int(label.sum())
+        r.sums["robust"] += label.sum().item()  # soft labels: the expected robust count
         r.pos += 1
         r.step += 1
         self.tb.scalar("train/loss", loss, r.step)

@@ -11,22 +11,31 @@ import torch
 
 from .._internal import seeds
 from ..dataset.reader import DatasetFolder
+from ..dataset.soft import load_soft_labels, soft_label_settings
 from ..dataset.splits import PARTS, Splits
 from ..labels import LABEL_NAMES, ROBUST
 from ..poses import ENCODINGS, encode
 
 
 class PairDataset(torch.utils.data.Dataset):
-    """(depth (1,H,W) float32, pose features (d,) float32, label int64) samples of one part.
+    """(depth (1,H,W) float32, pose features (d,) float32, label int64) samples of one part; with
+    `soft`, the label is the grasp's soft label, P(robust) as float32 (`grasp6d.dataset.soft`).
 
     Index space: every (image, grasp) pair of each object in the part; index k maps to a pair
     without building the list. Use a RandomSampler (or `sampler()` below) to draw pairs."""
 
-    def __init__(self, data: DatasetFolder | str | Path, splits: Splits, part: str = "train", encoding: str = "rpy"):
+    def __init__(
+        self,
+        data: DatasetFolder | str | Path,
+        splits: Splits,
+        part: str = "train",
+        encoding: str = "rpy",
+        soft: bool = False,
+    ):
         if part not in PARTS:
             raise ValueError(f"unknown part {part!r}; known: {sorted(PARTS)}")
         self.data = data if isinstance(data, DatasetFolder) else DatasetFolder(data)
-        self.part, self.encoding = part, encoding
+        self.part, self.encoding, self.soft = part, encoding, soft
         objs, images, grasps = PARTS[part]
         self.robust = self.data.label_code(LABEL_NAMES[ROBUST])
         self.objects = list(getattr(splits, objs))
@@ -35,8 +44,22 @@ class PairDataset(torch.utils.data.Dataset):
             for i in self.objects
         ]
         self.grasps = [np.asarray(getattr(splits, grasps)[i], dtype=np.int64) for i in self.objects]
+        self.soft_labels = self._soft_labels() if soft else {}
         sizes = np.array([len(a) * len(b) for a, b in zip(self.images, self.grasps, strict=True)], dtype=np.int64)
         self.offsets = np.concatenate([[0], np.cumsum(sizes)])
+
+    def _soft_labels(self) -> dict[int, np.ndarray]:
+        """The part's objects' soft labels, checked to cover the part's grasps."""
+        if soft_label_settings(self.data) is None:
+            raise FileNotFoundError(f"{self.data.root} has no soft labels; make them with `grasp6d dataset relabel`")
+        out = {}
+        for i, g in zip(self.objects, self.grasps, strict=True):
+            out[i] = load_soft_labels(self.data, i)
+            if not np.all(np.isfinite(out[i][g])):
+                raise ValueError(
+                    f"object {i}'s soft labels do not cover its {self.part} grasps (made for other labels?)"
+                )
+        return out
 
     def __len__(self) -> int:
         return int(self.offsets[-1])
@@ -68,7 +91,7 @@ class PairDataset(torch.utils.data.Dataset):
         keys, first, image = np.unique(loc[:, 0] * (1 << 32) + loc[:, 1], return_index=True, return_inverse=True)
         depth = np.empty((len(keys), 1, *self.data.camera.shape), dtype=np.float32)
         pose = np.empty((len(loc), ENCODINGS[self.encoding]), dtype=np.float32)
-        label = np.empty(len(loc), dtype=np.int64)
+        label = np.empty(len(loc), dtype=np.float32 if self.soft else np.int64)
         uobj, uimg = loc[first, 0], loc[first, 1]
         for i in np.unique(loc[:, 0]):
             u = np.flatnonzero(uobj == i)
@@ -76,7 +99,10 @@ class PairDataset(torch.utils.data.Dataset):
             sel = np.flatnonzero(loc[:, 0] == i)
             img, gr = loc[sel, 1], loc[sel, 2]
             pose[sel] = encode(self.data.object_in_camera(int(i))[img] @ self.data.poses(int(i))[gr], self.encoding)
-            label[sel] = self.data.labels(int(i))[gr] == self.robust
+            if self.soft:
+                label[sel] = self.soft_labels[int(i)][gr]
+            else:
+                label[sel] = self.data.labels(int(i))[gr] == self.robust
         return (
             torch.from_numpy(depth),
             torch.from_numpy(image.reshape(-1).astype(np.int64)),

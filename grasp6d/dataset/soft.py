@@ -1,0 +1,109 @@
+"""Soft labels: each robust or failed grasp of a dataset simulated again `repeats` times, each
+time moved within `translation` and turned within `rotation_deg` and shaken with shakes of its
+own (the label ceiling's repeats, `grasp6d.evaluation.ceiling`); its soft label is the robust
+fraction of the repeats. A training target that knows which grasps are marginal
+(`grasp6d train --target soft`).
+
+Stored beside the shards, never inside them: ``DIR/soft/<shard>.npy`` (float32 per grasp, NaN for
+loose and invalid grasps, which training never uses), each written whole or not at all, and
+``DIR/soft/config.json`` (the settings and the dataset's hash). Resumable: objects already done
+are skipped; a run with other settings is refused.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .._internal import seeds
+from .._internal.io import write_atomic
+from ..labels import FAILED, LABEL_NAMES, ROBUST
+from ..simulation import repeated_labels
+from .reader import DatasetFolder
+
+SOFT_DIR = "soft"
+CONFIG = "config.json"
+
+
+def soft_settings(data: DatasetFolder, repeats: int, seed: int, translation: float, rotation_deg: float, shakes: int):
+    """The record that names a set of soft labels (checked on resume and on training)."""
+    if repeats < 1 or shakes < 1 or translation < 0 or rotation_deg < 0:
+        raise ValueError("soft labels need repeats >= 1, shakes >= 1 and non-negative moves")
+    return {
+        "data_hash": data.manifest["config_hash"],
+        "repeats": int(repeats),
+        "seed": int(seed),
+        "translation_m": float(translation),
+        "rotation_deg": float(rotation_deg),
+        "shakes": int(shakes),
+    }
+
+
+def soft_label_file(data: DatasetFolder, i: int) -> Path:
+    return data.root / SOFT_DIR / (Path(data.objects[i]["shard"]).stem + ".npy")
+
+
+def make_soft_labels(
+    data: DatasetFolder,
+    repeats: int = 4,
+    seed: int = 0,
+    translation: float = 5e-4,
+    rotation_deg: float = 0.5,
+    shakes: int = 10,
+    progress: bool = True,
+) -> dict:
+    """Writes the soft labels of every object of `data` not yet done (see the module); returns
+    {"settings", "objects", "done_now", "grasps_now"}."""
+    settings = soft_settings(data, repeats, seed, translation, rotation_deg, shakes)
+    folder = data.root / SOFT_DIR
+    folder.mkdir(exist_ok=True)
+    cfg = folder / CONFIG
+    if cfg.is_file():
+        old = json.loads(cfg.read_text())
+        if old != settings:
+            raise ValueError(f"{folder} holds soft labels of other settings {old}; remove it or rerun with those")
+    else:
+        write_atomic(cfg, json.dumps(settings, indent=1))
+    hand = data.hand()
+    robust, failed = data.label_code(LABEL_NAMES[ROBUST]), data.label_code(LABEL_NAMES[FAILED])
+    shake_seeds = [seeds.item_seed(seed, "soft-shakes", r) for r in range(repeats)]
+    todo = [i for i in range(len(data)) if not soft_label_file(data, i).is_file()]
+    grasps = 0
+    for i in tqdm(todo, desc="soft labels", unit="obj", disable=not progress):
+        labels = data.labels(i)
+        ks = np.flatnonzero((labels == robust) | (labels == failed))
+        soft = np.full(len(labels), np.nan, np.float32)
+        if len(ks):
+            rng = seeds.rng(seed, "soft-moves", i)
+            again = repeated_labels(
+                hand, data.mesh(i), data.poses(i)[ks], rng, shake_seeds, translation, rotation_deg, shakes
+            )
+            soft[ks] = (again == ROBUST).mean(axis=1)
+        buf = io.BytesIO()
+        np.save(buf, soft)
+        write_atomic(soft_label_file(data, i), buf.getvalue())
+        grasps += len(ks)
+    return {"settings": settings, "objects": len(data), "done_now": len(todo), "grasps_now": grasps}
+
+
+def load_soft_labels(data: DatasetFolder, i: int) -> np.ndarray:
+    """Object i's soft labels (float32 per grasp, NaN where none), with a clear error if missing."""
+    path = soft_label_file(data, i)
+    if not path.is_file():
+        raise FileNotFoundError(f"{data.root} has no soft labels for object {i}; make them with `grasp6d dataset relabel`")
+    return np.load(path)
+
+
+def soft_label_settings(data: DatasetFolder) -> dict | None:
+    """The settings of the dataset's soft labels, checked against the data (None if there are none)."""
+    path = data.root / SOFT_DIR / CONFIG
+    if not path.is_file():
+        return None
+    settings = json.loads(path.read_text())
+    if settings.get("data_hash") != data.manifest["config_hash"]:
+        raise ValueError(f"{path} belongs to other data ({settings.get('data_hash')})")
+    return settings
