@@ -192,3 +192,14 @@ def test_a_6d_or_quaternion_network_is_planned_through_the_jacobian_of_its_featu
         assert s_torch == pytest.approx(s, rel=1e-9) and np.allclose(grad_torch, grad, rtol=1e-7, atol=1e-10)
     r = pl.plan(start_g(pl)[0])
     assert r.objective >= -pl.objective(start_g(pl)[0])[0] - 1e-9  # never worse than its start
+
+
+def test_the_studys_intervals_are_wilsons():
+    from scipy.stats import binomtest
+
+    from grasp6d.evaluation.planner_study import wilson_interval
+
+    for k, n in [(93, 100), (81, 100), (0, 60), (60, 60), (7, 13)]:
+        ci = binomtest(k, n).proportion_ci(method="wilson")
+        np.testing.assert_allclose(wilson_interval(k, n), [ci.low, ci.high], atol=1e-6)
+    assert wilson_interval(0, 0) is None

@@ -94,7 +94,9 @@ def load_soft_labels(data: DatasetFolder, i: int) -> np.ndarray:
     """Object i's soft labels (float32 per grasp, NaN where none), with a clear error if missing."""
     path = soft_label_file(data, i)
     if not path.is_file():
-        raise FileNotFoundError(f"{data.root} has no soft labels for object {i}; make them with `grasp6d dataset relabel`")
+        raise FileNotFoundError(
+            f"{data.root} has no soft labels for object {i}; make them with `grasp6d dataset relabel`"
+        )
     return np.load(path)
 
 

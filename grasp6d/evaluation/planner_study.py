@@ -158,7 +158,22 @@ def _robust_fractions(hand, objects, problems: list[Problem], poses: list[np.nda
     return {
         "robust_1": float(r1.mean()) if len(r1) else 0.0,
         "robust_10": float(r10.mean()) if len(r10) else 0.0,
+        "robust_1_ci95": wilson_interval(int(r1.sum()), len(r1)),
+        "robust_10_ci95": wilson_interval(int(r10.sum()), len(r10)),
+        # per problem, so that two planners can be compared on the same problems
+        "robust_1_each": r1.astype(int).tolist(),
+        "robust_10_each": r10.astype(int).tolist(),
     }
+
+
+def wilson_interval(k: int, n: int, z: float = 1.959964) -> list[float] | None:
+    """The 95 % Wilson score interval of a fraction k / n (None for n = 0): how far a study of n
+    problems pins its figure down."""
+    if n == 0:
+        return None
+    p, d = k / n, 1 + z * z / n
+    centre, half = (p + z * z / (2 * n)) / d, z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return [float(max(centre - half, 0.0)), float(min(centre + half, 1.0))]
 
 
 def evaluate_planner(
@@ -205,6 +220,10 @@ def evaluate_planner(
     return res
 
 
+def _interval(ci) -> str:
+    return f" ({100 * ci[0]:.0f}-{100 * ci[1]:.0f})" if ci else ""
+
+
 def table_text(res: dict) -> str:
     """The study's table, the paper's BFGS row and uniform baseline beside it."""
     lines = [
@@ -220,13 +239,17 @@ def table_text(res: dict) -> str:
     ]:
         if name not in res:
             continue
-        lines.append(f"{label:<28}{100 * res[name]['robust_1']:>17.1f}%{100 * res[name]['robust_10']:>19.1f}%")
+        row = res[name]
+        cells = [f"{100 * row[k]:.1f}%" + _interval(row.get(f"{k}_ci95")) for k in ("robust_1", "robust_10")]
+        lines.append(f"{label:<28}{cells[0]:>18}{cells[1]:>20}")
     lines.append(
         f"{'BFGS (paper)':<28}{100 * PLANNING['bfgs_robust_1']:>17.1f}%{100 * PLANNING['bfgs_robust_10']:>19.1f}%"
     )
     lines.append(
         f"uniform random poses: {100 * res['uniform_random']:.1f} % robust (paper: {100 * PLANNING['uniform_random']:.0f} %)"
     )
+    if any(f"{k}_ci95" in res.get("bfgs", {}) for k in ("robust_1", "robust_10")):
+        lines.append("in brackets: the 95 % intervals of a study of this many problems (Wilson)")
     if res.get("seconds_per_bfgs_run") is not None:
         lines.append(f"one BFGS run: {1000 * res['seconds_per_bfgs_run']:.0f} ms on average")
     if res.get("seconds_per_verification") is not None:
