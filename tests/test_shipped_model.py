@@ -20,14 +20,14 @@ def model():
     return load_model(default_model_path())
 
 
-def test_it_is_the_papers_network_with_the_6d_encoding_and_loads_as_weights_only(model):
+def test_it_is_the_papers_network_with_the_quaternion_encoding_and_loads_as_weights_only(model):
     from safetensors import safe_open
 
     with safe_open(str(default_model_path()), framework="pt") as f:  # plain tensors + JSON metadata
         assert set(json.loads(f.metadata()["config"])) >= {"conv_channels", "fc_hidden", "encoding", "camera"}
-    # the paper's layers; the pose enters in the 6-D rotation encoding (x, y, z and two columns of R)
-    assert model.feature_dim == 1800 and model.fc_input_dim == 1809
-    assert model.config.encoding == "6d" and Camera.from_dict(model.config.camera) == Camera()
+    # the paper's layers; the pose enters as (x, y, z) and the unit quaternion (w >= 0)
+    assert model.feature_dim == 1800 and model.fc_input_dim == 1807
+    assert model.config.encoding == "quat" and Camera.from_dict(model.config.camera) == Camera()
     assert default_model_path().stat().st_size < 6e6  # float16: a few MB
 
 

@@ -174,7 +174,11 @@ def table_i_against_majority(
                     feats = model.features(torch.from_numpy(data.depth(i, int(j)))[None, None])
                     p_i[sel] = robust_probability(model, data, i, int(j), ks[sel], feats)
             p.append(p_i)
-        out[part] = majority_figures(np.concatenate(p) >= 0.5, np.concatenate(y), np.concatenate(soft))
+        p_all, y_all, soft_all = np.concatenate(p), np.concatenate(y), np.concatenate(soft)
+        out[part] = majority_figures(p_all >= 0.5, y_all, soft_all) | {
+            # every grasp: its predicted P(robust), single-run label and soft label
+            "each": {"p": p_all.round(4).tolist(), "stored": y_all.astype(int).tolist(), "soft": soft_all.tolist()}
+        }
     return {
         "grasps_per_part": grasps,
         "repeats": repeats,
