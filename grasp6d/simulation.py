@@ -40,6 +40,7 @@ __all__ = [
     "LABEL_NAMES",
     "LOOSE",
     "ROBUST",
+    "Repeats",
     "Replay",
     "SimulationResult",
     "check_overrides",
@@ -272,15 +273,45 @@ def perturbed(poses: np.ndarray, rng: np.random.Generator, translation: float, r
     return out
 
 
-def repeated_labels(
-    hand, obj, poses, rng: np.random.Generator, shake_seeds, translation: float, rotation_deg: float, shakes: int = 10
-) -> np.ndarray:
-    """The labels (n, repeats) of `poses` simulated once per seed of `shake_seeds`, each time
-    moved by `perturbed` (drawing from `rng`): how chaotic each grasp's label is."""
-    runs = []
-    for s in shake_seeds:
-        runs.append(simulate(hand, obj, perturbed(poses, rng, translation, rotation_deg), shakes=shakes, seed=s).labels)
-    return np.stack(runs, axis=1) if runs else np.zeros((len(poses), 0), np.int8)
+@dataclass(frozen=True)
+class Repeats:
+    """Grasps simulated again to see how chaotic their labels are: `count` times each, every time
+    moved within `translation` (m) and turned within `rotation_deg` (`perturbed`) and shaken
+    `shakes` times with shakes of its own. Used by the label ceiling, Table I against majority
+    labels and soft labels."""
+
+    count: int = 8
+    translation: float = 5e-4
+    rotation_deg: float = 0.5
+    shakes: int = 10
+
+    def validate(self) -> Repeats:
+        if self.count < 1 or self.shakes < 1 or not (self.translation >= 0 and self.rotation_deg >= 0):
+            raise ValueError(f"repeats need count >= 1, shakes >= 1 and non-negative moves, got {self}")
+        return self
+
+    def record(self) -> dict:
+        """The settings as results record them."""
+        return {
+            "repeats": int(self.count),
+            "translation_m": float(self.translation),
+            "rotation_deg": float(self.rotation_deg),
+            "shakes": int(self.shakes),
+        }
+
+
+def repeated_labels(hand, obj, poses, rng: np.random.Generator, shake_seeds, repeats: Repeats) -> np.ndarray:
+    """The labels (n, repeats.count) of `poses`, simulated once per seed of `shake_seeds` (one per
+    repeat), each time moved by `perturbed` (drawing from `rng`)."""
+    if len(shake_seeds) != repeats.count:
+        raise ValueError(f"{repeats.count} repeats need as many shake seeds, got {len(shake_seeds)}")
+    runs = [
+        simulate(
+            hand, obj, perturbed(poses, rng, repeats.translation, repeats.rotation_deg), shakes=repeats.shakes, seed=s
+        ).labels
+        for s in shake_seeds
+    ]
+    return np.stack(runs, axis=1)
 
 
 def robust_after_shakes(hand, obj, poses_object, seed: int = 0, shakes: int = 10, threads=None) -> dict:

@@ -39,7 +39,7 @@ def test_figures_of_hand_made_labels():
             [LOOSE, LOOSE, LOOSE, LOOSE],
         ]
     )
-    f = ceiling_figures(stored, again, 5e-4, 0.5, 1.0)
+    f = ceiling_figures(stored, again, 1.0)
     assert f["flip_rate"] == pytest.approx(5 / 20)
     assert f["robust_flip_rate"] == pytest.approx(5 / 20)
     assert f["marginal_fraction"] == pytest.approx(2 / 5)

@@ -14,7 +14,7 @@ from grasp6d.dataset.soft import SOFT_DIR, load_soft_labels, make_soft_labels, s
 from grasp6d.geometry.depth import Camera
 from grasp6d.labels import FAILED, ROBUST
 from grasp6d.model import MixinCNN, ModelConfig
-from grasp6d.simulation import simulate
+from grasp6d.simulation import Repeats, simulate
 from grasp6d.training.loop import make_optimizer, train_step
 from grasp6d.training.samples import PairDataset
 
@@ -28,7 +28,7 @@ def data(tmp_path):
 
 
 def test_soft_labels_are_the_robust_fraction_of_repeats_and_resume_bit_for_bit(data):
-    res = make_soft_labels(data, repeats=2, progress=False)
+    res = make_soft_labels(data, Repeats(count=2), progress=False)
     assert res["done_now"] == 3 and json.loads((data.root / SOFT_DIR / "config.json").read_text())["repeats"] == 2
     first = [load_soft_labels(data, i) for i in range(len(data))]
     for i, soft in enumerate(first):
@@ -37,15 +37,17 @@ def test_soft_labels_are_the_robust_fraction_of_repeats_and_resume_bit_for_bit(d
     # a run killed after one object: the others are made again, identical
     for i in (0, 2):
         soft_label_file(data, i).unlink()
-    assert make_soft_labels(data, repeats=2, progress=False)["done_now"] == 2
+    assert make_soft_labels(data, Repeats(count=2), progress=False)["done_now"] == 2
     for i in range(len(data)):
         np.testing.assert_array_equal(load_soft_labels(data, i), first[i])
     with pytest.raises(ValueError, match="other settings"):
-        make_soft_labels(data, repeats=3, progress=False)
+        make_soft_labels(data, Repeats(count=3), progress=False)
+    with pytest.raises(ValueError, match="count >= 1"):
+        make_soft_labels(data, Repeats(count=0), progress=False)
 
 
 def test_without_moves_one_repeat_is_the_simulation_with_its_shakes(data):
-    make_soft_labels(data, repeats=1, translation=0.0, rotation_deg=0.0, progress=False)
+    make_soft_labels(data, Repeats(count=1, translation=0.0, rotation_deg=0.0), progress=False)
     hand = data.hand()
     for i in range(len(data)):
         ks = np.flatnonzero(np.isin(data.labels(i), [ROBUST, FAILED]))

@@ -13,7 +13,7 @@ from ..dataset.reader import DatasetFolder
 from ..dataset.splits import PARTS, make_splits
 from ..training.samples import PairDataset
 from ..viz.figures import sample_figure
-from .options import default_of, fail
+from .options import add_repeat_options, default_of, fail, repeats_of
 
 
 def info(argv=None) -> int:
@@ -76,23 +76,12 @@ def relabel(argv=None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     ap.add_argument("root", type=Path)
-    ap.add_argument(
-        "--repeats", type=int, default=default_of(soft.make_soft_labels, "repeats"), help="default %(default)s"
-    )
+    add_repeat_options(ap, soft.SOFT_REPEATS)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument(
-        "--translation", type=float, default=default_of(soft.make_soft_labels, "translation"), help="largest move (m)"
-    )
-    ap.add_argument(
-        "--rotation", type=float, default=default_of(soft.make_soft_labels, "rotation_deg"), help="largest turn (deg)"
-    )
-    ap.add_argument("--shakes", type=int, default=default_of(soft.make_soft_labels, "shakes"))
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
     try:
-        res = soft.make_soft_labels(
-            DatasetFolder(a.root), a.repeats, a.seed, a.translation, a.rotation, a.shakes, progress=not a.no_progress
-        )
+        res = soft.make_soft_labels(DatasetFolder(a.root), repeats_of(a), a.seed, not a.no_progress)
     except (ValueError, FileNotFoundError) as e:
         return fail("dataset relabel", e)
     print(

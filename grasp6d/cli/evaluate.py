@@ -13,11 +13,11 @@ import torch
 from ..dataset.reader import DatasetFolder
 from ..evaluation import ceiling as ceiling_study
 from ..evaluation import classifier as table_i
-from ..evaluation.ceiling import ceiling_text, label_ceiling, majority_text, table_i_against_majority
+from ..evaluation.ceiling import CEILING_REPEATS, ceiling_text, label_ceiling, majority_text, table_i_against_majority
 from ..evaluation.planner_study import evaluate_planner, table_text
 from ..model.files import default_model_path, load_model, model_path
 from ..objects.sources import discover
-from .options import default_of, fail, parser
+from .options import add_repeat_options, default_of, fail, parser, repeats_of
 from .plan import add_barrier_options, add_verify_options, plan_config
 
 CLASSIFIER = """`grasp6d evaluate classifier --model RUN --data DIR`: the paper's Table I (IV.A).
@@ -164,13 +164,7 @@ def ceiling(argv=None) -> int:
     ap = parser("evaluate ceiling", ceiling_study.__doc__)
     ap.add_argument("--data", required=True, type=Path, help="dataset folder")
     ap.add_argument("--grasps", type=int, default=default_of(label_ceiling, "grasps"), help="grasps re-simulated")
-    ap.add_argument("--repeats", type=int, default=default_of(label_ceiling, "repeats"), help="simulations of each")
-    ap.add_argument(
-        "--translation", type=float, default=default_of(label_ceiling, "translation"), help="largest move (m)"
-    )
-    ap.add_argument(
-        "--rotation", type=float, default=default_of(label_ceiling, "rotation_deg"), help="largest turn (deg)"
-    )
+    add_repeat_options(ap, CEILING_REPEATS)
     ap.add_argument(
         "--model",
         type=Path,
@@ -182,21 +176,21 @@ def ceiling(argv=None) -> int:
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
     try:
-        if a.grasps < 1 or a.repeats < 1:
-            raise ValueError("--grasps and --repeats must be >= 1")
-        data = DatasetFolder(a.data)
+        if a.grasps < 1:
+            raise ValueError("--grasps must be >= 1")
+        repeats, data = repeats_of(a), DatasetFolder(a.data)
         if a.model is not None:
             path = model_path(a.model)
             model = load_model(path)
             splits, mode = table_i.classifier_splits(a.model, model, data)
-            res = table_i_against_majority(
-                model, data, splits, a.grasps, a.repeats, a.seed, a.translation, a.rotation, progress=not a.no_progress
-            ) | {"mode": mode, "model": f"{path.resolve().parent.name}/{path.name}", "data": a.data.resolve().name}
+            res = table_i_against_majority(model, data, splits, a.grasps, repeats, a.seed, not a.no_progress) | {
+                "mode": mode,
+                "model": f"{path.resolve().parent.name}/{path.name}",
+                "data": a.data.resolve().name,
+            }
             text = majority_text(res)
         else:
-            res = label_ceiling(
-                data, a.grasps, a.repeats, a.seed, a.translation, a.rotation, progress=not a.no_progress
-            )
+            res = label_ceiling(data, a.grasps, repeats, a.seed, not a.no_progress)
             text = ceiling_text(res)
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         return fail("evaluate ceiling", e)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..geometry.hand import Hand
+from ..simulation import Repeats
 
 
 def parse_overrides(items) -> dict:
@@ -71,3 +72,22 @@ def parser(command: str, description: str | None) -> argparse.ArgumentParser:
     return argparse.ArgumentParser(
         prog=f"grasp6d {command}", description=description, formatter_class=argparse.RawDescriptionHelpFormatter
     )
+
+
+def add_repeat_options(ap: argparse.ArgumentParser, defaults: Repeats) -> None:
+    """--repeats, --translation, --rotation and --shakes of a study that simulates grasps again."""
+    ap.add_argument(
+        "--repeats", type=int, default=defaults.count, help="simulations of each grasp (default %(default)s)"
+    )
+    ap.add_argument(
+        "--translation", type=float, default=defaults.translation, help="largest move (m; default %(default)s)"
+    )
+    ap.add_argument(
+        "--rotation", type=float, default=defaults.rotation_deg, help="largest turn (deg; default %(default)s)"
+    )
+    ap.add_argument("--shakes", type=int, default=defaults.shakes, help="shakes of each (default %(default)s)")
+
+
+def repeats_of(a: argparse.Namespace) -> Repeats:
+    """The Repeats of those options, checked."""
+    return Repeats(a.repeats, a.translation, a.rotation, a.shakes).validate()

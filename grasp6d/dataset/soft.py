@@ -1,7 +1,6 @@
-"""Soft labels: each robust or failed grasp of a dataset simulated again `repeats` times, each
-time moved within `translation` and turned within `rotation_deg` and shaken with shakes of its
-own (the label ceiling's repeats, `grasp6d.evaluation.ceiling`); its soft label is the robust
-fraction of the repeats. A training target that knows which grasps are marginal
+"""Soft labels: each robust or failed grasp of a dataset simulated again, each time moved and
+turned a little and shaken with shakes of its own (`grasp6d.simulation.Repeats`, as the label
+ceiling does); its soft label is the robust fraction of the repeats. A training target that knows which grasps are marginal
 (`grasp6d train --target soft`).
 
 Stored beside the shards, never inside them: ``DIR/soft/<shard>.npy`` (float32 per grasp, NaN for
@@ -22,25 +21,17 @@ from tqdm import tqdm
 from .._internal import seeds
 from .._internal.io import write_atomic
 from ..labels import FAILED, LABEL_NAMES, ROBUST
-from ..simulation import repeated_labels
+from ..simulation import Repeats, repeated_labels
 from .reader import DatasetFolder
 
 SOFT_DIR = "soft"
+SOFT_REPEATS = Repeats(count=4)  #: the default: each grasp simulated again 4 times
 CONFIG = "config.json"
 
 
-def soft_settings(data: DatasetFolder, repeats: int, seed: int, translation: float, rotation_deg: float, shakes: int):
+def soft_settings(data: DatasetFolder, repeats: Repeats, seed: int) -> dict:
     """The record that names a set of soft labels (checked on resume and on training)."""
-    if repeats < 1 or shakes < 1 or translation < 0 or rotation_deg < 0:
-        raise ValueError("soft labels need repeats >= 1, shakes >= 1 and non-negative moves")
-    return {
-        "data_hash": data.manifest["config_hash"],
-        "repeats": int(repeats),
-        "seed": int(seed),
-        "translation_m": float(translation),
-        "rotation_deg": float(rotation_deg),
-        "shakes": int(shakes),
-    }
+    return {"data_hash": data.manifest["config_hash"], "seed": int(seed)} | repeats.validate().record()
 
 
 def soft_label_file(data: DatasetFolder, i: int) -> Path:
@@ -48,17 +39,11 @@ def soft_label_file(data: DatasetFolder, i: int) -> Path:
 
 
 def make_soft_labels(
-    data: DatasetFolder,
-    repeats: int = 4,
-    seed: int = 0,
-    translation: float = 5e-4,
-    rotation_deg: float = 0.5,
-    shakes: int = 10,
-    progress: bool = True,
+    data: DatasetFolder, repeats: Repeats = SOFT_REPEATS, seed: int = 0, progress: bool = True
 ) -> dict:
     """Writes the soft labels of every object of `data` not yet done (see the module); returns
     {"settings", "objects", "done_now", "grasps_now"}."""
-    settings = soft_settings(data, repeats, seed, translation, rotation_deg, shakes)
+    settings = soft_settings(data, repeats, seed)
     folder = data.root / SOFT_DIR
     folder.mkdir(exist_ok=True)
     cfg = folder / CONFIG
@@ -70,7 +55,7 @@ def make_soft_labels(
         write_atomic(cfg, json.dumps(settings, indent=1))
     hand = data.hand()
     robust, failed = data.label_code(LABEL_NAMES[ROBUST]), data.label_code(LABEL_NAMES[FAILED])
-    shake_seeds = [seeds.item_seed(seed, "soft-shakes", r) for r in range(repeats)]
+    shake_seeds = [seeds.item_seed(seed, "soft-shakes", r) for r in range(repeats.count)]
     todo = [i for i in range(len(data)) if not soft_label_file(data, i).is_file()]
     grasps = 0
     for i in tqdm(todo, desc="soft labels", unit="obj", disable=not progress):
@@ -79,9 +64,7 @@ def make_soft_labels(
         soft = np.full(len(labels), np.nan, np.float32)
         if len(ks):
             rng = seeds.rng(seed, "soft-moves", i)
-            again = repeated_labels(
-                hand, data.mesh(i), data.poses(i)[ks], rng, shake_seeds, translation, rotation_deg, shakes
-            )
+            again = repeated_labels(hand, data.mesh(i), data.poses(i)[ks], rng, shake_seeds, repeats)
             soft[ks] = (again == ROBUST).mean(axis=1)
         buf = io.BytesIO()
         np.save(buf, soft)

@@ -1,9 +1,8 @@
 """The label ceiling: how far a dataset's single-run labels are from what the physics says.
 
 Marginal grasps are chaotic: the same grasp moved by a fraction of a millimetre, or shaken by
-other draws, can change label. A sample of a dataset's grasps is simulated again `repeats` times,
-each time moved within `translation` and turned within `rotation_deg` and shaken with shakes of
-its own. Reported: how often a label flips against the dataset's, the grasps whose repeats
+other draws, can change label. A sample of a dataset's grasps is simulated again (`grasp6d.simulation.Repeats`:
+each time moved within 0.5 mm and turned within 0.5 deg and shaken with shakes of its own). Reported: how often a label flips against the dataset's, the grasps whose repeats
 disagree among themselves, and the accuracy of an oracle that knows each grasp's majority label,
 scored against the single-run labels (robust against not robust, and on the robust-or-failed
 grasps that Table I is made of): no classifier of the single-run labels can be expected to beat
@@ -26,7 +25,9 @@ from ..dataset.reader import DatasetFolder
 from ..dataset.splits import PARTS, Splits, part_pairs
 from ..labels import FAILED, INVALID, LABEL_NAMES, ROBUST
 from ..model.measure import robust_probability
-from ..simulation import repeated_labels
+from ..simulation import Repeats, repeated_labels
+
+CEILING_REPEATS = Repeats()  #: the default: each grasp simulated again 8 times
 
 
 def sample_grasps(data: DatasetFolder, n: int, seed: int) -> dict[int, np.ndarray]:
@@ -48,14 +49,7 @@ def sample_grasps(data: DatasetFolder, n: int, seed: int) -> dict[int, np.ndarra
 
 
 def label_ceiling(
-    data: DatasetFolder,
-    grasps: int = 500,
-    repeats: int = 8,
-    seed: int = 0,
-    translation: float = 5e-4,
-    rotation_deg: float = 0.5,
-    shakes: int = 10,
-    progress: bool = True,
+    data: DatasetFolder, grasps: int = 500, repeats: Repeats = CEILING_REPEATS, seed: int = 0, progress: bool = True
 ) -> dict:
     """Re-simulates `grasps` of `data` `repeats` times each (see the module); returns the figures
     and every grasp's stored label and repeated labels."""
@@ -71,25 +65,20 @@ def label_ceiling(
                 data.mesh(i),
                 data.poses(i)[ks],
                 rng,
-                _shake_seeds(seed, repeats),
-                translation,
-                rotation_deg,
-                shakes,
+                _shake_seeds(seed, repeats.validate().count),
+                repeats,
             )
         )
         stored.append(data.labels(i)[ks])
-    return {"grasps": int(sum(len(k) for k in chosen.values())), "repeats": repeats, "seed": seed} | ceiling_figures(
-        np.concatenate(stored), np.concatenate(again), translation, rotation_deg, time.perf_counter() - t0
-    )
+    head = {"grasps": int(sum(len(k) for k in chosen.values())), "seed": seed} | repeats.record()
+    return head | ceiling_figures(np.concatenate(stored), np.concatenate(again), time.perf_counter() - t0)
 
 
 def _shake_seeds(seed: int, repeats: int) -> list[int]:
     return [seeds.item_seed(seed, "ceiling-shakes", r) for r in range(repeats)]
 
 
-def ceiling_figures(
-    stored: np.ndarray, again: np.ndarray, translation: float, rotation_deg: float, seconds: float
-) -> dict:
+def ceiling_figures(stored: np.ndarray, again: np.ndarray, seconds: float) -> dict:
     """The figures of stored (n,) labels against their repeats (n, K)."""
     robust = again == ROBUST
     soft = robust.mean(axis=1)  # the soft label
@@ -99,8 +88,6 @@ def ceiling_figures(
     table_i = (stored == ROBUST) | (stored == FAILED)
     oracle = np.where(ties, s_robust, majority) == s_robust  # a tie: the oracle may as well agree
     return {
-        "translation_m": translation,
-        "rotation_deg": rotation_deg,
         "flip_rate": float(np.mean(again != stored[:, None])),
         "robust_flip_rate": float(np.mean(robust != s_robust[:, None])),
         "marginal_fraction": float(np.mean((soft > 0) & (soft < 1))),
@@ -126,11 +113,8 @@ def table_i_against_majority(
     data: DatasetFolder,
     splits: Splits,
     grasps: int = 200,
-    repeats: int = 8,
+    repeats: Repeats = CEILING_REPEATS,
     seed: int = 0,
-    translation: float = 5e-4,
-    rotation_deg: float = 0.5,
-    shakes: int = 10,
     progress: bool = True,
 ) -> dict:
     """Each part of Table I on `grasps` of its (balanced) grasps drawn uniformly, each seen in one
@@ -159,10 +143,8 @@ def table_i_against_majority(
                 data.mesh(i),
                 data.poses(i)[ks],
                 rng,
-                _shake_seeds(seed, repeats),
-                translation,
-                rotation_deg,
-                shakes,
+                _shake_seeds(seed, repeats.validate().count),
+                repeats,
             )
             soft.append((again == ROBUST).mean(axis=1))
             y.append(data.labels(i)[ks] == robust)
@@ -179,14 +161,7 @@ def table_i_against_majority(
             # every grasp: its predicted P(robust), single-run label and soft label
             "each": {"p": p_all.round(4).tolist(), "stored": y_all.astype(int).tolist(), "soft": soft_all.tolist()}
         }
-    return {
-        "grasps_per_part": grasps,
-        "repeats": repeats,
-        "seed": seed,
-        "translation_m": translation,
-        "rotation_deg": rotation_deg,
-        "parts": out,
-    }
+    return {"grasps_per_part": grasps, "seed": seed} | repeats.record() | {"parts": out}
 
 
 def majority_figures(pred: np.ndarray, stored: np.ndarray, soft: np.ndarray) -> dict:
