@@ -56,19 +56,10 @@ def label_ceiling(
     hand = data.hand()
     t0 = time.perf_counter()
     chosen = sample_grasps(data, grasps, seed)
-    stored, again = [], []
+    stored, again, shake_seeds = [], [], _shake_seeds(seed, repeats.validate().count)
     for i, ks in tqdm(chosen.items(), desc="ceiling", disable=not progress):
         rng = seeds.rng(seed, "ceiling-moves", i)
-        again.append(
-            repeated_labels(
-                hand,
-                data.mesh(i),
-                data.poses(i)[ks],
-                rng,
-                _shake_seeds(seed, repeats.validate().count),
-                repeats,
-            )
-        )
+        again.append(repeated_labels(hand, data.mesh(i), data.poses(i)[ks], rng, shake_seeds, repeats))
         stored.append(data.labels(i)[ks])
     head = {"grasps": int(sum(len(k) for k in chosen.values())), "seed": seed} | repeats.record()
     return head | ceiling_figures(np.concatenate(stored), np.concatenate(again), time.perf_counter() - t0)
@@ -123,6 +114,7 @@ def table_i_against_majority(
     repeats tie are left out of it), and the expected agreement with one fresh simulation (the soft
     label's view); the majority oracle's accuracy on the same grasps bounds the first."""
     hand, out, robust = data.hand(), {}, data.label_code(LABEL_NAMES[ROBUST])
+    shake_seeds = _shake_seeds(seed, repeats.validate().count)
     model.eval()
     for n_part, part in enumerate(PARTS):
         pairs, gr = part_pairs(data, splits, part)
@@ -138,14 +130,7 @@ def table_i_against_majority(
         p, y, soft = [], [], []
         for i in tqdm(sorted({i for i, _ in chosen}), desc=f"majority {part}", disable=not progress):
             ks = np.array([k for o, k in chosen if o == i])
-            again = repeated_labels(
-                hand,
-                data.mesh(i),
-                data.poses(i)[ks],
-                rng,
-                _shake_seeds(seed, repeats.validate().count),
-                repeats,
-            )
+            again = repeated_labels(hand, data.mesh(i), data.poses(i)[ks], rng, shake_seeds, repeats)
             soft.append((again == ROBUST).mean(axis=1))
             y.append(data.labels(i)[ks] == robust)
             seen_in = rng.choice(images[i], size=len(ks))  # one image of the part per grasp
