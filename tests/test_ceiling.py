@@ -50,10 +50,11 @@ def test_figures_of_hand_made_labels():
 
 
 def test_majority_figures_of_hand_made_predictions():
-    pred = np.array([True, True, False, False, True])
+    p = np.array([0.9, 0.8, 0.1, 0.2, 0.7])  # predicted robust: the first two and the last
     stored = np.array([True, False, False, True, True])
     soft = np.array([1.0, 0.75, 0.0, 0.5, 0.25])  # the fourth ties: left out of the majority's figures
-    f = majority_figures(pred, stored, soft)
+    f = majority_figures(p, stored, soft)
+    assert f["roc_auc_single_run"] == pytest.approx(4 / 6) and f["roc_auc_majority"] == pytest.approx(1.0)
     assert f["accuracy_single_run"] == pytest.approx(3 / 5)
     assert f["ties"] == 1
     assert f["accuracy_majority"] == pytest.approx(3 / 4)  # right on 1, 2, 3; wrong on the fifth
@@ -73,7 +74,7 @@ def test_the_command_scores_a_model_against_majority_labels(tmp_path):
     d = json.loads(out.read_text())
     assert d["mode"].startswith("all objects unseen")  # the fixture data is not the model's training data
     unseen = d["parts"]["unseen"]
-    assert unseen["n"] == 8 and d["parts"]["train"] == {"n": 0}
+    assert unseen["n"] == 8 and d["parts"]["train"] == {"n": 0} and d["parts"]["unseen, all grasps"]["n"] == 8
     assert 0 <= unseen["accuracy_majority"] <= 1 and 0 <= unseen["agreement_fresh_simulation"] <= 1
 
 

@@ -24,10 +24,13 @@ from .._internal import seeds
 from ..dataset.reader import DatasetFolder
 from ..dataset.splits import PARTS, Splits, part_pairs
 from ..labels import FAILED, INVALID, LABEL_NAMES, ROBUST
-from ..model.measure import robust_probability
+from ..model.measure import robust_probability, roc_auc
 from ..simulation import Repeats, repeated_labels
 
 CEILING_REPEATS = Repeats()  #: the default: each grasp simulated again 8 times
+#: Table I against majority labels also draws every valid grasp of the unseen objects, whatever its
+#: label: Table I's pairs are drawn balanced on the single-run label, which favours it (README)
+UNSEEN_ALL = "unseen, all grasps"
 
 
 def sample_grasps(data: DatasetFolder, n: int, seed: int) -> dict[int, np.ndarray]:
@@ -116,8 +119,11 @@ def table_i_against_majority(
     hand, out, robust = data.hand(), {}, data.label_code(LABEL_NAMES[ROBUST])
     shake_seeds = _shake_seeds(seed, repeats.validate().count)
     model.eval()
-    for n_part, part in enumerate(PARTS):
-        pairs, gr = part_pairs(data, splits, part)
+    invalid = data.label_code(LABEL_NAMES[INVALID])
+    for n_part, part in enumerate([*PARTS, UNSEEN_ALL]):
+        pairs, gr = part_pairs(data, splits, "unseen" if part == UNSEEN_ALL else part)
+        if part == UNSEEN_ALL:  # every valid grasp of the unseen objects, drawn without regard to its label
+            gr = {i: np.flatnonzero(data.labels(i) != invalid) for i in gr}
         flat = [(i, int(k)) for i, g in gr.items() for k in g]
         if not flat:
             out[part] = {"n": 0}
@@ -142,19 +148,20 @@ def table_i_against_majority(
                     p_i[sel] = robust_probability(model, data, i, int(j), ks[sel], feats)
             p.append(p_i)
         p_all, y_all, soft_all = np.concatenate(p), np.concatenate(y), np.concatenate(soft)
-        out[part] = majority_figures(p_all >= 0.5, y_all, soft_all) | {
+        out[part] = majority_figures(p_all, y_all, soft_all) | {
             # every grasp: its predicted P(robust), single-run label and soft label
             "each": {"p": p_all.round(4).tolist(), "stored": y_all.astype(int).tolist(), "soft": soft_all.tolist()}
         }
     return {"grasps_per_part": grasps, "seed": seed} | repeats.record() | {"parts": out}
 
 
-def majority_figures(pred: np.ndarray, stored: np.ndarray, soft: np.ndarray) -> dict:
-    """Predictions (robust or not) scored against stored single-run labels and soft labels."""
-    decided = soft != 0.5
-    majority = soft > 0.5
+def majority_figures(p: np.ndarray, stored: np.ndarray, soft: np.ndarray) -> dict:
+    """Predicted P(robust) scored against stored single-run labels and soft labels."""
+    decided, majority, pred = soft != 0.5, soft > 0.5, p >= 0.5
     return {
         "n": len(pred),
+        "roc_auc_single_run": roc_auc(p, stored),
+        "roc_auc_majority": roc_auc(p[decided], majority[decided]),
         "accuracy_single_run": float((pred == stored).mean()),
         "accuracy_majority": float((pred == majority)[decided].mean()),
         "ties": int((~decided).sum()),
@@ -171,7 +178,8 @@ def majority_text(res: dict) -> str:
     lines = [
         f"Table I against the physics' majority: {res['grasps_per_part']} grasps per part, each simulated "
         f"again {res['repeats']} times; accuracy %",
-        f"{'part':<24}{'grasps':>7}{'single-run':>12}{'majority':>10}{'fresh sim':>11}{'oracle':>8}{'marginal':>10}",
+        f"{'part':<24}{'grasps':>7}{'single-run':>12}{'majority':>10}{'fresh sim':>11}{'oracle':>8}{'marginal':>10}"
+        f"{'AUC single':>12}{'AUC majority':>14}",
     ]
     for part, m in res["parts"].items():
         if not m.get("n"):
@@ -180,6 +188,7 @@ def majority_text(res: dict) -> str:
         lines.append(
             f"{part:<24}{m['n']:>7}{100 * m['accuracy_single_run']:>12.1f}{100 * m['accuracy_majority']:>10.1f}"
             f"{100 * m['agreement_fresh_simulation']:>11.1f}{100 * m['oracle_single_run']:>8.1f}{100 * m['marginal_fraction']:>10.1f}"
+            f"{m['roc_auc_single_run']:>12.3f}{m['roc_auc_majority']:>14.3f}"
         )
     lines.append("single-run: the paper's labels; majority: of the repeats (ties left out); fresh sim: the chance that")
     lines.append("one more simulation agrees; oracle: the majority label scored against the single-run labels")
