@@ -1,7 +1,7 @@
 """Soft labels: each robust or failed grasp of a dataset simulated again, each time moved and
 turned a little and shaken with shakes of its own (`grasp6d.simulation.Repeats`, as the label
-ceiling does); its soft label is the robust fraction of the repeats. A training target that knows which grasps are marginal
-(`grasp6d train --target soft`).
+ceiling does); its soft label is the robust fraction of the repeats. A training target that
+knows which grasps are marginal (`grasp6d train --target soft`).
 
 Stored beside the shards, never inside them: ``DIR/soft/<shard>.npy`` (float32 per grasp, NaN for
 loose and invalid grasps, which training never uses), each written whole or not at all, and
