@@ -259,7 +259,7 @@ def replay(
 def perturbed(poses: np.ndarray, rng: np.random.Generator, translation: float, rotation_deg: float) -> np.ndarray:
     """`poses` each moved uniformly within a ball of `translation` (m) and turned about a random
     axis by up to `rotation_deg`, about the palm origin."""
-    from scipy.spatial.transform import Rotation  # about a second to import: only where needed
+    from scipy.spatial.transform import Rotation  # cost: about a second to import, so only where needed
 
     n = len(poses)
     d = rng.normal(size=(n, 3))
