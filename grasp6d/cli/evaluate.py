@@ -28,8 +28,9 @@ AUC and expected calibration error, and writes a calibration figure (PNG).
 
 A part is every (image, grasp) pair of its objects (balanced robust against failed grasps, as in
 training). `--images` images are drawn at random from the part's images and each is paired with
-its object's grasps of the part (at most `--grasps-per-image`, drawn at random), so the figures
-estimate the part's accuracy without bias. 95 % intervals: a bootstrap over the part's objects
+every grasp of its object in the part, so the figures estimate the part's accuracy without bias
+(`--grasps-per-image N` caps the grasps, drawn at random: cheaper, but it weighs down the objects
+with more than N grasps in the part). 95 % intervals: a bootstrap over the part's objects
 and over the drawn images. The splits are the ones training recorded (RUN/splits.json); on data
 other than its training data every eligible object counts as unseen.
 """
@@ -58,7 +59,7 @@ def _classifier_parser() -> argparse.ArgumentParser:
         "--grasps-per-image",
         type=int,
         default=defaults["grasps_per_image"],
-        help="grasps paired with each image at most (0: all)",
+        help="grasps paired with each image at most (default 0: all, which counts every pair alike)",
     )
     ap.add_argument("--batch", type=int, default=defaults["batch"], help="images per forward pass")
     ap.add_argument("--seed", type=int, default=0)

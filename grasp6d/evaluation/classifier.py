@@ -48,7 +48,7 @@ def evaluate_classifier(
     data: DatasetFolder,
     splits: Splits,
     images: int = 500,
-    grasps_per_image: int = 200,
+    grasps_per_image: int = 0,
     batch: int = 64,
     seed: int = 0,
     device: str = "cpu",

@@ -187,6 +187,10 @@ def _hand_line(cfg: dict) -> str:
     return f"`{hand.name}` (description digest `{hand.sha256[:16]}`; `grasp6d hands`, docs/hands.md)"
 
 
+def _grasps_per_image(cap: int) -> str:
+    return f"at most {cap} grasps per image" if cap else "every grasp of the part with each image"
+
+
 def _mix(manifest: dict, cfg: dict) -> str:
     """The object sources and how many objects each gave."""
     mix = manifest.get("sources")
@@ -216,7 +220,7 @@ def _table_section(ev: dict) -> list[str]:
         "## Table I (accuracy %, paper in brackets)",
         "",
         f"Evaluation: `grasp6d evaluate classifier` ({ev['mode']}; {ev['images_per_part']} images per part, "
-        f"at most {ev['grasps_per_image']} grasps per image, seed {ev['seed']}).",
+        f"{_grasps_per_image(ev['grasps_per_image'])}, seed {ev['seed']}).",
         "",
         "| | grasp train | grasp test |",
         "|---|---|---|",

@@ -3,9 +3,11 @@ its predictions on drawn (image, grasp) pairs and the metrics of binary classifi
 
 How a part is measured: a part is every (image, grasp) pair of its objects (balanced robust vs
 failed grasps, as in training). `images` images are drawn at random from the part's images (all if
-fewer) and each is paired with its object's grasps of the part (at most `grasps_per_image`, drawn
-at random): every pair of the part then has the same chance to be counted, so the figures estimate
-the part's accuracy without bias, and each image's convolutional features are computed once.
+fewer) and each is paired with every grasp of its object in the part: every pair of the part then
+has the same chance to be counted, so the figures estimate the part's accuracy without bias, and
+each image's convolutional features are computed once. A cap (`grasps_per_image`, grasps drawn at
+random) is cheaper but weighs down the objects with more grasps than it (training's per-epoch
+figures use one).
 95 % intervals: a bootstrap over the part's objects (the spread from object to object) and over the
 drawn images (the sampling noise of the evaluation itself).
 """
@@ -32,7 +34,7 @@ def predict_part(
     splits: Splits,
     part: str,
     images: int = 500,
-    grasps_per_image: int = 200,
+    grasps_per_image: int = 0,
     batch: int = 64,
     seed: int = 0,
     device: str | torch.device = "cpu",
