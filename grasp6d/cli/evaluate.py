@@ -69,31 +69,31 @@ def _classifier_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _open(a: argparse.Namespace):
-    """The model file, the model and the dataset of the options, checked against each other."""
-    if a.device.startswith("cuda") and not torch.cuda.is_available():
-        raise RuntimeError(f"--device {a.device} asked for, but torch sees no CUDA GPU")
-    path = model_path(a.model)
-    model = load_model(path, device=a.device)
-    data = DatasetFolder(a.data)
+def _open(model: Path, data_dir: Path, device: str = "cpu"):
+    """The model file, the model and the dataset, checked against each other."""
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise RuntimeError(f"--device {device} asked for, but torch sees no CUDA GPU")
+    path = model_path(model)
+    the_model = load_model(path, device=device)
+    data = DatasetFolder(data_dir)
     if len(data) == 0:
-        raise ValueError(f"dataset {a.data} has no objects")
-    c = model.config
+        raise ValueError(f"dataset {data_dir} has no objects")
+    c = the_model.config
     if (data.camera.height, data.camera.width) != (c.image_height, c.image_width):
         raise ValueError(
-            f"the model takes {c.image_height}x{c.image_width} images; {a.data} has "
+            f"the model takes {c.image_height}x{c.image_width} images; {data_dir} has "
             f"{data.camera.height}x{data.camera.width}"
         )
     if c.camera and c.camera != data.camera.to_dict():
-        print(f"warning: {a.data} was rendered with another camera than the model's training data", file=sys.stderr)
-    return path, model, data
+        print(f"warning: {data_dir} was rendered with another camera than the model's training data", file=sys.stderr)
+    return path, the_model, data
 
 
 def classifier(argv=None) -> int:
     a = _classifier_parser().parse_args(argv)
     torch.set_num_threads(a.threads or torch.get_num_threads())
     try:
-        path, model, data = _open(a)
+        path, model, data = _open(a.model, a.data, a.device)
         splits, mode = table_i.classifier_splits(a.model, model, data)
         parts = table_i.evaluate_classifier(
             model, data, splits, a.images, a.grasps_per_image, a.batch, a.seed, a.device, progress=not a.no_progress
@@ -179,10 +179,9 @@ def ceiling(argv=None) -> int:
     try:
         if a.grasps < 1:
             raise ValueError("--grasps must be >= 1")
-        repeats, data = repeats_of(a), DatasetFolder(a.data)
+        repeats = repeats_of(a)
         if a.model is not None:
-            path = model_path(a.model)
-            model = load_model(path)
+            path, model, data = _open(a.model, a.data)
             splits, mode = table_i.classifier_splits(a.model, model, data)
             res = table_i_against_majority(model, data, splits, a.grasps, repeats, a.seed, not a.no_progress) | {
                 "mode": mode,
@@ -191,7 +190,7 @@ def ceiling(argv=None) -> int:
             }
             text = majority_text(res)
         else:
-            res = label_ceiling(data, a.grasps, repeats, a.seed, not a.no_progress)
+            res = label_ceiling(DatasetFolder(a.data), a.grasps, repeats, a.seed, not a.no_progress)
             text = ceiling_text(res)
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         return fail("evaluate ceiling", e)

@@ -1,9 +1,10 @@
 """The label ceiling: how far a dataset's single-run labels are from what the physics says.
 
 Marginal grasps are chaotic: the same grasp moved by a fraction of a millimetre, or shaken by
-other draws, can change label. A sample of a dataset's grasps is simulated again (`grasp6d.simulation.Repeats`:
-each time moved within 0.5 mm and turned within 0.5 deg and shaken with shakes of its own). Reported: how often a label flips against the dataset's, the grasps whose repeats
-disagree among themselves, and the accuracy of an oracle that knows each grasp's majority label,
+other draws, can change label. A sample of a dataset's grasps is simulated again
+(`grasp6d.simulation.Repeats`: each time moved within 0.5 mm, turned within 0.5 deg and shaken with
+shakes of its own). Reported: how often a label flips against the dataset's, the grasps whose
+repeats disagree among themselves, and the accuracy of an oracle that knows each grasp's majority label,
 scored against the single-run labels (robust against not robust, and on the robust-or-failed
 grasps that Table I is made of): no classifier of the single-run labels can be expected to beat
 it. The robust fraction over the repeats is the grasp's soft label.
