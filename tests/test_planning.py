@@ -203,3 +203,4 @@ def test_the_studys_intervals_are_wilsons():
         ci = binomtest(k, n).proportion_ci(method="wilson")
         np.testing.assert_allclose(wilson_interval(k, n), [ci.low, ci.high], atol=1e-6)
     assert wilson_interval(0, 0) is None
+    np.testing.assert_allclose(wilson_interval(93, 100), [0.8625, 0.9657], atol=1e-4)  # the textbook figures

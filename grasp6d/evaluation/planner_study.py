@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+from scipy.stats import binomtest
 from tqdm import tqdm
 
 from .._internal import seeds
@@ -166,14 +167,13 @@ def _robust_fractions(hand, objects, problems: list[Problem], poses: list[np.nda
     }
 
 
-def wilson_interval(k: int, n: int, z: float = 1.959964) -> list[float] | None:
+def wilson_interval(k: int, n: int) -> list[float] | None:
     """The 95 % Wilson score interval of a fraction k / n (None for n = 0): how far a study of n
     problems pins its figure down."""
     if n == 0:
         return None
-    p, d = k / n, 1 + z * z / n
-    centre, half = (p + z * z / (2 * n)) / d, z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return [float(max(centre - half, 0.0)), float(min(centre + half, 1.0))]
+    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    return [float(ci.low), float(ci.high)]
 
 
 def evaluate_planner(
