@@ -2,6 +2,7 @@
 exact resume after a real SIGKILL, and clear errors. Uses a small synthetic dataset in the
 generate() layout (48x48 images, narrower layers) so that everything runs in seconds on 2 cores."""
 
+import dataclasses
 import itertools
 import json
 import signal
@@ -72,6 +73,30 @@ def test_every_part_is_balanced_per_object(data_dir):
             y = data.labels(i)[g] == robust
             assert len(g) > 0 and 2 * int(y.sum()) == len(g), (part, i)
     assert set(s.grasp_train[s.seen[0]]).isdisjoint(s.grasp_test[s.seen[0]])
+
+
+def test_loose_negatives_leave_the_paper_splits_alone_and_stay_on_the_training_side(data_dir):
+    data = DatasetFolder(data_dir)
+    paper, s = make_splits(data), make_splits(data, loose=True)
+    assert paper.grasp_train_loose == {}
+    assert dataclasses.replace(s, grasp_train_loose={}) == paper
+    robust, failed, loose = (data.label_code(n) for n in ("robust", "failed", "loose"))
+    n_loose = 0
+    for i in s.seen:
+        labels, g = data.labels(i), np.asarray(s.grasp_train_loose[i])
+        y = labels[g]
+        assert 2 * int((y == robust).sum()) == len(g) > 0 and np.isin(y, (robust, failed, loose)).all()
+        assert set(g).isdisjoint(s.grasp_test[i])  # no held-out grasp is learned
+        assert set(g[y != loose]) <= set(s.grasp_train[i])
+        n_loose += int((y == loose).sum())
+    assert n_loose > 0
+    assert Splits.from_json(s.to_json()) == s
+    old = json.loads(paper.to_json())
+    del old["grasp_train_loose"]  # splits.json of a run before the field
+    assert Splits.from_json(json.dumps(old)) == paper
+    ds = PairDataset(data, dataclasses.replace(s, grasp_train=s.grasp_train_loose), "train")
+    *_, labels = ds.batch(np.arange(len(ds)))
+    assert labels.sum() * 2 == len(ds)  # loose grasps count as label 0
 
 
 def test_epoch_sampler_is_a_pass_over_the_grasps_and_restarts_anywhere(data_dir):
@@ -251,6 +276,28 @@ def test_stop_at_max_steps_then_resume_in_process(data_dir, tmp_path):
     assert all(torch.equal(a[k], b[k]) for k in a)
 
 
+def test_a_run_with_loose_negatives_learns_its_own_part_and_measures_the_papers(data_dir, tmp_path):
+    cfg = TrainConfig(
+        data=str(data_dir),
+        out=str(tmp_path / "run"),
+        epochs=1,
+        negatives="failed+loose",
+        eval_images=2,
+        eval_grasps=4,
+        threads=1,
+        workers=0,
+        checkpoint_minutes=0,
+        **SMALL_NET,
+    )
+    res = train(cfg, progress=False, log=lambda m: None)
+    splits = Splits.from_json((tmp_path / "run" / "splits.json").read_text())
+    assert splits == make_splits(DatasetFolder(data_dir), loose=True)
+    # an epoch is one pass over the loose-negative training grasps (as many as the paper's: both
+    # are twice the robust ones, but not the same grasps)
+    assert res["history"][-1]["samples"] == sum(len(g) for g in splits.grasp_train_loose.values())
+    assert splits.grasp_train_loose != splits.grasp_train and "unseen_accuracy" in res["history"][-1]
+
+
 def test_clear_errors(data_dir, tmp_path):
     def quiet(m):
         return None
@@ -281,6 +328,10 @@ def test_clear_errors(data_dir, tmp_path):
         train(TrainConfig(**{**base, "lr": 0.1}), progress=False, log=quiet)
     with pytest.raises(ValueError, match="batch must be a positive integer"):
         train(TrainConfig(**{**base, "batch": 0}), progress=False, log=quiet)
+    with pytest.raises(ValueError, match=r"other settings.*negatives"):
+        train(TrainConfig(**{**base, "negatives": "failed+loose"}), progress=False, log=quiet)
+    with pytest.raises(ValueError, match="soft labels cover robust and failed grasps only"):
+        train(TrainConfig(**{**base, "negatives": "failed+loose", "target": "soft"}), progress=False, log=quiet)
     if not torch.cuda.is_available():
         with pytest.raises(RuntimeError, match="no CUDA GPU"):
             train(TrainConfig(**{**base, "device": "cuda"}), progress=False, log=quiet)

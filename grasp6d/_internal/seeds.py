@@ -51,6 +51,9 @@ STREAMS: dict[str, Stream] = {
     "split-objects": Stream(0x5EED, "salt", "the seen / unseen split of the objects"),
     "split-seen": Stream(1, "salt,index", "a seen object's image and grasp splits (index: the object)"),
     "split-unseen": Stream(2, "salt,index", "an unseen object's balanced grasps (index: the object)"),
+    "split-loose": Stream(
+        3, "salt,index", "a seen object's loose grasps' split, as training negatives (index: the object)"
+    ),
     "epoch": Stream(0x7EA1, "index,salt", "a training epoch's sample order (index: the epoch)"),
     "part-draws": Stream(0xC1A5, "index,salt", "the images and grasps drawn to measure a part (index: the part)"),
     "bootstrap": Stream(0xB007, "salt", "bootstrap intervals of an accuracy"),

@@ -2,7 +2,8 @@
 
 Data: the paper's splits (robust against failed only, balanced per object, objects with enough
 robust grasps, 90/10 splits of objects, images and grasps), recorded in RUN/splits.json so that
-evaluation uses exactly what training never saw. An epoch visits every training grasp once, each
+evaluation uses exactly what training never saw (`--negatives failed+loose` learns robust against
+failed and loose grasps; Table I stays robust against failed). An epoch visits every training grasp once, each
 with a random training image of its object (`--samples-per-epoch` changes its length;
 `--grasps-per-image k` deals runs of k grasps that share one image, whose convolutional stage
 then runs once). After every epoch the five parts are measured on fixed draws (`--eval-images`,
@@ -22,7 +23,7 @@ from pathlib import Path
 
 from ..model.network import ACTIVATIONS
 from ..poses import ENCODINGS
-from ..training.config import TARGETS, TrainConfig, default_workers
+from ..training.config import NEGATIVES, TARGETS, TrainConfig, default_workers
 from ..training.loop import train
 from .options import fail, int_list, parser
 
@@ -49,6 +50,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=d.target,
         help="single: the dataset's labels (the paper); soft: the robust fraction of re-simulations "
         "(`grasp6d dataset relabel` makes them)",
+    )
+    ap.add_argument(
+        "--negatives",
+        choices=NEGATIVES,
+        default=d.negatives,
+        help="what robust grasps are learned against: failed ones (the paper) or failed and loose ones "
+        "(held through one shake, lost in the next nine), which the paper's splits leave out",
     )
     ap.add_argument("--activation", choices=tuple(ACTIVATIONS), default=d.activation)
     ap.add_argument("--dropout", type=float, default=d.dropout)

@@ -4,7 +4,12 @@ evaluation and the command line.
 Robust against failed grasps only, balanced per object by undersampling the larger class; only
 objects with >= `min_robust` robust grasps; a 90/10 split of the objects (seen / unseen) and, for
 seen objects, 90/10 splits of their images and of their grasps. Everything from one seed
-(`grasp6d._internal.seeds`: split-objects, split-seen, split-unseen), recorded with a run.
+(`grasp6d._internal.seeds`: split-objects, split-seen, split-unseen, split-loose), recorded with a run.
+
+Beyond the paper, training may count loose grasps (held through one shake, lost in the next
+nine) as negatives: `make_splits(loose=True)` splits each seen object's loose grasps 90/10 too
+and balances the training side's robust grasps against its failed and loose ones together
+(`grasp_train_loose`). The five parts, and so Table I, stay robust against failed.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .._internal import seeds
-from ..labels import FAILED, LABEL_NAMES, ROBUST
+from ..labels import FAILED, LABEL_NAMES, LOOSE, ROBUST
 from .reader import DatasetFolder
 
 #: The five parts, by name: (objects, images, grasps), attributes of Splits (images None: all of
@@ -42,6 +47,9 @@ class Splits:
     grasp_train: dict[int, list[int]] = field(default_factory=dict)  #: balanced robust + failed
     grasp_test: dict[int, list[int]] = field(default_factory=dict)
     grasp_unseen: dict[int, list[int]] = field(default_factory=dict)  #: balanced, unseen objects
+    #: per seen object, with make_splits(loose=True): robust against failed and loose grasps,
+    #: balanced, all on the training side of the grasp splits (empty otherwise)
+    grasp_train_loose: dict[int, list[int]] = field(default_factory=dict)
 
     def to_json(self) -> str:
         return json.dumps(asdict(self))
@@ -49,8 +57,8 @@ class Splits:
     @classmethod
     def from_json(cls, text: str) -> Splits:
         d = json.loads(text)
-        for k in ("image_train", "image_test", "grasp_train", "grasp_test", "grasp_unseen"):
-            d[k] = {int(a): b for a, b in d[k].items()}
+        for k in ("image_train", "image_test", "grasp_train", "grasp_test", "grasp_unseen", "grasp_train_loose"):
+            d[k] = {int(a): b for a, b in d.get(k, {}).items()}
         return cls(**d)
 
 
@@ -62,10 +70,13 @@ def _split(rng: np.random.Generator, idx: np.ndarray, test: float) -> tuple[np.n
     return np.sort(idx[n_test:]), np.sort(idx[:n_test])
 
 
-def balance(rng: np.random.Generator, labels: np.ndarray, idx: np.ndarray, robust: int, failed: int) -> list[int]:
-    """The robust and failed grasps among `idx`, the larger class undersampled to the smaller's size."""
+def balance(
+    rng: np.random.Generator, labels: np.ndarray, idx: np.ndarray, robust: int, failed: int | tuple[int, ...]
+) -> list[int]:
+    """The robust and failed grasps among `idx` (`failed`: the negatives' code or codes), the larger
+    class undersampled to the smaller's size."""
     r = idx[labels[idx] == robust]
-    f = idx[labels[idx] == failed]
+    f = idx[np.isin(labels[idx], failed)]
     n = min(len(r), len(f))
     r = rng.choice(r, size=n, replace=False) if len(r) > n else r
     f = rng.choice(f, size=n, replace=False) if len(f) > n else f
@@ -97,8 +108,10 @@ def make_splits(
     object_test: float = 0.1,
     image_test: float = 0.1,
     grasp_test: float = 0.1,
+    loose: bool = False,
 ) -> Splits:
-    """The paper's splits, deterministic from `seed`."""
+    """The paper's splits, deterministic from `seed`; with `loose`, also `grasp_train_loose`
+    (a stream of its own: the paper's splits are the same either way)."""
     robust, failed = _codes(data)
     keep = eligible(data, min_robust)
     rng = seeds.rng(seed, "split-objects")
@@ -112,9 +125,23 @@ def make_splits(
         s.image_train[i], s.image_test[i] = itr.tolist(), ite.tolist()
         s.grasp_train[i] = balance(r, labels, gtr, robust, failed)
         s.grasp_test[i] = balance(r, labels, gte, robust, failed)
+        if loose:
+            s.grasp_train_loose[i] = _train_with_loose(data, i, seed, s.grasp_train[i], grasp_test)
     for i in s.unseen:
         s.grasp_unseen[i] = _unseen_grasps(data, i, seed)
     return s
+
+
+def _train_with_loose(data: DatasetFolder, i: int, seed: int, grasp_train: list[int], grasp_test: float) -> list[int]:
+    """Seen object i's training grasps with loose ones as negatives: its balanced training grasps
+    and the training side of a 90/10 split of its loose grasps, robust balanced against the rest."""
+    robust, failed = _codes(data)
+    loose = data.label_code(LABEL_NAMES[LOOSE])
+    labels = data.labels(i)
+    r = seeds.rng(seed, "split-loose", i)
+    loose_train, _ = _split(r, np.flatnonzero(labels == loose), grasp_test)
+    idx = np.concatenate([np.asarray(grasp_train, dtype=np.int64), loose_train])
+    return balance(r, labels, idx, robust, (failed, loose))
 
 
 def all_unseen(data: DatasetFolder, min_robust: int = 10) -> Splits:

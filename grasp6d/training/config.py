@@ -18,6 +18,9 @@ def default_workers() -> int:
 
 
 TARGETS = ("single", "soft")  #: what the network learns (`grasp6d.dataset.soft` for soft labels)
+#: the grasps a single-label run learns robust against: the paper's failed ones, or failed and
+#: loose ones together (`grasp6d.dataset.splits`, grasp_train_loose)
+NEGATIVES = ("failed", "failed+loose")
 
 
 @dataclass
@@ -38,6 +41,7 @@ class TrainConfig:
     min_robust: int = 10
     encoding: str = "rpy"
     target: str = "single"  #: "single": the dataset's labels (the paper); "soft": the robust fraction of re-simulations
+    negatives: str = "failed"  #: see NEGATIVES
     activation: str = "relu"
     dropout: float = 0.0
     conv_channels: list[int] | None = None  #: None: the paper's [50, 50, 50, 50] (smaller: tests, ablations)
@@ -74,6 +78,7 @@ class TrainConfig:
         "channels_last",
         "grasps_per_image",
         "target",
+        "negatives",
     )
 
     def validate(self) -> None:
@@ -88,6 +93,10 @@ class TrainConfig:
             raise ValueError(f"unknown pose encoding {self.encoding!r}; known: {sorted(ENCODINGS)}")
         if self.target not in TARGETS:
             raise ValueError(f"target must be one of {TARGETS}, got {self.target!r}")
+        if self.negatives not in NEGATIVES:
+            raise ValueError(f"negatives must be one of {NEGATIVES}, got {self.negatives!r}")
+        if self.negatives != "failed" and self.target == "soft":
+            raise ValueError("soft labels cover robust and failed grasps only: use negatives='failed' with them")
         if self.samples_per_epoch is not None and self.samples_per_epoch < 1:
             raise ValueError("samples_per_epoch must be positive")
         if self.device not in ("cpu", "cuda") and not self.device.startswith("cuda:"):

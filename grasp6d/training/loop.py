@@ -20,6 +20,7 @@ Outputs in RUN: ``model.safetensors`` (+ ``model.json``; the latest epoch), ``ch
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -228,10 +229,20 @@ def _open_run(cfg: TrainConfig, data: DatasetFolder) -> tuple[Path, dict | None,
     else:
         if (run / SPLITS).exists() or (run / "metrics.jsonl").exists():
             raise ValueError(f"{run} holds files of a run without its checkpoint; use an empty --out")
-        splits = make_splits(data, seed=cfg.split_seed, min_robust=cfg.min_robust)
+        splits = make_splits(data, seed=cfg.split_seed, min_robust=cfg.min_robust, loose=cfg.negatives != "failed")
         write_atomic(run / SPLITS, splits.to_json())
     write_atomic(run / TRAIN_CONFIG, json.dumps({**cfg.to_dict(), "data_hash": data_hash, "argv": sys.argv}, indent=1))
     return run, state, splits
+
+
+def _training_splits(cfg: TrainConfig, splits: Splits) -> Splits:
+    """The splits whose train part the run learns: the paper's, or with loose grasps among the
+    negatives (`cfg.negatives`); the measured parts stay the paper's either way."""
+    if cfg.negatives == "failed":
+        return splits
+    if not splits.grasp_train_loose:
+        raise ValueError("the run's splits.json has no loose training grasps (made for negatives='failed')")
+    return dataclasses.replace(splits, grasp_train=splits.grasp_train_loose)
 
 
 def _build_model(cfg: TrainConfig, data: DatasetFolder, run: Path, device: torch.device) -> MixinCNN:
@@ -271,7 +282,7 @@ def _prepare(cfg: TrainConfig, log: Callable[[str], None]) -> tuple[_Run, dict |
     if len(data) == 0:
         raise ValueError(f"dataset {cfg.data} has no objects")
     run_dir, state, splits = _open_run(cfg, data)
-    samples = PairDataset(data, splits, "train", cfg.encoding, soft=cfg.target == "soft")
+    samples = PairDataset(data, _training_splits(cfg, splits), "train", cfg.encoding, soft=cfg.target == "soft")
     if len(samples) == 0:
         n_ok = len(splits.seen) + len(splits.unseen)
         raise ValueError(
