@@ -56,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=NEGATIVES,
         default=d.negatives,
         help="what robust grasps are learned against: failed ones (the paper) or failed and loose ones "
-        "(held through one shake, lost in the next nine), which the paper's splits leave out",
+        "(caught by the closing hand, then lost or moved in the shakes), which the paper's splits leave out",
     )
     ap.add_argument("--activation", choices=tuple(ACTIVATIONS), default=d.activation)
     ap.add_argument("--dropout", type=float, default=d.dropout)

@@ -6,10 +6,10 @@ objects with >= `min_robust` robust grasps; a 90/10 split of the objects (seen /
 seen objects, 90/10 splits of their images and of their grasps. Everything from one seed
 (`grasp6d._internal.seeds`: split-objects, split-seen, split-unseen, split-loose), recorded with a run.
 
-Beyond the paper, training may count loose grasps (held through one shake, lost in the next
-nine) as negatives: `make_splits(loose=True)` splits each seen object's loose grasps 90/10 too
-and balances the training side's robust grasps against its failed and loose ones together
-(`grasp_train_loose`). The five parts, and so Table I, stay robust against failed.
+Beyond the paper, training may count loose grasps (caught by the closing hand, then lost or moved
+in the shakes) as negatives: `make_splits(loose=True)` splits each seen object's loose grasps
+90/10 too and balances the training side's robust grasps against its failed and loose ones
+together (`grasp_train_loose`). The five parts, and so Table I, stay robust against failed.
 """
 
 from __future__ import annotations
