@@ -430,6 +430,16 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     ds = PairDataset(data, splits, "unseen")
     p, y = predict(model, torch.utils.data.DataLoader(ds, batch_size=256), "cpu")
     assert res["parts"]["unseen"]["accuracy"] == pytest.approx(float(((p >= 0.5) == (y == 1)).mean()), abs=1e-9)
+    # the labels' mix, loose included: every robust, loose and failed grasp of the unseen objects with 5
+    # images each (the default)
+    mix = res["label_mix"]
+    labels = {n: data.label_code(n) for n in ("robust", "loose", "failed")}
+    n_grasps = {n: sum(int((data.labels(i) == c).sum()) for i in splits.unseen) for n, c in labels.items()}
+    assert {n: m["pairs"] for n, m in mix["labels"].items()} == {n: 5 * k for n, k in n_grasps.items()}
+    assert mix["labels"]["loose"]["pairs"] > 0 and "loose" in text and "the top 1 / 5 / 20 %" in text
+    for t in mix["top"].values():
+        assert sum(t.values()) == pytest.approx(1.0)
+    assert mix["labels"]["robust"]["mean_p"] > mix["labels"]["failed"]["mean_p"]
     # shipping it: float16 weights + model card; the shipped file reproduces the card's figures
     from grasp6d.evaluation.classifier import classifier_splits, evaluate_classifier
     from grasp6d.evaluation.model_card import export_model

@@ -16,6 +16,7 @@ from ..evaluation import classifier as table_i
 from ..evaluation.ceiling import CEILING_REPEATS, ceiling_text, label_ceiling, majority_text, table_i_against_majority
 from ..evaluation.planner_study import evaluate_planner, table_text
 from ..model.files import default_model_path, load_model, model_path
+from ..model.measure import label_mix
 from ..objects.sources import discover
 from .options import add_repeat_options, default_of, fail, parser, repeats_of
 from .plan import add_barrier_options, add_verify_options, plan_config
@@ -62,6 +63,13 @@ def _classifier_parser() -> argparse.ArgumentParser:
         help="grasps paired with each image at most (default 0: all, which counts every pair alike)",
     )
     ap.add_argument("--batch", type=int, default=defaults["batch"], help="images per forward pass")
+    ap.add_argument(
+        "--mix-images",
+        type=int,
+        default=default_of(label_mix, "images"),
+        help="images of each unseen object paired with its every robust, loose and failed grasp, for the "
+        "labels' mix at the top of the score (0: off; default %(default)s)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--threads", type=int, help="torch threads (default: all cores)")
@@ -98,17 +106,22 @@ def classifier(argv=None) -> int:
         parts = table_i.evaluate_classifier(
             model, data, splits, a.images, a.grasps_per_image, a.batch, a.seed, a.device, progress=not a.no_progress
         )
+        mix = label_mix(model, data, splits.unseen, a.mix_images, a.seed, a.device) if a.mix_images > 0 else None
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         return fail("evaluate classifier", e)
     if not any(m.get("n") for m in parts.values()):
         return fail("evaluate classifier", ValueError(f"no balanced robust/failed pairs to evaluate in {a.data}"))
     print(table_i.table_i_text(parts, mode))
+    if mix is not None:
+        print(table_i.label_mix_text(mix))
     fig = a.figure or (a.json.with_suffix(".calibration.png") if a.json else Path("calibration.png"))
     table_i.calibration_figure(parts, fig, title=f"{path.parent.name}/{path.name} on {a.data.name}")
     print(f"calibration figure -> {fig}")
     if a.json:
         settings = {"images_per_part": a.images, "grasps_per_image": a.grasps_per_image, "seed": a.seed}
         res = table_i.evaluation_record(parts, mode, path, data, a.data, fig, a.json, **settings)
+        if mix is not None:
+            res["label_mix"] = mix
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps(res, indent=1))
     return 0

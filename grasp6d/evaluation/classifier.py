@@ -106,6 +106,24 @@ def table_i_text(parts: dict, mode: str = "") -> str:
     return "\n".join(lines)
 
 
+def label_mix_text(mix: dict) -> str:
+    """`grasp6d.model.measure.label_mix` as a few lines."""
+    if not mix.get("pairs"):
+        return "every grasp of the unseen objects: none"
+    lines = [
+        f"every robust, loose and failed grasp of the {mix['objects']} unseen objects, {mix['images_per_object']} images "
+        "each (Table I leaves loose ones out):",
+        f"{'label':<10}{'pairs':>8}{'called robust':>15}{'mean P':>8}",
+    ]
+    for n, m in mix["labels"].items():
+        if m["pairs"]:
+            lines.append(f"{n:<10}{m['pairs']:>8}{100 * m['called_robust']:>13.1f} %{m['mean_p']:>8.3f}")
+    tops = " / ".join(f"{100 * float(t):g}" for t in mix["top"])
+    shares = "; ".join(f"{n} " + " / ".join(f"{100 * mix['top'][t][n]:.1f}" for t in mix["top"]) for n in mix["labels"])
+    lines.append(f"the top {tops} % of these pairs by score, %: {shares}")
+    return "\n".join(lines)
+
+
 def calibration_figure(parts: dict, path: str | Path, title: str = "") -> Path:
     """Reliability diagram (observed robust fraction against predicted P(robust), bins of >= 10
     pairs) per part, with the distribution of predictions below."""

@@ -10,6 +10,10 @@ random) is cheaper but weighs down the objects with more grasps than it (trainin
 figures use one).
 95 % intervals: a bootstrap over the part's objects (the spread from object to object) and over the
 drawn images (the sampling noise of the evaluation itself).
+
+Beyond the parts, `label_mix` scores every robust, loose and failed grasp of some objects (Table
+I leaves loose grasps out): how often each label is called robust, and which labels the top of
+the score holds, where a planner that climbs the score ends.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from scipy.stats import rankdata
 from .._internal import seeds
 from ..dataset.reader import DatasetFolder
 from ..dataset.splits import PARTS, Splits, part_pairs
-from ..labels import LABEL_NAMES, ROBUST, ROBUST_CLASS
+from ..labels import FAILED, LABEL_NAMES, LOOSE, ROBUST, ROBUST_CLASS
 from ..poses import encode
 from .network import MixinCNN
 
@@ -82,6 +86,62 @@ def robust_probability(model: MixinCNN, data: DatasetFolder, i: int, j: int, g: 
     T = data.object_in_camera(i)[j] @ data.poses(i)[g]  # the grasps in image j's camera frame
     pose = torch.from_numpy(encode(T, model.config.encoding).astype(np.float32)).to(feats.device)
     return torch.softmax(model.head(feats, pose), 1)[:, ROBUST_CLASS].float().cpu().numpy()
+
+
+#: `label_mix`'s top shares of the pairs by score
+TOP_SHARES = (0.01, 0.05, 0.2)
+
+
+def label_mix(
+    model: MixinCNN,
+    data: DatasetFolder,
+    objects: list[int],
+    images: int = 5,
+    seed: int = 0,
+    device: str | torch.device = "cpu",
+) -> dict:
+    """Every robust, loose and failed grasp of `objects`, each paired with `images` random images of
+    its object: per label the pairs, the share called robust (P > 0.5) and the mean P(robust);
+    and for the top 1, 5 and 20 % of the pairs by P, each label's share of them."""
+    names = [LABEL_NAMES[c] for c in (ROBUST, LOOSE, FAILED)]
+    codes = [data.label_code(n) for n in names]
+    rng = seeds.rng(seed, "label-mix")
+    probs, labels = [], []
+    model.eval()
+    with torch.no_grad():
+        for i in objects:
+            g = np.flatnonzero(np.isin(data.labels(i), codes))
+            n_img = len(data.rotations(i))
+            if len(g) == 0:
+                continue
+            ims = np.sort(rng.choice(n_img, size=min(images, n_img), replace=False))
+            feats = model.features(torch.from_numpy(data.depths(i, ims)[:, None]).to(device))
+            for k, j in enumerate(ims):
+                probs.append(robust_probability(model, data, i, int(j), g, feats[k : k + 1]))
+                labels.append(data.labels(i)[g])
+    if not probs:
+        return {"pairs": 0}
+    p, y = np.concatenate(probs), np.concatenate(labels)
+    order = np.argsort(-p, kind="stable")
+    return {
+        "pairs": len(p),
+        "objects": len(objects),
+        "images_per_object": images,
+        "labels": {
+            n: {
+                "pairs": int((y == c).sum()),
+                "called_robust": float((p[y == c] > 0.5).mean()) if (y == c).any() else None,
+                "mean_p": float(p[y == c].mean()) if (y == c).any() else None,
+            }
+            for n, c in zip(names, codes, strict=True)
+        },
+        "top": {
+            f"{t:g}": {
+                n: float((y[order[: max(1, round(t * len(p)))]] == c).mean()) for n, c in zip(names, codes, strict=True)
+            }
+            for t in TOP_SHARES
+        },
+    }
 
 
 def roc_auc(p: np.ndarray, y: np.ndarray) -> float:
