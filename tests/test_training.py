@@ -91,9 +91,8 @@ def test_loose_negatives_leave_the_paper_splits_alone_and_stay_on_the_training_s
         n_loose += int((y == loose).sum())
     assert n_loose > 0
     assert Splits.from_json(s.to_json()) == s
-    old = json.loads(paper.to_json())
-    del old["grasp_train_loose"]  # splits.json of a run before the field
-    assert Splits.from_json(json.dumps(old)) == paper
+    assert "grasp_train_loose" not in json.loads(paper.to_json())  # as splits.json was before the field
+    assert Splits.from_json(paper.to_json()) == paper
     ds = PairDataset(data, dataclasses.replace(s, grasp_train=s.grasp_train_loose), "train")
     *_, labels = ds.batch(np.arange(len(ds)))
     assert labels.sum() * 2 == len(ds)  # loose grasps count as label 0

@@ -52,7 +52,10 @@ class Splits:
     grasp_train_loose: dict[int, list[int]] = field(default_factory=dict)
 
     def to_json(self) -> str:
-        return json.dumps(asdict(self))
+        d = asdict(self)
+        if not d["grasp_train_loose"]:  # the paper's splits are written as they were before the field
+            del d["grasp_train_loose"]
+        return json.dumps(d)
 
     @classmethod
     def from_json(cls, text: str) -> Splits:
