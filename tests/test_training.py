@@ -439,6 +439,10 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     for t in mix["top"].values():
         assert sum(t.values()) == pytest.approx(1.0)
     assert mix["labels"]["robust"]["mean_p"] > mix["labels"]["failed"]["mean_p"]
+    from grasp6d.model.measure import label_mix
+
+    few = label_mix(model, data, splits.seen, images=2, max_objects=3)
+    assert few["objects"] == 3 and few == label_mix(model, data, splits.seen, images=2, max_objects=3)
     # shipping it: float16 weights + model card; the shipped file reproduces the card's figures
     from grasp6d.evaluation.classifier import classifier_splits, evaluate_classifier
     from grasp6d.evaluation.model_card import export_model

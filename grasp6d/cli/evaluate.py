@@ -67,8 +67,8 @@ def _classifier_parser() -> argparse.ArgumentParser:
         "--mix-images",
         type=int,
         default=default_of(label_mix, "images"),
-        help="images of each unseen object paired with its every robust, loose and failed grasp, for the "
-        "labels' mix at the top of the score (0: off; default %(default)s)",
+        help=f"images of each unseen object (at most {default_of(label_mix, 'max_objects')} objects, drawn) "
+        "paired with its every robust, loose and failed grasp, for the labels' mix at the top of the score (0: off; default %(default)s)",
     )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--device", default="cpu")

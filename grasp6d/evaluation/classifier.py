@@ -111,7 +111,7 @@ def label_mix_text(mix: dict) -> str:
     if not mix.get("pairs"):
         return "every grasp of the unseen objects: none"
     lines = [
-        f"every robust, loose and failed grasp of the {mix['objects']} unseen objects, {mix['images_per_object']} images "
+        f"every robust, loose and failed grasp of {mix['objects']} unseen objects, {mix['images_per_object']} images "
         "each (Table I leaves loose ones out):",
         f"{'label':<10}{'pairs':>8}{'called robust':>15}{'mean P':>8}",
     ]

@@ -99,13 +99,17 @@ def label_mix(
     images: int = 5,
     seed: int = 0,
     device: str | torch.device = "cpu",
+    max_objects: int = 40,
 ) -> dict:
-    """Every robust, loose and failed grasp of `objects`, each paired with `images` random images of
-    its object: per label the pairs, the share called robust (P > 0.5) and the mean P(robust);
-    and for the top 1, 5 and 20 % of the pairs by P, each label's share of them."""
+    """Every robust, loose and failed grasp of `objects` (at most `max_objects` of them, drawn at
+    random), each paired with `images` random images of its object: per label the pairs, the share
+    called robust (P > 0.5) and the mean P(robust); and for the top 1, 5 and 20 % of the pairs by
+    P, each label's share of them."""
     names = [LABEL_NAMES[c] for c in (ROBUST, LOOSE, FAILED)]
     codes = [data.label_code(n) for n in names]
     rng = seeds.rng(seed, "label-mix")
+    if len(objects) > max_objects:
+        objects = sorted(int(i) for i in rng.choice(objects, size=max_objects, replace=False))
     probs, labels = [], []
     model.eval()
     with torch.no_grad():
