@@ -116,6 +116,7 @@ def make_splits(
     """The paper's splits, deterministic from `seed`; with `loose`, also `grasp_train_loose`
     (a stream of its own: the paper's splits are the same either way)."""
     robust, failed = _codes(data)
+    loose_code = data.label_code(LABEL_NAMES[LOOSE])
     keep = eligible(data, min_robust)
     rng = seeds.rng(seed, "split-objects")
     seen, unseen = _split(rng, np.array(keep, dtype=int), object_test) if keep else (np.zeros(0, int), np.zeros(0, int))
@@ -129,22 +130,28 @@ def make_splits(
         s.grasp_train[i] = balance(r, labels, gtr, robust, failed)
         s.grasp_test[i] = balance(r, labels, gte, robust, failed)
         if loose:
-            s.grasp_train_loose[i] = _train_with_loose(data, i, seed, s.grasp_train[i], grasp_test)
+            s.grasp_train_loose[i] = _train_with_loose(
+                seeds.rng(seed, "split-loose", i), labels, s.grasp_train[i], grasp_test, robust, (failed, loose_code)
+            )
     for i in s.unseen:
         s.grasp_unseen[i] = _unseen_grasps(data, i, seed)
     return s
 
 
-def _train_with_loose(data: DatasetFolder, i: int, seed: int, grasp_train: list[int], grasp_test: float) -> list[int]:
-    """Seen object i's training grasps with loose ones as negatives: its balanced training grasps
-    and the training side of a 90/10 split of its loose grasps, robust balanced against the rest."""
-    robust, failed = _codes(data)
-    loose = data.label_code(LABEL_NAMES[LOOSE])
-    labels = data.labels(i)
-    r = seeds.rng(seed, "split-loose", i)
-    loose_train, _ = _split(r, np.flatnonzero(labels == loose), grasp_test)
+def _train_with_loose(
+    rng: np.random.Generator,
+    labels: np.ndarray,
+    grasp_train: list[int],
+    grasp_test: float,
+    robust: int,
+    negatives: tuple[int, int],
+) -> list[int]:
+    """A seen object's training grasps with loose ones as negatives: its balanced training grasps
+    and the training side of a 90/10 split of its loose grasps (`negatives`: the failed and loose
+    codes), robust balanced against the rest."""
+    loose_train, _ = _split(rng, np.flatnonzero(labels == negatives[1]), grasp_test)
     idx = np.concatenate([np.asarray(grasp_train, dtype=np.int64), loose_train])
-    return balance(r, labels, idx, robust, (failed, loose))
+    return balance(rng, labels, idx, robust, negatives)
 
 
 def all_unseen(data: DatasetFolder, min_robust: int = 10) -> Splits:

@@ -115,14 +115,14 @@ def label_mix(
     with torch.no_grad():
         for i in objects:
             g = np.flatnonzero(np.isin(data.labels(i), codes))
-            n_img = len(data.rotations(i))
             if len(g) == 0:
                 continue
+            n_img = len(data.rotations(i))
             ims = np.sort(rng.choice(n_img, size=min(images, n_img), replace=False))
             feats = model.features(torch.from_numpy(data.depths(i, ims)[:, None]).to(device))
             for k, j in enumerate(ims):
                 probs.append(robust_probability(model, data, i, int(j), g, feats[k : k + 1]))
-                labels.append(data.labels(i)[g])
+            labels += [data.labels(i)[g]] * len(ims)
     if not probs:
         return {"pairs": 0}
     p, y = np.concatenate(probs), np.concatenate(labels)
@@ -131,14 +131,7 @@ def label_mix(
         "pairs": len(p),
         "objects": len(objects),
         "images_per_object": images,
-        "labels": {
-            n: {
-                "pairs": int((y == c).sum()),
-                "called_robust": float((p[y == c] > 0.5).mean()) if (y == c).any() else None,
-                "mean_p": float(p[y == c].mean()) if (y == c).any() else None,
-            }
-            for n, c in zip(names, codes, strict=True)
-        },
+        "labels": {n: _label_scores(p[y == c]) for n, c in zip(names, codes, strict=True)},
         "top": {
             f"{t:g}": {
                 n: float((y[order[: max(1, round(t * len(p)))]] == c).mean()) for n, c in zip(names, codes, strict=True)
@@ -146,6 +139,13 @@ def label_mix(
             for t in TOP_SHARES
         },
     }
+
+
+def _label_scores(p: np.ndarray) -> dict:
+    """The pairs of one label, the share of them called robust and their mean P(robust)."""
+    if len(p) == 0:
+        return {"pairs": 0, "called_robust": None, "mean_p": None}
+    return {"pairs": len(p), "called_robust": float((p > 0.5).mean()), "mean_p": float(p.mean())}
 
 
 def roc_auc(p: np.ndarray, y: np.ndarray) -> float:
