@@ -9,7 +9,7 @@ import grasp6d
 from grasp6d import Camera, render_depth
 from grasp6d.model import MixinCNN, ModelConfig
 from grasp6d.planning import PlanConfig, Planner
-from grasp6d.poses import encode, wrap
+from grasp6d.poses import decode, encode, wrap
 
 
 @pytest.fixture(scope="module")
@@ -62,12 +62,12 @@ def test_distance_gradient_matches_finite_differences(planner):
 def test_objective_combines_the_parts(planner):
     g = start_g(planner)[0]
     f, grad = planner.objective(g)
-    s, gs = planner.logit(g)
+    (s,), (gs,) = planner.score_batch(g[None])
     d, gd = planner.distance(g)
     a, e = planner.config.alpha, planner.config.eps
     assert abs(-f - (s - a / (e + d))) < 1e-9
     np.testing.assert_allclose(-grad, gs + a / (e + d) ** 2 * gd, rtol=1e-9)
-    assert abs(a / e - 500) < 1e-9  # the paper's penalty at distance 0
+    assert abs(a / e - 200) < 1e-9  # the tuned penalty at distance 0 (the paper's: about 500)
 
 
 @pytest.mark.parametrize("method", ["BFGS", "L-BFGS-B", "gradient"])
@@ -112,7 +112,7 @@ def test_workspace_penalty_and_its_gradient(planner):
     fd = central(lambda x: planner.workspace(x)[0], far, 1e-6)
     np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-6)
     f, _ = planner.objective(far)
-    s, d = planner.logit(far)[0], planner.distance(far)[0]
+    s, d = planner.objective_score(far), planner.distance(far)[0]
     a, e = planner.config.alpha, planner.config.eps
     assert abs(-f - (s - a / (e + d) - w)) < 1e-9
 
@@ -124,7 +124,7 @@ def test_batched_objective_equals_the_single_one(planner):
         f, grad = planner.objective(g)
         assert abs(F[k] - f) < 1e-6 * (1 + abs(f))
         np.testing.assert_allclose(Gr[k], grad, rtol=1e-6, atol=1e-9)
-        assert abs(S[k] - planner.logit(g)[0]) < 1e-9 and abs(D[k] - planner.distance(g)[0]) < 1e-7
+        assert abs(S[k] - planner.objective_score(g)) < 1e-9 and abs(D[k] - planner.distance(g)[0]) < 1e-7
 
 
 def test_batched_bfgs_improves_every_start(planner):
@@ -152,7 +152,7 @@ def test_bad_starts_and_settings_are_refused(planner):
 def test_the_margin_score_is_the_mean_of_the_neighbours_and_its_gradient_is_exact(planner):
     import dataclasses
 
-    cfg = dataclasses.replace(planner.config, margin_translation=0.004, margin_rotation=0.05)
+    cfg = dataclasses.replace(planner.config, score="x1", margin_translation=0.004, margin_rotation=0.05)
     pl = Planner(
         planner.model, planner.hand, planner.obj, planner.depth[0, 0].numpy(), planner.camera, planner.rotation, cfg
     )
@@ -165,6 +165,28 @@ def test_the_margin_score_is_the_mean_of_the_neighbours_and_its_gradient_is_exac
     np.testing.assert_allclose(gs[0], fd, rtol=1e-4, atol=1e-6)
     with pytest.raises(ValueError, match="margin"):
         dataclasses.replace(planner.config, margin_rotation=-1.0).validate()
+
+
+@pytest.mark.parametrize("score", ["log_odds", "log_prob"])
+def test_the_log_odds_and_log_probability_scores_are_the_networks_and_their_gradients_exact(planner, score):
+    import dataclasses
+
+    cfg = dataclasses.replace(planner.config, score=score)
+    pl = Planner(
+        planner.model, planner.hand, planner.obj, planner.depth[0, 0].numpy(), planner.camera, planner.rotation, cfg
+    )
+    for g in start_g(pl):
+        s, gs = pl.score_batch(g[None])
+        with torch.no_grad():  # the torch network's two logits for the same pose
+            x = pl.model(pl.depth.double(), torch.from_numpy(encode(decode(wrap(g)), pl.encoding))[None])[0]
+        log_odds = float(x[1] - x[0])
+        want = log_odds if score == "log_odds" else float(torch.nn.functional.logsigmoid(x[1] - x[0]))
+        assert s[0] == pytest.approx(want, rel=1e-9, abs=1e-12)
+        fd = central(lambda y: pl.score_batch(y[None])[0][0], g, 1e-6)
+        np.testing.assert_allclose(gs[0], fd, rtol=1e-4, atol=1e-7)
+        assert pl.logit(g)[0] == pytest.approx(float(x[1]), rel=1e-9)  # logit() stays the network's x1
+    with pytest.raises(ValueError, match="score"):
+        dataclasses.replace(planner.config, score="x0").validate()
 
 
 @pytest.mark.parametrize("encoding", ["6d", "quat"])

@@ -13,7 +13,7 @@ from ..geometry.depth import Camera, random_rotations, render_depth
 from ..geometry.sampling import sample_qualified
 from ..model.files import default_model_path, load_model
 from ..objects.mesh import Object
-from ..planning import METHODS, VERIFY_SHAKES, PlanConfig, Planner, verify
+from ..planning import METHODS, SCORES, VERIFY_SHAKES, PlanConfig, Planner, verify
 from ..poses import encode
 from ..simulation import robust_after_shakes
 from ..viz.figures import plan_figure
@@ -22,7 +22,7 @@ from .options import fail, parser
 
 def add_barrier_options(ap: argparse.ArgumentParser) -> None:
     """--alpha and --eps: the planner's collision barrier alpha / (eps + d); --margin-translation
-    and --margin-rotation: the score that prefers margins."""
+    and --margin-rotation: the score that prefers margins; --score: which output of the network."""
     ap.add_argument("--alpha", type=float, default=PlanConfig.alpha, help="barrier height (default %(default)s m)")
     ap.add_argument(
         "--eps",
@@ -42,12 +42,19 @@ def add_barrier_options(ap: argparse.ArgumentParser) -> None:
         default=PlanConfig.margin_rotation,
         help="... and this far (rad) in roll, pitch, yaw (default %(default)s: off)",
     )
+    ap.add_argument(
+        "--score",
+        choices=SCORES,
+        default=PlanConfig.score,
+        help="the objective's score: the robust logit x1 (the paper), the log-odds x1 - x0, or log p(robust) "
+        "(default %(default)s)",
+    )
 
 
 def plan_config(a: argparse.Namespace, **kw) -> PlanConfig:
     """The PlanConfig of the barrier and margin options (and `kw`)."""
     margins = {"margin_translation": a.margin_translation, "margin_rotation": a.margin_rotation}
-    return PlanConfig(alpha=a.alpha, eps=a.eps, **margins, **kw)
+    return PlanConfig(alpha=a.alpha, eps=a.eps, score=a.score, **margins, **kw)
 
 
 def build_parser() -> argparse.ArgumentParser:

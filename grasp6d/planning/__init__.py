@@ -3,13 +3,14 @@ settings and results (`config`), the network's pose stage in numpy (`head`), the
 (`planner`), its optimisers (`optimisers`), and verified planning, which simulates the best plans
 before answering (`verify`)."""
 
-from .config import METHODS, PlanConfig, PlanResult
+from .config import METHODS, SCORES, PlanConfig, PlanResult
 from .head import NumpyHead
 from .planner import Planner, one_blas_thread
 from .verify import VERIFY_K, VERIFY_SHAKES, VerifiedPlan, verify
 
 __all__ = [
     "METHODS",
+    "SCORES",
     "VERIFY_K",
     "VERIFY_SHAKES",
     "NumpyHead",

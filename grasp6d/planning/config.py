@@ -7,22 +7,28 @@ from dataclasses import dataclass, field
 import numpy as np
 
 METHODS = ("BFGS", "L-BFGS-B", "gradient")
+#: the objective's score: the paper's robust logit x1; the log-odds x1 - x0 (what the softmax
+#: classifier was trained on: x1 alone can rise with x0 at no gain in probability); or the log
+#: probability of robust, log sigmoid(x1 - x0), which stops rewarding a score once it is sure
+SCORES = ("x1", "log_odds", "log_prob")
 
 
 @dataclass
 class PlanConfig:
-    """Optimisation settings (`barrier=False` drops the collision term). The barrier's defaults
-    make the penalty alpha / eps = 500 at contact (the paper: "about 500, compared to common values
-    of 2 to 4 for x1"), 5 at 1 mm and 0.5 at 1 cm. Two additions to the paper: BFGS starts from a
+    """Optimisation settings (`barrier=False` drops the collision term). The defaults were tuned
+    on validation problems, never the test ones (docs/results/planner_tuning.json): the log-odds
+    score, and a barrier of alpha / eps = 200 at contact, 2 at 1 mm and 0.2 at 1 cm (the paper:
+    x1 and "about 500, compared to common values of 2 to 4 for x1"). Two additions to the paper: BFGS starts from a
     scaled inverse Hessian (translation and rotation differ in units, and the barrier's steep
     gradient would otherwise make scipy's first trial step far too long), and a workspace bound (a
     quadratic penalty once the palm is farther from the object than any qualified grasp can be),
     because the barrier alone rewards flying away wherever the network is flat."""
 
-    alpha: float = 5e-3
+    alpha: float = 2e-3
     eps: float = 1e-5
     barrier: bool = True
     method: str = "BFGS"
+    score: str = "log_odds"  #: one of SCORES ("x1": the paper's)
     max_iter: int = 100
     gtol: float = 1e-4
     batch_max_iter: int = 30  #: plan_batch's iterations at most
@@ -50,6 +56,8 @@ class PlanConfig:
     def validate(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.score not in SCORES:
+            raise ValueError(f"score must be one of {SCORES}, got {self.score!r}")
         if not (self.alpha >= 0 and self.eps > 0 and self.max_iter >= 1 and self.batch_max_iter >= 1 and self.lr > 0):
             raise ValueError("need alpha >= 0, eps > 0, max_iter >= 1, batch_max_iter >= 1, lr > 0")
         if not (
@@ -71,7 +79,7 @@ class PlanResult:
     g: np.ndarray  #: (6,) final g, angles in [0, 2 pi)
     pose_camera: np.ndarray  #: (4, 4) final hand pose in the camera frame
     pose_object: np.ndarray  #: (4, 4) final hand pose in the object frame
-    score: float  #: final robust logit x1
+    score: float  #: final score: the robust logit x1 unless PlanConfig.score or a margin changes it
     start_score: float
     distance: float  #: final signed distance (m)
     objective: float  #: final f(g)

@@ -8,7 +8,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..labels import ROBUST_CLASS
+from ..labels import FAILED_CLASS, ROBUST_CLASS
 from ..model.network import MixinCNN
 
 
@@ -16,9 +16,10 @@ class NumpyHead:
     """The robust logit x1 and its gradient w.r.t. g through the FC stage, in float64 numpy. The
     first FC layer acts on [features, pose]: its image part (h0) is constant per image and is
     computed once here, so each evaluation multiplies only the pose columns (w0). Same function
-    as the torch head."""
+    as the torch head. `output`: "x1", the robust logit, or "log_odds", x1 - x0 (the last layer's
+    two rows subtracted, so it costs nothing more)."""
 
-    def __init__(self, model: MixinCNN, features: torch.Tensor):
+    def __init__(self, model: MixinCNN, features: torch.Tensor, output: str = "x1"):
         fc0, F = cast(nn.Linear, model.fc[0]), model.feature_dim
         with torch.no_grad():
             self.h0 = (features @ fc0.weight[:, :F].T + fc0.bias)[0].double().numpy()
@@ -41,7 +42,13 @@ class NumpyHead:
             else:
                 raise ValueError(f"the planner's numpy head does not know {type(m).__name__}")
         W, b = self.layers[-1][1], self.layers[-1][2]
-        self.layers[-1] = ("linear", W[ROBUST_CLASS : ROBUST_CLASS + 1], b[ROBUST_CLASS : ROBUST_CLASS + 1])
+        if output == "x1":
+            W, b = W[ROBUST_CLASS], b[ROBUST_CLASS]
+        elif output == "log_odds":
+            W, b = W[ROBUST_CLASS] - W[FAILED_CLASS], b[ROBUST_CLASS] - b[FAILED_CLASS]
+        else:
+            raise ValueError(f"output must be 'x1' or 'log_odds', got {output!r}")
+        self.layers[-1] = ("linear", W[None], b[None])
 
     def __call__(self, g: np.ndarray, with_grad: bool = True):
         """x1 and its gradient for one g (6,): (float, (6,) or None)."""

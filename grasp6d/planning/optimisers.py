@@ -71,7 +71,7 @@ def optimise(planner, start) -> PlanResult:
     c = planner.config
     t0 = time.perf_counter()
     planner.evaluations = 0
-    start_score = planner.logit(g0, with_grad=False)[0]
+    start_score = planner.objective_score(g0)
     traj: list = []
     record = _recorder(planner, traj)
     record(g0)
@@ -84,7 +84,7 @@ def optimise(planner, start) -> PlanResult:
         r = minimize(planner.objective, g0, jac=True, method=c.method, callback=record, options=opts)
         g, it, ok = r.x, int(r.nit), bool(r.success)
     g = wrap(g)
-    s = planner.logit(g, with_grad=False)[0]
+    s = planner.objective_score(g)
     d = planner.distance(g)[0]
     f = -planner.objective(g)[0]
     return PlanResult(

@@ -5,7 +5,8 @@ image's camera frame), maximise
 
     f(g) = x1(g, I) - alpha / (eps + d(hand, object)) - workspace(g)
 
-where x1 is the CNN's robust logit and d the signed hand-object distance (the paper assumes the
+where x1 is the CNN's robust logit (`PlanConfig.score` offers the log-odds and the log
+probability in its place) and d the signed hand-object distance (the paper assumes the
 object's model is known for the distance). The image enters only the convolutional stage, so its
 features are computed once and every step evaluates only the pose stage (`NumpyHead`).
 Gradients: x1 through the head; d from the Rust core (a twist in the object frame), brought to g by
@@ -80,7 +81,9 @@ class Planner:
         self.model.eval()
         with torch.no_grad():
             self.features = model.features(self.depth).detach()  # once per image
-        self._head = NumpyHead(model, self.features)
+        self._head = NumpyHead(model, self.features)  # x1, what results report
+        score = self.config.score
+        self._score_head = self._head if score == "x1" else NumpyHead(model, self.features, "log_odds")
         # the farthest corner of the object's bounding box from its centre of mass, plus the margin
         lo, hi = obj.bounds
         self.workspace_radius = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi)))) + self.config.workspace_margin
@@ -167,11 +170,20 @@ class Planner:
         s, gs = self._plain_scores((G[:, None, :] + offsets[None]).reshape(-1, 6))
         return s.reshape(len(G), -1).mean(axis=1), gs.reshape(len(G), -1, 6).mean(axis=1)
 
+    def objective_score(self, g) -> float:
+        """The score term of the objective at one g: what results report and plans are ranked by."""
+        return float(self.score_batch(np.asarray(g, dtype=np.float64)[None])[0][0])
+
     def _plain_scores(self, G: np.ndarray):
-        """x1 (n,) and its gradient (n, 6) w.r.t. g, through the network's pose features."""
+        """The configured score (`PlanConfig.score`; x1 by default) (n,) and its gradient (n, 6)
+        w.r.t. g, through the network's pose features."""
         F, J = features_of_rpy(G, self.encoding)
-        s, gF = self._head.batch(F)
-        return s, np.einsum("nd,ndk->nk", gF, J)
+        s, gF = self._score_head.batch(F)
+        gs = np.einsum("nd,ndk->nk", gF, J)
+        if self.config.score == "log_prob":  # log sigmoid(s), and its slope sigmoid(-s)
+            slope = 0.5 * (1.0 - np.tanh(0.5 * s))
+            s, gs = -np.logaddexp(0.0, -s), slope[:, None] * gs
+        return s, gs
 
     def objective_batch(self, G: np.ndarray):
         """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), its logit (n,), d (n,)),
