@@ -49,6 +49,12 @@ def test_unknown_commands_fail_clearly():
     assert run("evaluate").returncode == 2
 
 
+def test_demo_refuses_a_missing_mesh_before_any_work(tmp_path):
+    r = run("demo", "--out", str(tmp_path / "out"), "--objects", str(OBJECTS / "box.ply"), "cylinder")
+    assert r.returncode == 2 and "mesh file not found: cylinder" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "out").exists()
+
+
 def test_geometry_demo_writes_its_pictures(tmp_path):
     r = run(
         "demo",

@@ -58,6 +58,9 @@ def main(argv=None) -> int:
     add_hand_options(ap)
     a = ap.parse_args(argv)
     objects = a.objects or fixture_object_paths()
+    missing = [str(p) for p in objects if not Path(p).is_file()]
+    if missing:  # before any work: a typo should not cost a run
+        return fail("demo", FileNotFoundError(f"mesh file not found: {', '.join(missing)}"))
     try:
         hand = hand_of(a)
     except (ValueError, FileNotFoundError) as e:
@@ -71,7 +74,7 @@ def main(argv=None) -> int:
     if model is not None and not a.geometry_only:
         try:
             rows = run_planning(a.out, objects, model, a.starts, a.seed, hand=hand)
-        except ValueError as e:
+        except (ValueError, FileNotFoundError) as e:
             return fail("demo", e)
         print_table(rows, ["object", "start_label", "planned_label", "start_score", "score", "distance_mm", "seconds"])
     else:

@@ -162,7 +162,7 @@ def main(argv=None) -> int:
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(out, indent=1))
     print(
-        f"planned from {len(results)} start(s): x1 {best.start_score:.2f} -> {best.score:.2f}, distance {1000 * best.distance:.1f} mm, {best.iterations} iterations, {1000 * best.seconds:.0f} ms"
+        f"planned from {len(results)} start(s): {planner.config.score_name} {best.start_score:.2f} -> {best.score:.2f}, distance {1000 * best.distance:.1f} mm, {best.iterations} iterations, {1000 * best.seconds:.0f} ms"
     )
     if checked is not None:
         held = "held" if checked.held else "none held; kept the one that lasted longest"

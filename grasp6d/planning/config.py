@@ -49,6 +49,12 @@ class PlanConfig:
     batched: bool = True  #: plan_many with BFGS: all starts as one vectorised batch (else scipy, one by one)
     threads: int | None = 1  #: Rust threads for a batch's distances (1: one core; None: all)
 
+    @property
+    def score_name(self) -> str:
+        """The objective's score in words, for tables and pictures."""
+        name = {"x1": "robust logit x1", "log_odds": "log-odds x1 - x0", "log_prob": "log p(robust)"}[self.score]
+        return name + (" (mean of neighbours)" if self.margin_translation or self.margin_rotation else "")
+
     def inverse_hessian0(self) -> np.ndarray:
         """BFGS's initial inverse Hessian (6, 6): step_translation and step_rotation on the diagonal."""
         return np.diag([self.step_translation] * 3 + [self.step_rotation] * 3)
@@ -87,7 +93,7 @@ class PlanResult:
     evaluations: int
     seconds: float
     success: bool  #: the optimiser's own convergence flag
-    trajectory: list = field(default_factory=list)  #: (g, x1, d) per iteration
+    trajectory: list = field(default_factory=list)  #: (g, score, d) per iteration
 
     def to_dict(self) -> dict:
         d = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items() if k != "trajectory"}

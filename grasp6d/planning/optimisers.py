@@ -28,7 +28,7 @@ def _start_vector(start) -> np.ndarray:
 
 
 def _recorder(planner, trajectory: list):
-    """A callback that appends (g, x1, d) of each iterate, reusing the latest evaluation's."""
+    """A callback that appends (g, score, d) of each iterate, reusing the latest evaluation's."""
 
     def record(g):
         last = planner._last
@@ -36,7 +36,7 @@ def _recorder(planner, trajectory: list):
             trajectory.append((wrap(g), last[1], last[2]))
         else:
             d = planner.distance(g)[0] if planner.config.barrier else float("nan")
-            trajectory.append((wrap(g), planner.logit(g, with_grad=False)[0], d))
+            trajectory.append((wrap(g), planner.objective_score(g), d))
 
     return record
 

@@ -88,7 +88,7 @@ class Planner:
         lo, hi = obj.bounds
         self.workspace_radius = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi)))) + self.config.workspace_margin
         self.evaluations = 0
-        self._last: tuple[np.ndarray, float, float] | None = None  # (g, x1, d) of the latest objective evaluation
+        self._last: tuple[np.ndarray, float, float] | None = None  # (g, score, d) of the latest objective evaluation
 
     @property
     def C(self) -> np.ndarray:

@@ -197,14 +197,14 @@ def plan_figure(planner, result, path) -> Path:
     draw_grasp_on_depth(ax, depth, planner.camera, planner.hand, world @ result.pose_object, color="red", image=False)
     for k, (P, title) in enumerate(
         [
-            (start, f"start: x1 = {result.start_score:.2f}"),
-            (result.pose_object, f"planned: x1 = {result.score:.2f}, d = {1000 * result.distance:.1f} mm"),
+            (start, f"start: score {result.start_score:.2f}"),
+            (result.pose_object, f"planned: score {result.score:.2f}, d = {1000 * result.distance:.1f} mm"),
         ]
     ):
         draw_grasp(fig.add_subplot(1, 4, k + 2, projection="3d"), planner.hand, planner.obj, P, title=title)
     ax = fig.add_subplot(1, 4, 4)
     s = [t[1] for t in result.trajectory]
-    ax.plot(s, marker=".", label="robust logit x1")
+    ax.plot(s, marker=".", label=planner.config.score_name)
     if planner.config.barrier:
         a, e = planner.config.alpha, planner.config.eps
         ax.plot([t[1] - a / max(e + t[2], 1e-12) for t in result.trajectory], marker=".", label="objective f")
