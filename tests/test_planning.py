@@ -191,8 +191,8 @@ def test_the_log_odds_and_log_probability_scores_are_the_networks_and_their_grad
 
 @pytest.mark.parametrize("encoding", ["6d", "quat"])
 def test_a_6d_or_quaternion_network_is_planned_through_the_jacobian_of_its_features(planner, encoding):
-    from grasp6d.poses import decode, features_of_rpy
     from grasp6d.poses import encode as encode_pose
+    from grasp6d.poses import features_of_rpy
 
     # the features of g are its pose encoded, and their Jacobian is exact
     g = start_g(planner)[0]

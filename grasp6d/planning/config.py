@@ -10,7 +10,8 @@ METHODS = ("BFGS", "L-BFGS-B", "gradient")
 #: the objective's score: the paper's robust logit x1; the log-odds x1 - x0 (what the softmax
 #: classifier was trained on: x1 alone can rise with x0 at no gain in probability); or the log
 #: probability of robust, log sigmoid(x1 - x0), which stops rewarding a score once it is sure
-SCORES = ("x1", "log_odds", "log_prob")
+SCORE_NAMES = {"x1": "robust logit x1", "log_odds": "log-odds x1 - x0", "log_prob": "log p(robust)"}
+SCORES = tuple(SCORE_NAMES)
 
 
 @dataclass
@@ -52,8 +53,9 @@ class PlanConfig:
     @property
     def score_name(self) -> str:
         """The objective's score in words, for tables and pictures."""
-        name = {"x1": "robust logit x1", "log_odds": "log-odds x1 - x0", "log_prob": "log p(robust)"}[self.score]
-        return name + (" (mean of neighbours)" if self.margin_translation or self.margin_rotation else "")
+        return SCORE_NAMES[self.score] + (
+            " (mean of neighbours)" if self.margin_translation or self.margin_rotation else ""
+        )
 
     def inverse_hessian0(self) -> np.ndarray:
         """BFGS's initial inverse Hessian (6, 6): step_translation and step_rotation on the diagonal."""
@@ -85,7 +87,7 @@ class PlanResult:
     g: np.ndarray  #: (6,) final g, angles in [0, 2 pi)
     pose_camera: np.ndarray  #: (4, 4) final hand pose in the camera frame
     pose_object: np.ndarray  #: (4, 4) final hand pose in the object frame
-    score: float  #: final score: the robust logit x1 unless PlanConfig.score or a margin changes it
+    score: float  #: final score: the objective's (PlanConfig.score_name)
     start_score: float
     distance: float  #: final signed distance (m)
     objective: float  #: final f(g)

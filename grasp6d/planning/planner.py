@@ -81,14 +81,18 @@ class Planner:
         self.model.eval()
         with torch.no_grad():
             self.features = model.features(self.depth).detach()  # once per image
-        self._head = NumpyHead(model, self.features)  # x1, what results report
-        score = self.config.score
-        self._score_head = self._head if score == "x1" else NumpyHead(model, self.features, "log_odds")
+        # the objective's head: x1, or the log-odds under which log_prob is taken too
+        self._score_head = NumpyHead(model, self.features, "x1" if self.config.score == "x1" else "log_odds")
         # the farthest corner of the object's bounding box from its centre of mass, plus the margin
         lo, hi = obj.bounds
         self.workspace_radius = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi)))) + self.config.workspace_margin
         self.evaluations = 0
         self._last: tuple[np.ndarray, float, float] | None = None  # (g, score, d) of the latest objective evaluation
+
+    @functools.cached_property
+    def _head(self) -> NumpyHead:
+        """The x1 head of `logit`: the objective's own when it optimises x1, else built on first use."""
+        return self._score_head if self.config.score == "x1" else NumpyHead(self.model, self.features)
 
     @property
     def C(self) -> np.ndarray:
@@ -175,8 +179,8 @@ class Planner:
         return float(self.score_batch(np.asarray(g, dtype=np.float64)[None])[0][0])
 
     def _plain_scores(self, G: np.ndarray):
-        """The configured score (`PlanConfig.score`; x1 by default) (n,) and its gradient (n, 6)
-        w.r.t. g, through the network's pose features."""
+        """The configured score (`PlanConfig.score`) (n,) and its gradient (n, 6) w.r.t. g,
+        through the network's pose features."""
         F, J = features_of_rpy(G, self.encoding)
         s, gF = self._score_head.batch(F)
         gs = np.einsum("nd,ndk->nk", gF, J)
@@ -186,7 +190,7 @@ class Planner:
         return s, gs
 
     def objective_batch(self, G: np.ndarray):
-        """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), its logit (n,), d (n,)),
+        """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), its score (n,), d (n,)),
         with one call of the FC stage and one (rayon) distance call for all of them."""
         c = self.config
         G = np.asarray(G, dtype=np.float64)
