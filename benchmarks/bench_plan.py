@@ -1,7 +1,7 @@
 """`grasp6d bench plan`: the time of one BFGS run to convergence (target <= 50 ms with the image
 features cached) and of 64 starts (target <= 1 s), side by side with the same optimisation
-re-running the whole network at every step, as the paper's did, and the 64 starts as one
-vectorised batch (`Planner.plan_batch`). It runs in the environment's thread settings, which it
+re-running the whole network at every step, as the paper's did, with scipy's BFGS (the peer), and
+the 64 starts as one vectorised batch (`Planner.plan_batch`). It runs in the environment's thread settings, which it
 prints; `--busy 1` keeps a core busy meanwhile, as another job on a shared machine would."""
 
 from __future__ import annotations
@@ -23,25 +23,24 @@ from threadpoolctl import threadpool_info
 from grasp6d.geometry.depth import Camera, render_depth
 from grasp6d.geometry.hand import Hand
 from grasp6d.geometry.sampling import sample_qualified
+from grasp6d.labels import FAILED_CLASS, ROBUST_CLASS
 from grasp6d.model import MixinCNN, ModelConfig, default_model_path, load_model
 from grasp6d.objects import fixture_object
 from grasp6d.planning import PlanConfig, Planner
 from grasp6d.poses import encode
 
 
-class FullNetworkPlanner:
-    """The same objective with the convolutional stage re-run at every evaluation."""
+class FullNetworkPlanner(Planner):
+    """The same objective with the whole network, its convolutional stage too, re-run in torch at
+    every evaluation, as the paper's planner did."""
 
-    def __init__(self, planner):
-        self.p = planner
-
-    def __getattr__(self, name):
-        return getattr(self.p, name)
-
-    def logit(self, g, with_grad=True, features=None):
-        with torch.no_grad() if not with_grad else torch.enable_grad():
-            f = self.p.model.features(self.p.depth)
-        return self.p.logit(g, with_grad, features=f)
+    def _head_scores(self, F):
+        x = torch.tensor(F, dtype=self.features.dtype, requires_grad=True)
+        features = self.model.features(self.depth)
+        out = self.model.head(features.expand(len(F), -1), x)
+        s = out[:, ROBUST_CLASS] - (out[:, FAILED_CLASS] if self._score_head.output == "log_odds" else 0.0)
+        (gF,) = torch.autograd.grad(s.sum(), x)
+        return s.detach().double().numpy(), gF.double().numpy()
 
 
 @contextlib.contextmanager
@@ -80,48 +79,67 @@ def _runs(runs) -> dict:
     }
 
 
-def measure(planner, starts, busy: int) -> dict:
-    """One-by-one runs with cached features and with the whole network per step, and the batch."""
+def measure(planners: dict[str, Planner], starts, busy: int) -> dict:
+    """One-by-one runs of each planner (the project's BFGS with cached features and with the whole
+    network per step, scipy's BFGS with cached features), and the project's BFGS on all starts as
+    one batch."""
     res: dict[str, Any] = {}
-    # a FullNetworkPlanner stands in for a Planner (duck-typed)
-    planners: list[tuple[str, Any]] = [("cached_features", planner), ("full_network", FullNetworkPlanner(planner))]
     one_by_one = {}
     with busy_cores(busy):
-        for name, pl in planners:
+        for name, pl in planners.items():
             t0 = time.perf_counter()
-            runs = one_by_one[name] = [Planner.plan(pl, g) for g in starts]
+            runs = one_by_one[name] = [pl.plan(g) for g in starts]
             total = time.perf_counter() - t0
             res[name] = {"one_run_ms": 1000 * float(np.median([r.seconds for r in runs])), "all_starts_s": total}
             res[name] |= _runs(runs)
         t0 = time.perf_counter()
-        batch = planner.plan_batch(starts)
+        batch = planners["cached_features"].plan_batch(starts)
         total = time.perf_counter() - t0
     gap = [b.objective - r.objective for b, r in zip(batch, one_by_one["cached_features"], strict=True)]
-    res["batched"] = {"all_starts_s": total, **_runs(batch), "objective_vs_one_by_one": float(np.median(gap))}
+    scipy_gap = [b.objective - r.objective for b, r in zip(batch, one_by_one["scipy_bfgs"], strict=True)]
+    res["batched"] = {
+        "all_starts_s": total,
+        **_runs(batch),
+        "objective_vs_one_by_one": float(np.median(gap)),
+        "objective_vs_scipy": float(np.median(scipy_gap)),
+    }
     return res
 
 
+ROWS = {
+    "cached_features": "cached image features",
+    "full_network": "whole network per step",
+    "scipy_bfgs": "scipy's BFGS, cached",
+}
+
+
 def print_report(res: dict, starts: int) -> None:
-    c, f, b, th = res["cached_features"], res["full_network"], res["batched"], res["threads"]
+    b, th = res["batched"], res["threads"]
     blas = ", ".join(f"{k}: {v}" for k, v in th["blas"].items()) or "none found"
     print(
         f"planning benchmark, {res['model']}, fixture object {res['object']!r} ({res['triangles']} triangles), "
         f"{th['cores']} cores, {res['busy_processes']} kept busy"
     )
     print(f"threads: BLAS {blas} (1 inside the planner); torch {th['torch']}; rayon {th['rayon']}")
-    print(f"{'':24}{'one BFGS run (median)':>24}{f'{starts} starts':>14}{'iterations':>12}")
-    print(
-        f"{'cached image features':<24}{c['one_run_ms']:>21.1f} ms{c['all_starts_s']:>12.2f} s{c['iterations_median']:>12.0f}"
-    )
-    print(
-        f"{'whole network per step':<24}{f['one_run_ms']:>21.1f} ms{f['all_starts_s']:>12.2f} s{f['iterations_median']:>12.0f}"
-    )
+    print(f"{'':24}{'one BFGS run (median)':>24}{f'{starts} starts':>14}{'iterations':>12}{'evaluations':>13}")
+    for key, label in ROWS.items():
+        r = res[key]
+        print(
+            f"{label:<24}{r['one_run_ms']:>21.1f} ms{r['all_starts_s']:>12.2f} s"
+            f"{r['iterations_median']:>12.0f}{r['evaluations_median']:>13.0f}"
+        )
     print(
         f"{'all starts as one batch':<24}{'':>24}{b['all_starts_s']:>12.2f} s{b['iterations_median']:>12.0f}"
-        f"   (objective minus one-by-one's, median: {b['objective_vs_one_by_one']:+.3f})"
+        f"{b['evaluations_median']:>13.0f}"
     )
     print(
-        f"targets: one run <= 50 ms, 64 starts <= 1 s; speed-up of caching: {f['one_run_ms'] / max(c['one_run_ms'], 1e-9):.1f}x"
+        f"the batch's objectives minus one by one's, median {b['objective_vs_one_by_one']:+.3f} "
+        f"(PlanConfig.batch_max_iter against max_iter iterations); minus scipy's BFGS's, median {b['objective_vs_scipy']:+.3f}"
+    )
+    c, f, sp = res["cached_features"], res["full_network"], res["scipy_bfgs"]
+    print(
+        f"targets: one run <= 50 ms, 64 starts <= 1 s; speed-up of caching: {f['one_run_ms'] / max(c['one_run_ms'], 1e-9):.1f}x, "
+        f"over scipy's BFGS: {sp['one_run_ms'] / max(c['one_run_ms'], 1e-9):.1f}x"
     )
 
 
@@ -153,11 +171,17 @@ def main(argv=None) -> int:
     for name in a.object or ["bottle", "knot16k"]:
         hand, obj = Hand.default(), fixture_object(name)
         depth = render_depth(obj, np.eye(3)[None], camera=camera)[0]
-        planner = Planner(model, hand, obj, depth, camera, config=PlanConfig())
+        planners = {
+            "cached_features": Planner(model, hand, obj, depth, camera, config=PlanConfig()),
+            "full_network": FullNetworkPlanner(model, hand, obj, depth, camera, config=PlanConfig()),
+            "scipy_bfgs": Planner(model, hand, obj, depth, camera, config=PlanConfig(method="scipy-BFGS")),
+        }
+        planner = planners["cached_features"]
         starts = encode(planner.object_in_camera @ sample_qualified(hand, obj, a.starts, seed=0))
-        planner.plan(starts[0])  # warm-up
+        for pl in planners.values():
+            pl.plan(starts[0])  # warm-up
         res: dict[str, Any] = {"model": note, "object": name, "triangles": len(obj.shape.faces)}
-        res |= {"busy_processes": a.busy, "threads": thread_settings()} | measure(planner, starts, a.busy)
+        res |= {"busy_processes": a.busy, "threads": thread_settings()} | measure(planners, starts, a.busy)
         print_report(res, a.starts)
         results.append(res)
     if a.json:

@@ -70,7 +70,7 @@ def test_objective_combines_the_parts(planner):
     assert abs(a / e - 200) < 1e-9  # the tuned penalty at distance 0 (the paper's: about 500)
 
 
-@pytest.mark.parametrize("method", ["BFGS", "L-BFGS-B", "gradient"])
+@pytest.mark.parametrize("method", ["BFGS", "scipy-BFGS", "L-BFGS-B", "gradient"])
 def test_optimisers_improve_the_objective(planner, method):
     planner.config = PlanConfig(method=method, max_iter=30)
     g = start_g(planner, seed=2)[0]
@@ -137,6 +137,16 @@ def test_batched_bfgs_improves_every_start(planner):
         np.testing.assert_allclose(r.start, wrap(g), atol=1e-12)
         assert abs(r.objective + planner.objective(r.g)[0]) < 1e-6 * (1 + abs(r.objective))
         assert len(r.trajectory) == r.iterations + 1
+
+
+def test_a_start_takes_the_same_steps_alone_as_in_a_batch(planner):
+    planner.config = PlanConfig(max_iter=PlanConfig.batch_max_iter)
+    G = np.array(start_g(planner, seed=8))
+    batch, alone = planner.plan_many(G), [planner.plan(g) for g in G]
+    planner.config = PlanConfig()
+    for b, r in zip(batch, alone, strict=True):
+        assert b.iterations == r.iterations and b.evaluations == r.evaluations
+        np.testing.assert_allclose(b.g, r.g, atol=1e-8)
 
 
 def test_bad_starts_and_settings_are_refused(planner):

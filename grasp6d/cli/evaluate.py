@@ -19,7 +19,7 @@ from ..model.files import default_model_path, load_model, model_path
 from ..model.measure import label_mix
 from ..objects.sources import discover
 from .options import add_repeat_options, default_of, fail, parser, repeats_of
-from .plan import add_barrier_options, add_verify_options, plan_config
+from .plan import add_objective_options, add_verify_options, plan_config
 
 CLASSIFIER = """`grasp6d evaluate classifier --model RUN --data DIR`: the paper's Table I (IV.A).
 
@@ -146,7 +146,7 @@ def planner(argv=None) -> int:
     )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--figures", type=Path, help="folder for before/after pictures (Fig. 8)")
-    add_barrier_options(ap)
+    add_objective_options(ap)
     ap.add_argument("--json", type=Path)
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)

@@ -20,9 +20,17 @@ from ..viz.figures import plan_figure
 from .options import fail, parser
 
 
-def add_barrier_options(ap: argparse.ArgumentParser) -> None:
-    """--alpha and --eps: the planner's collision barrier alpha / (eps + d); --margin-translation
+def add_objective_options(ap: argparse.ArgumentParser) -> None:
+    """The objective's and optimiser's options. --method: the optimiser; --alpha and --eps: the
+    planner's collision barrier alpha / (eps + d); --margin-translation
     and --margin-rotation: the score that prefers margins; --score: which output of the network."""
+    ap.add_argument(
+        "--method",
+        choices=METHODS,
+        default=PlanConfig.method,
+        help="the optimiser: the project's BFGS, scipy's BFGS or L-BFGS-B, or the paper's gradient ascent "
+        "(default %(default)s)",
+    )
     ap.add_argument("--alpha", type=float, default=PlanConfig.alpha, help="barrier height (default %(default)s m)")
     ap.add_argument(
         "--eps",
@@ -52,9 +60,9 @@ def add_barrier_options(ap: argparse.ArgumentParser) -> None:
 
 
 def plan_config(a: argparse.Namespace, **kw) -> PlanConfig:
-    """The PlanConfig of the barrier and margin options (and `kw`)."""
+    """The PlanConfig of the objective's options (and `kw`)."""
     margins = {"margin_translation": a.margin_translation, "margin_rotation": a.margin_rotation}
-    return PlanConfig(alpha=a.alpha, eps=a.eps, score=a.score, **margins, **kw)
+    return PlanConfig(method=a.method, alpha=a.alpha, eps=a.eps, score=a.score, **margins, **kw)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -75,9 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         help="render the object in a random orientation from this seed (default: as in the file)",
     )
-    ap.add_argument("--method", choices=METHODS, default=PlanConfig.method)
     ap.add_argument("--no-barrier", action="store_true")
-    add_barrier_options(ap)
+    add_objective_options(ap)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, required=True, help="result JSON")
     ap.add_argument("--picture", type=Path, help="PNG of the hand before and after, and the score")
@@ -129,7 +136,7 @@ def make_planner(a: argparse.Namespace) -> Planner:
         stored = getattr(model.config, "camera", None)
         camera = Camera.from_dict(stored) if stored else Camera()
         depth = render_depth(obj, R[None], camera=camera)[0]
-    config = plan_config(a, method=a.method, barrier=not a.no_barrier)
+    config = plan_config(a, barrier=not a.no_barrier)
     return Planner(model, hand, obj, depth, camera, rotation=R, config=config)
 
 

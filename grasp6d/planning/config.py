@@ -6,7 +6,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-METHODS = ("BFGS", "L-BFGS-B", "gradient")
+#: "BFGS": the project's (`optimisers.optimise_batch`: a backtracking line search from a capped first
+#: step, and a restart from the scaled gradient at a kink), for one start or many at once;
+#: "scipy-BFGS": scipy's (a Wolfe line search, whose runs end at a kink of the barrier or of the
+#: ReLU network, "precision loss", far from a stationary point); "L-BFGS-B": scipy's;
+#: "gradient": the paper's steepest ascent
+METHODS = ("BFGS", "scipy-BFGS", "L-BFGS-B", "gradient")
 #: the objective's score: the paper's robust logit x1; the log-odds x1 - x0 (what the softmax
 #: classifier was trained on: x1 alone can rise with x0 at no gain in probability); or the log
 #: probability of robust, log sigmoid(x1 - x0), which stops rewarding a score once it is sure
@@ -30,12 +35,14 @@ class PlanConfig:
     barrier: bool = True
     method: str = "BFGS"
     score: str = "log_odds"  #: one of SCORES ("x1": the paper's)
-    max_iter: int = 100
+    max_iter: int = 50  #: iterations at most of one start (`plan`), whatever the method
     gtol: float = 1e-4
-    batch_max_iter: int = 30  #: plan_batch's iterations at most
-    max_step_translation: float = 0.01  #: plan_batch: longest first trial step, translation (m)
-    max_step_rotation: float = 0.2  #: plan_batch: longest first trial step, rotation (rad)
-    #: plan_batch also stops a start whose objective improved by less than ftol * (1 + |f|) in an iteration
+    #: iterations at most of each start of `plan_batch` (many starts, the best of which is kept:
+    #: less polish per start, so that 64 starts stay within their time target)
+    batch_max_iter: int = 30
+    max_step_translation: float = 0.01  #: the project's BFGS: longest first trial step, translation (m)
+    max_step_rotation: float = 0.2  #: the project's BFGS: longest first trial step, rotation (rad)
+    #: the project's BFGS also stops a start whose objective improved by less than ftol * (1 + |f|) in an iteration
     ftol: float = 1e-7
     lr: float = 1e-4  #: gradient ascent's first step (halved when it overshoots; the paper notes that it spends its effort on translation)
     step_translation: float = 1e-5  #: BFGS initial inverse Hessian, translation (m^2 per unit objective)
@@ -47,7 +54,7 @@ class PlanConfig:
     #: along each coordinate of g, so a plan on a narrow ridge of the score counts less
     margin_translation: float = 0.0
     margin_rotation: float = 0.0
-    batched: bool = True  #: plan_many with BFGS: all starts as one vectorised batch (else scipy, one by one)
+    batched: bool = True  #: plan_many with BFGS: all starts as one vectorised batch (else `plan` on each)
     threads: int | None = 1  #: Rust threads for a batch's distances (1: one core; None: all)
 
     @property

@@ -42,6 +42,7 @@ class NumpyHead:
             else:
                 raise ValueError(f"the planner's numpy head does not know {type(m).__name__}")
         W, b = self.layers[-1][1], self.layers[-1][2]
+        self.output = output
         if output == "x1":
             W, b = W[ROBUST_CLASS], b[ROBUST_CLASS]
         elif output == "log_odds":

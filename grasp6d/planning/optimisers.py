@@ -1,5 +1,6 @@
-"""The planner's optimisers: one start at a time (scipy's BFGS or L-BFGS-B, or the paper's
-gradient ascent), and BFGS on many starts at once, each vectorised over the starts.
+"""The planner's optimisers: the project's BFGS, on one start or many at once (each step
+vectorised over the starts), and, one start at a time, scipy's BFGS or L-BFGS-B or the paper's
+gradient ascent.
 
 They take a `Planner` (anything with its `objective`, `objective_batch`, `logit`, `distance`,
 `pose_object`, `config` and `evaluations`) and return `PlanResult`s.
@@ -66,9 +67,12 @@ def _gradient_ascent(planner, g0: np.ndarray, record) -> tuple[np.ndarray, int, 
 
 
 def optimise(planner, start) -> PlanResult:
-    """Optimises from one start (a (4, 4) hand pose in the camera frame or a (6,) g)."""
+    """Optimises from one start (a (4, 4) hand pose in the camera frame or a (6,) g) with the
+    configured method: the project's BFGS as a batch of one, scipy's methods or gradient ascent."""
     g0 = _start_vector(start)
     c = planner.config
+    if c.method == "BFGS":
+        return optimise_batch(planner, g0[None], max_iter=c.max_iter)[0]
     t0 = time.perf_counter()
     planner.evaluations = 0
     start_score = planner.objective_score(g0)
@@ -79,9 +83,10 @@ def optimise(planner, start) -> PlanResult:
         g, it, ok = _gradient_ascent(planner, g0, record)
     else:
         opts: dict[str, Any] = {"maxiter": c.max_iter, "gtol": c.gtol}
-        if c.method == "BFGS":
+        method = c.method.removeprefix("scipy-")
+        if method == "BFGS":
             opts["hess_inv0"] = c.inverse_hessian0()
-        r = minimize(planner.objective, g0, jac=True, method=c.method, callback=record, options=opts)
+        r = minimize(planner.objective, g0, jac=True, method=method, callback=record, options=opts)
         g, it, ok = r.x, int(r.nit), bool(r.success)
     g = wrap(g)
     s = planner.objective_score(g)
@@ -186,12 +191,13 @@ def _accept(planner, b: _Batch, a: np.ndarray, ok: np.ndarray, Xn, Fn, Gn, Sn, D
     b.active[idx[small]] = False
 
 
-def optimise_batch(planner, starts) -> list[PlanResult]:
-    """BFGS on many starts at once ((n, 4, 4) or (n, 6)): per start the BFGS update of its own
-    inverse Hessian (from the same scaled start as `optimise`), a backtracking (Armijo) line
-    search, all starts' trial points evaluated together. Stops a start at gtol, when an iteration
-    improves it by less than ftol (relative), when no step improves it, or at batch_max_iter.
-    `seconds` of each result is the batch's time / n."""
+def optimise_batch(planner, starts, max_iter: int | None = None) -> list[PlanResult]:
+    """The project's BFGS on one start or many at once ((n, 4, 4) or (n, 6)): per start the BFGS
+    update of its own inverse Hessian (from `PlanConfig.inverse_hessian0`), a backtracking (Armijo)
+    line search from a first step of at most max_step, all starts' trial points evaluated
+    together. A start is the same whatever the batch around it. Stops a start at gtol, when an
+    iteration improves it by less than ftol (relative), when no step improves it, or at
+    max_iter (default: `PlanConfig.batch_max_iter`). `seconds` of each result is the batch's time / n."""
     c = planner.config
     G = np.array(starts, dtype=np.float64)  # a copy: updated in place below
     if G.ndim == 3:
@@ -218,7 +224,7 @@ def optimise_batch(planner, starts) -> list[PlanResult]:
         active=np.ones(n, dtype=bool),
         traj=[[(wrap(G[i]), float(S[i]), float(D[i]))] for i in range(n)],
     )
-    for _ in range(c.batch_max_iter):
+    for _ in range(c.batch_max_iter if max_iter is None else max_iter):
         done = b.active & (np.linalg.norm(b.Gr, axis=1) < c.gtol)
         b.success |= done
         b.active &= ~done

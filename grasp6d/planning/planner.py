@@ -182,12 +182,17 @@ class Planner:
         """The configured score (`PlanConfig.score`) (n,) and its gradient (n, 6) w.r.t. g,
         through the network's pose features."""
         F, J = features_of_rpy(G, self.encoding)
-        s, gF = self._score_head.batch(F)
+        s, gF = self._head_scores(F)
         gs = np.einsum("nd,ndk->nk", gF, J)
         if self.config.score == "log_prob":  # log sigmoid(s), and its slope sigmoid(-s)
             slope = 0.5 * (1.0 - np.tanh(0.5 * s))
             s, gs = -np.logaddexp(0.0, -s), slope[:, None] * gs
         return s, gs
+
+    def _head_scores(self, F: np.ndarray):
+        """The head's output (x1, or the log-odds under log_prob too) (n,) and its gradient (n, d)
+        w.r.t. the pose features F, through the cached image features (`NumpyHead`)."""
+        return self._score_head.batch(F)
 
     def objective_batch(self, G: np.ndarray):
         """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), its score (n,), d (n,)),
@@ -216,12 +221,13 @@ class Planner:
 
     @one_blas_thread
     def plan_batch(self, starts) -> list[PlanResult]:
-        """BFGS on many starts at once ((n, 4, 4) or (n, 6); `optimisers.optimise_batch`)."""
+        """The project's BFGS on many starts at once ((n, 4, 4) or (n, 6); `optimisers.optimise_batch`)."""
         return optimise_batch(self, starts)
 
     def plan_many(self, starts) -> list[PlanResult]:
         """Optimises each start ((n, 4, 4) or (n, 6)); results in the same order. BFGS with
-        `config.batched`: one vectorised batch (`plan_batch`); otherwise `plan` for each."""
+        `config.batched`: one vectorised batch (`plan_batch`: batch_max_iter iterations each, in
+        less time than one by one); otherwise `plan` for each."""
         starts = np.asarray(starts, dtype=np.float64)
         if self.config.method == "BFGS" and self.config.batched and len(starts) > 1:
             return self.plan_batch(starts)

@@ -148,7 +148,7 @@ def model_and_planning(work: Path) -> dict:
     planner = Planner(model, hand, bottle, image, camera)
     starts = encode(planner.object_in_camera @ grasp6d.sample_qualified(hand, bottle, 4, seed=0))
     plans = {"BFGS": [planner.plan(starts[0])], "batch": planner.plan_batch(starts)}
-    for k, method in ((1, "gradient"), (2, "L-BFGS-B")):
+    for k, method in ((1, "gradient"), (2, "L-BFGS-B"), (3, "scipy-BFGS")):
         config = PlanConfig(method=method, max_iter=10)
         plans[method] = [Planner(model, hand, bottle, image, camera, config=config).plan(starts[k])]
     out["plans"] = {
