@@ -23,7 +23,6 @@ from threadpoolctl import threadpool_info
 from grasp6d.geometry.depth import Camera, render_depth
 from grasp6d.geometry.hand import Hand
 from grasp6d.geometry.sampling import sample_qualified
-from grasp6d.labels import FAILED_CLASS, ROBUST_CLASS
 from grasp6d.model import MixinCNN, ModelConfig, default_model_path, load_model
 from grasp6d.objects import fixture_object
 from grasp6d.planning import PlanConfig, Planner
@@ -37,8 +36,7 @@ class FullNetworkPlanner(Planner):
     def _head_scores(self, F):
         x = torch.tensor(F, dtype=self.features.dtype, requires_grad=True)
         features = self.model.features(self.depth)
-        out = self.model.head(features.expand(len(F), -1), x)
-        s = out[:, ROBUST_CLASS] - (out[:, FAILED_CLASS] if self._score_head.output == "log_odds" else 0.0)
+        s = self.model.score(features.expand(len(F), -1), x, self._score_head.output)
         (gF,) = torch.autograd.grad(s.sum(), x)
         return s.detach().double().numpy(), gF.double().numpy()
 

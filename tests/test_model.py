@@ -60,6 +60,7 @@ def test_stages_compose_and_features_broadcast(paper_model):
         each = m(depth[:1].expand(5, -1, -1, -1), pose)
         assert torch.allclose(shared, each, atol=1e-5)
         assert torch.allclose(m.score(f, pose), shared[:, 1])
+        assert torch.allclose(m.score(f, pose, "log_odds"), shared[:, 1] - shared[:, 0])
         p = m.probability(depth[:1].expand(5, -1, -1, -1), pose)
         assert torch.allclose(p, torch.softmax(shared, 1)[:, 1], atol=1e-6)
     x = pose.clone().requires_grad_(True)

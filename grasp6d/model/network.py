@@ -31,7 +31,7 @@ from torch import nn
 
 from ..geometry.depth import Camera
 from ..geometry.hand import Hand, core_hand
-from ..labels import ROBUST_CLASS
+from ..labels import FAILED_CLASS, ROBUST_CLASS
 from ..poses import ENCODINGS
 
 ACTIVATIONS = {"relu": nn.ReLU, "elu": nn.ELU, "softplus": nn.Softplus}
@@ -263,9 +263,15 @@ class MixinCNN(nn.Module):
     def forward(self, depth: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
         return self.head(self.features(depth), pose)
 
-    def score(self, features: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
-        """The planner's objective f(g) = x1(g, I): the robust logit (B,)."""
-        return self.head(features, pose)[:, ROBUST_CLASS]
+    def score(self, features: torch.Tensor, pose: torch.Tensor, output: str = "x1") -> torch.Tensor:
+        """The planner's score of each pose (B,): the robust logit x1 (the paper's objective), or
+        with output "log_odds" x1 - x0 (`grasp6d.planning.NumpyHead` is the same in numpy)."""
+        out = self.head(features, pose)
+        if output == "x1":
+            return out[:, ROBUST_CLASS]
+        if output == "log_odds":
+            return out[:, ROBUST_CLASS] - out[:, FAILED_CLASS]
+        raise ValueError(f"output must be 'x1' or 'log_odds', got {output!r}")
 
     def probability(self, depth: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
         """P(robust) (B,)."""

@@ -26,7 +26,7 @@ class PlanConfig:
     score, and a barrier of alpha / eps = 200 at contact, 2 at 1 mm and 0.2 at 1 cm (the paper:
     x1 and "about 500, compared to common values of 2 to 4 for x1"). Two additions to the paper: BFGS starts from a
     scaled inverse Hessian (translation and rotation differ in units, and the barrier's steep
-    gradient would otherwise make scipy's first trial step far too long), and a workspace bound (a
+    gradient would otherwise make the first trial step far too long), and a workspace bound (a
     quadratic penalty once the palm is farther from the object than any qualified grasp can be),
     because the barrier alone rewards flying away wherever the network is flat."""
 

@@ -2,7 +2,7 @@
 vectorised over the starts), and, one start at a time, scipy's BFGS or L-BFGS-B or the paper's
 gradient ascent.
 
-They take a `Planner` (anything with its `objective`, `objective_batch`, `logit`, `distance`,
+They take a `Planner` (anything with its `objective`, `objective_batch`, `objective_score`, `distance`,
 `pose_object`, `config` and `evaluations`) and return `PlanResult`s.
 """
 
@@ -72,7 +72,7 @@ def optimise(planner, start) -> PlanResult:
     g0 = _start_vector(start)
     c = planner.config
     if c.method == "BFGS":
-        return optimise_batch(planner, g0[None], max_iter=c.max_iter)[0]
+        return optimise_batch(planner, g0[None], c.max_iter)[0]
     t0 = time.perf_counter()
     planner.evaluations = 0
     start_score = planner.objective_score(g0)
@@ -191,13 +191,13 @@ def _accept(planner, b: _Batch, a: np.ndarray, ok: np.ndarray, Xn, Fn, Gn, Sn, D
     b.active[idx[small]] = False
 
 
-def optimise_batch(planner, starts, max_iter: int | None = None) -> list[PlanResult]:
+def optimise_batch(planner, starts, max_iter: int) -> list[PlanResult]:
     """The project's BFGS on one start or many at once ((n, 4, 4) or (n, 6)): per start the BFGS
     update of its own inverse Hessian (from `PlanConfig.inverse_hessian0`), a backtracking (Armijo)
     line search from a first step of at most max_step, all starts' trial points evaluated
     together. A start is the same whatever the batch around it. Stops a start at gtol, when an
     iteration improves it by less than ftol (relative), when no step improves it, or at
-    max_iter (default: `PlanConfig.batch_max_iter`). `seconds` of each result is the batch's time / n."""
+    max_iter iterations. `seconds` of each result is the batch's time / n."""
     c = planner.config
     G = np.array(starts, dtype=np.float64)  # a copy: updated in place below
     if G.ndim == 3:
@@ -224,7 +224,7 @@ def optimise_batch(planner, starts, max_iter: int | None = None) -> list[PlanRes
         active=np.ones(n, dtype=bool),
         traj=[[(wrap(G[i]), float(S[i]), float(D[i]))] for i in range(n)],
     )
-    for _ in range(c.batch_max_iter if max_iter is None else max_iter):
+    for _ in range(max_iter):
         done = b.active & (np.linalg.norm(b.Gr, axis=1) < c.gtol)
         b.success |= done
         b.active &= ~done

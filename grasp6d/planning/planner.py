@@ -222,7 +222,7 @@ class Planner:
     @one_blas_thread
     def plan_batch(self, starts) -> list[PlanResult]:
         """The project's BFGS on many starts at once ((n, 4, 4) or (n, 6); `optimisers.optimise_batch`)."""
-        return optimise_batch(self, starts)
+        return optimise_batch(self, starts, self.config.batch_max_iter)
 
     def plan_many(self, starts) -> list[PlanResult]:
         """Optimises each start ((n, 4, 4) or (n, 6)); results in the same order. BFGS with
