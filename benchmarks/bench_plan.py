@@ -1,8 +1,9 @@
-"""`grasp6d bench plan`: the time of one BFGS run to convergence (target <= 50 ms with the image
-features cached) and of 64 starts (target <= 1 s), side by side with the same optimisation
-re-running the whole network at every step, as the paper's did, with scipy's BFGS (the peer), and
-the 64 starts as one vectorised batch (`Planner.plan_batch`). It runs in the environment's thread settings, which it
-prints; `--busy 1` keeps a core busy meanwhile, as another job on a shared machine would."""
+"""`grasp6d bench plan`: the time of one run of the project's BFGS in the core (target <= 50 ms,
+the image features cached) and of 64 starts as one batch in parallel (`Planner.plan_batch`,
+target <= 1 s), side by side with scipy's BFGS on the same objective (the peer) and with scipy's
+BFGS re-running the whole network at every step, as the paper's planner did. It runs in the
+environment's thread settings, which it prints; `--busy 1` keeps a core busy meanwhile, as
+another job on a shared machine would."""
 
 from __future__ import annotations
 
@@ -26,19 +27,26 @@ from grasp6d.geometry.sampling import sample_qualified
 from grasp6d.model import MixinCNN, ModelConfig, default_model_path, load_model
 from grasp6d.objects import fixture_object
 from grasp6d.planning import PlanConfig, Planner
-from grasp6d.poses import encode
+from grasp6d.poses import encode, features_of_rpy
 
 
 class FullNetworkPlanner(Planner):
     """The same objective with the whole network, its convolutional stage too, re-run in torch at
-    every evaluation, as the paper's planner did."""
+    every evaluation, as the paper's planner did: its score enters the core's objective from
+    outside, so it runs with scipy's BFGS (the project's runs wholly in the core)."""
 
-    def _head_scores(self, F):
+    scores_in_core = False
+
+    def _score_override(self, G):
+        if self.config.score == "log_prob" or self.config.margin_translation or self.config.margin_rotation:
+            raise ValueError("the whole-network planner scores x1 or the log-odds, without margins")
+        F, J = features_of_rpy(G, self.encoding)
         x = torch.tensor(F, dtype=self.features.dtype, requires_grad=True)
         features = self.model.features(self.depth)
-        s = self.model.score(features.expand(len(F), -1), x, self._score_head.output)
+        output = "x1" if self.config.score == "x1" else "log_odds"
+        s = self.model.score(features.expand(len(F), -1), x, output)
         (gF,) = torch.autograd.grad(s.sum(), x)
-        return s.detach().double().numpy(), gF.double().numpy()
+        return s.detach().double().numpy(), np.einsum("nd,ndk->nk", gF.double().numpy(), J)
 
 
 @contextlib.contextmanager
@@ -78,9 +86,8 @@ def _runs(runs) -> dict:
 
 
 def measure(planners: dict[str, Planner], starts, busy: int) -> dict:
-    """One-by-one runs of each planner (the project's BFGS with cached features and with the whole
-    network per step, scipy's BFGS with cached features), and the project's BFGS on all starts as
-    one batch."""
+    """One-by-one runs of each planner (the project's BFGS, scipy's BFGS with cached features and
+    with the whole network per step), and the project's BFGS on all starts as one batch."""
     res: dict[str, Any] = {}
     one_by_one = {}
     with busy_cores(busy):
@@ -105,9 +112,9 @@ def measure(planners: dict[str, Planner], starts, busy: int) -> dict:
 
 
 ROWS = {
-    "cached_features": "cached image features",
-    "full_network": "whole network per step",
+    "cached_features": "BFGS in the core",
     "scipy_bfgs": "scipy's BFGS, cached",
+    "full_network": "scipy's, whole network",
 }
 
 
@@ -136,8 +143,8 @@ def print_report(res: dict, starts: int) -> None:
     )
     c, f, sp = res["cached_features"], res["full_network"], res["scipy_bfgs"]
     print(
-        f"targets: one run <= 50 ms, 64 starts <= 1 s; speed-up of caching: {f['one_run_ms'] / max(c['one_run_ms'], 1e-9):.1f}x, "
-        f"over scipy's BFGS: {sp['one_run_ms'] / max(c['one_run_ms'], 1e-9):.1f}x"
+        f"targets: one run <= 50 ms, 64 starts <= 1 s; speed-up of caching the image features (scipy's BFGS both): "
+        f"{f['one_run_ms'] / max(sp['one_run_ms'], 1e-9):.1f}x, of the core's BFGS over scipy's: {sp['one_run_ms'] / max(c['one_run_ms'], 1e-9):.1f}x"
     )
 
 
@@ -171,7 +178,7 @@ def main(argv=None) -> int:
         depth = render_depth(obj, np.eye(3)[None], camera=camera)[0]
         planners = {
             "cached_features": Planner(model, hand, obj, depth, camera, config=PlanConfig()),
-            "full_network": FullNetworkPlanner(model, hand, obj, depth, camera, config=PlanConfig()),
+            "full_network": FullNetworkPlanner(model, hand, obj, depth, camera, config=PlanConfig(method="scipy-BFGS")),
             "scipy_bfgs": Planner(model, hand, obj, depth, camera, config=PlanConfig(method="scipy-BFGS")),
         }
         planner = planners["cached_features"]

@@ -17,11 +17,14 @@ __all__ = [
     "SIM_LABEL_NAMES",
     "Hand",
     "ObjectShape",
+    "PlanObjective",
+    "PoseHead",
     "__version__",
     "_panic_for_tests",
     "camera_defaults",
     "camera_fits",
     "camera_pose",
+    "features_of_rpy",
     "hand_distance",
     "hand_intersects",
     "project_points",
@@ -230,3 +233,61 @@ def sim_set_convex_parts(
 def sim_is_cached(obj: ObjectShape, decomposition: dict[str, float | int] | None = None) -> bool: ...
 
 # --- end simulation ---
+
+# --- planning ---
+# The planner's objective and its BFGS (rust/core/src/planning.rs). A plan g (n, 6) is
+# (x, y, z, roll, pitch, yaw) of the hand in the camera frame. `settings`: (alpha, eps, barrier,
+# workspace_weight, log_prob, margin_translation, margin_rotation); `bfgs`: (max_iter, gtol,
+# ftol, max_step_translation, max_step_rotation, step_translation, step_rotation).
+_Settings = tuple[float, float, bool, float, bool, float, float]
+_Arr = npt.NDArray[np.float64]
+
+@final
+class PoseHead:
+    def __new__(
+        cls,
+        h0: _Arr,
+        w0: _Arr,
+        offset: _Arr,
+        scale: _Arr,
+        layers: Sequence[tuple[str] | tuple[str, float] | tuple[str, float, float] | tuple[str, _Arr, _Arr]],
+    ) -> PoseHead: ...
+    @property
+    def dim(self) -> int: ...
+    def scores(self, features: _Arr, with_grad: bool = True) -> tuple[_Arr, _Arr | None]: ...
+
+@final
+class PlanObjective:
+    def __new__(
+        cls,
+        head: PoseHead,
+        hand: Hand,
+        obj: ObjectShape,
+        encoding: str,
+        camera_in_object: _Arr,
+        workspace_radius: float,
+    ) -> PlanObjective: ...
+    def evaluate(
+        self, g: _Arr, settings: _Settings, scores: tuple[_Arr, _Arr] | None = None, threads: int | None = None
+    ) -> tuple[_Arr, _Arr, _Arr, _Arr, _Arr, _Arr, _Arr, _Arr]: ...
+    def bfgs(
+        self,
+        g: _Arr,
+        settings: _Settings,
+        bfgs: tuple[int, float, float, float, float, float, float],
+        threads: int | None = None,
+    ) -> tuple[
+        _Arr,
+        _Arr,
+        _Arr,
+        _Arr,
+        npt.NDArray[np.int64],
+        npt.NDArray[np.int64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.int64],
+        _Arr,
+    ]: ...
+
+def features_of_rpy(g: _Arr, encoding: str) -> tuple[_Arr, _Arr]: ...
+
+# --- end planning ---

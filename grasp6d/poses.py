@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _core
+
 # scipy's Rotation is imported where the "quat" encoding needs it: scipy.spatial takes about a
 # second to import, and the paper's "rpy" encoding never needs it.
 
@@ -116,60 +118,12 @@ def rpy_jacobian(rpy) -> np.ndarray:
 
 def features_of_rpy(g, encoding: str) -> tuple[np.ndarray, np.ndarray]:
     """The CNN's pose features F (n, d) of rpy poses g (n, 6) in any `encoding`, and their Jacobian
-    dF/dg (n, d, 6): what a planner that optimises g needs to feed any such network."""
-    g = np.asarray(g, dtype=np.float64)
-    n = len(g)
-    if encoding == "rpy":
-        return wrap(g), np.broadcast_to(np.eye(6), (n, 6, 6))
+    dF/dg (n, d, 6): what a planner that optimises g needs to feed any such network. Computed by
+    the core, where the planner's objective uses it ("quat": q = qz(yaw) qy(pitch) qx(roll) with
+    w >= 0, as `encode` gives it; "6d": the first two columns of R)."""
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown pose encoding {encoding!r}; known: {sorted(ENCODINGS)}")
-    rotation, J_rotation = (_six_d_of_rpy if encoding == "6d" else _quat_of_rpy)(g[:, 3:6])
-    J = np.zeros((n, ENCODINGS[encoding], 6))
-    J[:, :3, :3] = np.eye(3)
-    J[:, 3:, 3:] = J_rotation
-    return np.concatenate([g[:, :3], rotation], axis=-1), J
-
-
-def _six_d_of_rpy(rpy) -> tuple[np.ndarray, np.ndarray]:
-    """The first two columns of R = Rz(y) Ry(p) Rx(r) (n, 6) and their Jacobian (n, 6, 3), from
-    dR/dr = R [e_x]x, dR/dp = Rz Ry [e_y]x Rx, dR/dy = [e_z]x R."""
-    zero = np.zeros(len(rpy))
-    Rx, Ry, Rz = (rpy_to_matrix(np.stack([rpy[:, k] if j == k else zero for j in range(3)], axis=-1)) for k in range(3))
-    R = Rz @ Ry @ Rx
-    hat = np.zeros((3, 3, 3))
-    for k, (i, j) in enumerate([(2, 1), (0, 2), (1, 0)]):  # [e_k]x
-        hat[k, i, j], hat[k, j, i] = 1.0, -1.0
-    dR = np.stack([R @ hat[0], Rz @ Ry @ hat[1] @ Rx, hat[2] @ R], axis=-1)  # (n, 3, 3, 3 rates)
-    return np.concatenate([R[:, :, 0], R[:, :, 1]], axis=-1), np.concatenate([dR[:, :, 0], dR[:, :, 1]], axis=1)
-
-
-def _quat_of_rpy(rpy) -> tuple[np.ndarray, np.ndarray]:
-    """q = qz(y) qy(p) qx(r) as (w, x, y, z) with w >= 0 (n, 4), as `encode` gives it, and its
-    Jacobian (n, 4, 3). q is linear in each angle's (cos, sin) of the half angle, so its derivative
-    in an angle is q with that pair replaced by its derivative (-sin / 2, cos / 2)."""
-    half = 0.5 * rpy
-    c, s = np.cos(half), np.sin(half)
-
-    def q(cr, sr, cp, sp, cy, sy):
-        return np.stack(
-            [
-                cr * cp * cy + sr * sp * sy,
-                sr * cp * cy - cr * sp * sy,
-                cr * sp * cy + sr * cp * sy,
-                cr * cp * sy - sr * sp * cy,
-            ],
-            axis=-1,
-        )
-
-    pairs = [(c[:, k], s[:, k]) for k in range(3)]
-    value = q(*pairs[0], *pairs[1], *pairs[2])
-    rates = []
-    for k in range(3):
-        moved = list(pairs)
-        moved[k] = (-0.5 * s[:, k], 0.5 * c[:, k])
-        rates.append(q(*moved[0], *moved[1], *moved[2]))
-    sign = np.where(value[:, :1] < 0, -1.0, 1.0)  # the encoding's hemisphere: a jump at w = 0
-    return sign * value, sign[:, :, None] * np.stack(rates, axis=-1)
+    return _core.features_of_rpy(np.ascontiguousarray(g, dtype=np.float64).reshape(-1, 6), encoding)
 
 
 def twist_matrix(xi) -> np.ndarray:

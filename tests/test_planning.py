@@ -91,7 +91,7 @@ def test_cached_first_layer_gives_the_network_logit(planner):
 
 
 @pytest.mark.parametrize("activation", ["elu", "softplus"])
-def test_numpy_head_equals_the_torch_head_for_every_activation(planner, activation):
+def test_the_cores_head_equals_the_torch_head_for_every_activation(planner, activation):
     torch.manual_seed(1)
     model = MixinCNN(ModelConfig.from_camera(planner.camera, activation=activation, dropout=0.2)).double()
     p = Planner(model, planner.hand, planner.obj, planner.depth[0, 0].numpy(), planner.camera)
@@ -146,7 +146,50 @@ def test_a_start_takes_the_same_steps_alone_as_in_a_batch(planner):
     planner.config = PlanConfig()
     for b, r in zip(batch, alone, strict=True):
         assert b.iterations == r.iterations and b.evaluations == r.evaluations
-        np.testing.assert_allclose(b.g, r.g, atol=1e-8)
+        np.testing.assert_array_equal(b.g, r.g)
+
+
+def test_threads_do_not_change_plans(planner):
+    G = np.array(start_g(planner, seed=9))
+    runs = {}
+    for threads in (1, None):
+        planner.config = PlanConfig(threads=threads)
+        runs[threads] = planner.plan_batch(G)
+    planner.config = PlanConfig()
+    for a, b in zip(runs[1], runs[None], strict=True):
+        np.testing.assert_array_equal(a.g, b.g)
+        assert a.objective == b.objective and a.evaluations == b.evaluations
+
+
+def test_a_score_from_outside_enters_the_same_objective(planner):
+    """The bench's whole-network planner hands its score to the core's objective: given the core
+    head's own score, the objective is the same to the bit."""
+    G = np.array(start_g(planner, seed=10))
+    own = planner._objective.evaluate(G, planner.settings())
+    given = planner._objective.evaluate(G, planner.settings(), (own[2], own[3]))
+    for a, b in zip(own, given, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_the_core_refuses_a_bad_head_and_bad_settings(planner):
+    ok = np.zeros(3), np.zeros((3, 2)), np.zeros(2), np.ones(2)
+    with pytest.raises(ValueError, match="w0"):
+        grasp6d._core.PoseHead(np.zeros(3), np.zeros((2, 2)), np.zeros(2), np.ones(2), [])
+    with pytest.raises(ValueError, match="one output"):
+        grasp6d._core.PoseHead(*ok, [])
+    with pytest.raises(ValueError, match="unknown layer"):
+        grasp6d._core.PoseHead(*ok, [("tanh",), ("linear", np.zeros((1, 3)), np.zeros(1))])
+    with pytest.raises(ValueError, match="finite"):
+        grasp6d._core.PoseHead(*ok, [("linear", np.full((1, 3), np.nan), np.zeros(1))])
+    g = np.array(start_g(planner)[:1])
+    bad = list(planner.settings())
+    bad[1] = 0.0  # eps
+    with pytest.raises(ValueError, match="settings"):
+        planner._objective.evaluate(g, tuple(bad))
+    with pytest.raises(ValueError, match="shape"):
+        planner._objective.evaluate(np.zeros((1, 5)), planner.settings())
+    with pytest.raises(ValueError, match="BFGS settings"):
+        planner._objective.bfgs(g, planner.settings(), (10, 1e-4, 1e-7, 0.0, 0.2, 1e-5, 1e-3))
 
 
 def test_bad_starts_and_settings_are_refused(planner):

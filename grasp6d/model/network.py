@@ -265,7 +265,7 @@ class MixinCNN(nn.Module):
 
     def score(self, features: torch.Tensor, pose: torch.Tensor, output: str = "x1") -> torch.Tensor:
         """The planner's score of each pose (B,): the robust logit x1 (the paper's objective), or
-        with output "log_odds" x1 - x0 (`grasp6d.planning.NumpyHead` is the same in numpy)."""
+        with output "log_odds" x1 - x0 (`grasp6d.planning.pose_head` is the same in the core)."""
         out = self.head(features, pose)
         if output == "x1":
             return out[:, ROBUST_CLASS]

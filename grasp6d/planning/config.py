@@ -6,8 +6,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: "BFGS": the project's (`optimisers.optimise_batch`: a backtracking line search from a capped first
-#: step, and a restart from the scaled gradient at a kink), for one start or many at once;
+#: "BFGS": the project's, in the Rust core (`optimisers.optimise_batch`: a backtracking line search
+#: from a capped first step, and a restart from the scaled gradient at a kink), for one start or
+#: many at once;
 #: "scipy-BFGS": scipy's (a Wolfe line search, whose runs end at a kink of the barrier or of the
 #: ReLU network, "precision loss", far from a stationary point); "L-BFGS-B": scipy's;
 #: "gradient": the paper's steepest ascent
@@ -54,8 +55,8 @@ class PlanConfig:
     #: along each coordinate of g, so a plan on a narrow ridge of the score counts less
     margin_translation: float = 0.0
     margin_rotation: float = 0.0
-    batched: bool = True  #: plan_many with BFGS: all starts as one vectorised batch (else `plan` on each)
-    threads: int | None = 1  #: Rust threads for a batch's distances (1: one core; None: all)
+    batched: bool = True  #: plan_many with BFGS: all starts as one batch, in parallel (else `plan` on each)
+    threads: int | None = None  #: cores for a batch of starts or poses in the core (None: all; one start runs on one)
 
     @property
     def score_name(self) -> str:

@@ -1,15 +1,15 @@
-"""The planner's optimisers: the project's BFGS, on one start or many at once (each step
-vectorised over the starts), and, one start at a time, scipy's BFGS or L-BFGS-B or the paper's
-gradient ascent.
+"""The planner's optimisers: the project's BFGS, in the core, on one start or many at once (the
+starts in parallel), and, one start at a time, scipy's BFGS or L-BFGS-B or the paper's gradient
+ascent.
 
-They take a `Planner` (anything with its `objective`, `objective_batch`, `objective_score`, `distance`,
-`pose_object`, `config` and `evaluations`) and return `PlanResult`s.
+They take a `Planner` (its `objective`, `objective_batch`, `objective_score`, `distance`,
+`pose_object`, `settings`, `config` and `evaluations`; the core's objective for BFGS) and return
+`PlanResult`s.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -109,149 +109,53 @@ def optimise(planner, start) -> PlanResult:
     )
 
 
-@dataclass
-class _Batch:
-    """Where each start of a batched BFGS stands: g, -f, -grad f, x1, d, inverse Hessian, counts."""
-
-    G: np.ndarray
-    F: np.ndarray
-    Gr: np.ndarray
-    S: np.ndarray
-    D: np.ndarray
-    H: np.ndarray
-    evals: np.ndarray
-    iters: np.ndarray
-    success: np.ndarray
-    active: np.ndarray
-    traj: list
-
-
-def _directions(b: _Batch, a: np.ndarray, H0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The quasi-Newton directions of the active starts `a` and their slopes; a start whose
-    direction does not descend restarts from the scaled gradient."""
-    P = -np.einsum("nij,nj->ni", b.H[a], b.Gr[a])
-    slope = np.sum(b.Gr[a] * P, axis=1)
-    bad = slope >= 0
-    if bad.any():
-        b.H[a[bad]] = H0
-        P[bad] = -b.Gr[a[bad]] @ H0
-        slope[bad] = np.sum(b.Gr[a[bad]] * P[bad], axis=1)
-    return P, slope
-
-
-def _line_search(planner, b: _Batch, a: np.ndarray, P: np.ndarray, slope: np.ndarray):
-    """Backtracking (Armijo) from a first trial point at most max_step away (the barrier's
-    curvature near contact can make the quasi-Newton step far too long, and each halving costs
-    an evaluation), all starts' trial points evaluated together. Returns (accepted, X, F, Gr, S, D)."""
-    c = planner.config
-    nt, nr = np.linalg.norm(P[:, :3], axis=1), np.linalg.norm(P[:, 3:], axis=1)
-    step = np.minimum(
-        1.0,
-        np.minimum(c.max_step_translation / np.maximum(nt, 1e-300), c.max_step_rotation / np.maximum(nr, 1e-300)),
-    )
-    ok = np.zeros(len(a), dtype=bool)
-    Xn, Fn, Gn, Sn, Dn = b.G[a].copy(), b.F[a].copy(), b.Gr[a].copy(), b.S[a].copy(), b.D[a].copy()
-    for _ls in range(30):
-        todo = np.flatnonzero(~ok)
-        if not len(todo):
-            break
-        X = b.G[a[todo]] + step[todo, None] * P[todo]
-        f, g, s_, d_ = planner.objective_batch(X)
-        b.evals[a[todo]] += 1
-        acc = f <= b.F[a[todo]] + 1e-4 * step[todo] * slope[todo]
-        j = todo[acc]
-        Xn[j], Fn[j], Gn[j], Sn[j], Dn[j] = X[acc], f[acc], g[acc], s_[acc], d_[acc]
-        ok[j] = True
-        step[todo[~acc]] *= 0.5
-    return ok, Xn, Fn, Gn, Sn, Dn
-
-
-def _accept(planner, b: _Batch, a: np.ndarray, ok: np.ndarray, Xn, Fn, Gn, Sn, Dn) -> None:
-    """Moves the starts whose line search succeeded, with the BFGS update of their inverse
-    Hessians; stops those that improved by less than ftol, or found no step that improves."""
-    stalled = ~ok  # no step improves: stationary up to rounding
-    b.success[a[stalled]] = True
-    b.active[a[stalled]] = False
-    j = np.flatnonzero(ok)
-    if not len(j):
-        return
-    idx = a[j]
-    sv, yv = Xn[j] - b.G[idx], Gn[j] - b.Gr[idx]
-    for k, i in enumerate(idx):
-        ys = float(yv[k] @ sv[k])
-        if ys > 1e-12:  # curvature condition: the BFGS update keeps H positive definite
-            rho = 1.0 / ys
-            V = np.eye(6) - rho * np.outer(sv[k], yv[k])
-            b.H[i] = V @ b.H[i] @ V.T + rho * np.outer(sv[k], sv[k])
-        b.traj[i].append((wrap(Xn[j[k]]), float(Sn[j[k]]), float(Dn[j[k]])))
-    small = b.F[idx] - Fn[j] < planner.config.ftol * (1 + np.abs(b.F[idx]))
-    b.G[idx], b.F[idx], b.Gr[idx], b.S[idx], b.D[idx] = Xn[j], Fn[j], Gn[j], Sn[j], Dn[j]
-    b.iters[idx] += 1
-    b.success[idx[small]] = True
-    b.active[idx[small]] = False
-
-
 def optimise_batch(planner, starts, max_iter: int) -> list[PlanResult]:
-    """The project's BFGS on one start or many at once ((n, 4, 4) or (n, 6)): per start the BFGS
-    update of its own inverse Hessian (from `PlanConfig.inverse_hessian0`), a backtracking (Armijo)
-    line search from a first step of at most max_step, all starts' trial points evaluated
-    together. A start is the same whatever the batch around it. Stops a start at gtol, when an
-    iteration improves it by less than ftol (relative), when no step improves it, or at
-    max_iter iterations. `seconds` of each result is the batch's time / n."""
+    """The project's BFGS on one start or many ((n, 4, 4) or (n, 6)), in the core
+    (`_core.PlanObjective.bfgs`, the starts in parallel on `PlanConfig.threads` cores): per start
+    the BFGS update of its own inverse Hessian (from `PlanConfig.inverse_hessian0`), a backtracking
+    (Armijo) line search from a first step of at most max_step, and a restart from the scaled
+    gradient where the direction does not descend (a kink of the barrier or the ReLU network). A
+    start is the same whatever the batch around it. Stops a start at gtol, when an iteration
+    improves it by less than ftol (relative), when no step improves it, or at max_iter
+    iterations. `seconds` of each result is the batch's time / n."""
     c = planner.config
-    G = np.array(starts, dtype=np.float64)  # a copy: updated in place below
+    G = np.array(starts, dtype=np.float64)
     if G.ndim == 3:
         G = encode(G)
     if G.ndim != 2 or G.shape[1] != 6 or not np.all(np.isfinite(G)):
         raise ValueError(f"starts must be finite (n, 4, 4) poses or (n, 6) g, got shape {G.shape}")
+    if not planner.scores_in_core:
+        raise ValueError(
+            "the project's BFGS runs in the core, on the core's head: this planner scores elsewhere (use a scipy method)"
+        )
     n = len(G)
     t0 = time.perf_counter()
-    planner.evaluations = 0
-    G0 = G.copy()
-    H0 = c.inverse_hessian0()
-    F, Gr, S, D = planner.objective_batch(G)
-    S0 = S.copy()
-    b = _Batch(
-        G=G,
-        F=F,
-        Gr=Gr,
-        S=S,
-        D=D,
-        H=np.tile(H0, (n, 1, 1)),
-        evals=np.ones(n, dtype=int),
-        iters=np.zeros(n, dtype=int),
-        success=np.zeros(n, dtype=bool),
-        active=np.ones(n, dtype=bool),
-        traj=[[(wrap(G[i]), float(S[i]), float(D[i]))] for i in range(n)],
+    bfgs = (max_iter, c.gtol, c.ftol, c.max_step_translation, c.max_step_rotation, c.step_translation, c.step_rotation)
+    Gf, F, S, D, iters, evals, success, lengths, traj = planner._objective.bfgs(
+        np.ascontiguousarray(G), planner.settings(), bfgs, threads=c.threads
     )
-    for _ in range(max_iter):
-        done = b.active & (np.linalg.norm(b.Gr, axis=1) < c.gtol)
-        b.success |= done
-        b.active &= ~done
-        a = np.flatnonzero(b.active)
-        if not len(a):
-            break
-        P, slope = _directions(b, a, H0)
-        _accept(planner, b, a, *_line_search(planner, b, a, P, slope))
+    planner.evaluations = int(evals.sum())
     seconds = (time.perf_counter() - t0) / max(n, 1)
-    return [_batch_result(planner, b, i, G0[i], float(S0[i]), seconds) for i in range(n)]
-
-
-def _batch_result(planner, b: _Batch, i: int, g0: np.ndarray, start_score: float, seconds: float) -> PlanResult:
-    g = wrap(b.G[i])
-    d = float(b.D[i]) if planner.config.barrier else planner.distance(g)[0]
-    return PlanResult(
-        start=wrap(g0),
-        g=g,
-        pose_camera=decode(g),
-        pose_object=planner.pose_object(g),
-        score=float(b.S[i]),
-        start_score=start_score,
-        distance=d,
-        objective=float(-b.F[i]),
-        iterations=int(b.iters[i]),
-        evaluations=int(b.evals[i]),
-        seconds=seconds,
-        success=bool(b.success[i]),
-        trajectory=b.traj[i],
-    )
+    first = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(int)
+    results = []
+    for i in range(n):
+        rows = traj[first[i] : first[i] + lengths[i]]
+        g = wrap(Gf[i])
+        results.append(
+            PlanResult(
+                start=wrap(G[i]),
+                g=g,
+                pose_camera=decode(g),
+                pose_object=planner.pose_object(g),
+                score=float(S[i]),
+                start_score=float(rows[0, 6]),
+                distance=float(D[i]) if c.barrier else planner.distance(g)[0],
+                objective=float(-F[i]),
+                iterations=int(iters[i]),
+                evaluations=int(evals[i]),
+                seconds=seconds,
+                success=bool(success[i]),
+                trajectory=[(r[:6].copy(), float(r[6]), float(r[7])) for r in rows],
+            )
+        )
+    return results

@@ -2,8 +2,9 @@
 //!
 //! Data flow: [`hand`] (the RobotiQ 3-finger hand) and [`object`] (validated meshes, shapes built
 //! once) feed the geometry queries [`sampling`] (qualified grasps), [`distance`] (hand-object
-//! signed distance and its gradient) and [`depth`] (top-down depth images), and the physics in
-//! [`sim`] (grasp labels).
+//! signed distance and its gradient) and [`depth`] (top-down depth images), the physics in
+//! [`sim`] (grasp labels), and [`planning`] (the planner's objective, with the learned network's
+//! pose stage, and its BFGS).
 
 pub mod collision;
 pub mod depth;
@@ -14,6 +15,7 @@ pub mod math;
 pub mod obb;
 pub mod object;
 pub mod parallel;
+pub mod planning;
 pub mod rng;
 pub mod sampling;
 pub mod sim;

@@ -35,11 +35,16 @@ pub fn pose_from_rows(m: &[f64]) -> Result<Pose> {
             rot.determinant()
         )));
     }
-    let q = DQuat::from_mat3(&rot).normalize();
-    Ok(Pose::from_parts(
-        Vector::new(r(0, 3) as f32, r(1, 3) as f32, r(2, 3) as f32),
+    Ok(pose_from_matrix(&rot, [r(0, 3), r(1, 3), r(2, 3)]))
+}
+
+/// The core's pose of a float64 rotation matrix (a rotation, unchecked) and translation.
+pub fn pose_from_matrix(rot: &DMat3, t: [f64; 3]) -> Pose {
+    let q = DQuat::from_mat3(rot).normalize();
+    Pose::from_parts(
+        Vector::new(t[0] as f32, t[1] as f32, t[2] as f32),
         Rotation::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32).normalize(),
-    ))
+    )
 }
 
 /// Parses `n` consecutive row-major 4x4 transforms.

@@ -9,6 +9,7 @@ mod depth;
 mod geometry;
 mod hand;
 mod object;
+mod planning;
 mod sim;
 
 #[pymodule]
@@ -19,6 +20,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     geometry::register(m)?;
     depth::register(m)?;
     sim::register(m)?;
+    planning::register(m)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     Ok(())
 }
