@@ -257,7 +257,15 @@ pub struct PoseHead {
     w0: Vec<f64>,
     offset: Vec<f64>,
     scale: Vec<f64>,
-    layers: Vec<Layer>,
+    stages: Vec<Stage>,
+}
+
+/// A layer as the head evaluates it: a linear layer's weight transposed (inputs x outputs), so
+/// that an input a ReLU switched off (most of them, in a trained network) is skipped both ways.
+#[derive(Clone, Debug)]
+enum Stage {
+    Linear { wt: Vec<f64>, bias: Vec<f64>, after_relu: bool },
+    Activation(Activation),
 }
 
 impl PoseHead {
@@ -265,7 +273,7 @@ impl PoseHead {
     /// (len bias) x (the width before it), and the last width is 1.
     pub fn new(h0: Vec<f64>, w0: Vec<f64>, offset: Vec<f64>, scale: Vec<f64>, layers: Vec<Layer>) -> Result<Self> {
         let d = offset.len();
-        if d == 0 || scale.len() != d || w0.len() != h0.len() * d {
+        if d == 0 || h0.is_empty() || scale.len() != d || w0.len() != h0.len() * d {
             return Err(Error::Invalid(format!(
                 "pose head: w0 has {} values for {} outputs and {} pose features ({} scales)",
                 w0.len(),
@@ -281,7 +289,7 @@ impl PoseHead {
         let mut all = h0.iter().chain(&w0).chain(&offset).all(|x| x.is_finite());
         for (i, layer) in layers.iter().enumerate() {
             if let Layer::Linear { weight, bias } = layer {
-                if weight.len() != bias.len() * width {
+                if bias.is_empty() || weight.len() != bias.len() * width {
                     return Err(Error::Invalid(format!(
                         "pose head: layer {i} has {} weights for {} outputs of {width} inputs",
                         weight.len(),
@@ -298,7 +306,21 @@ impl PoseHead {
         if !all {
             return Err(Error::Invalid("pose head: weights must be finite".into()));
         }
-        Ok(PoseHead { h0, w0, offset, scale, layers })
+        let mut stages: Vec<Stage> = Vec::with_capacity(layers.len());
+        let mut width = h0.len();
+        for layer in layers {
+            stages.push(match layer {
+                Layer::Linear { weight, bias } => {
+                    let rows = bias.len();
+                    let wt = (0..width * rows).map(|k| weight[(k % rows) * width + k / rows]).collect();
+                    let after_relu = matches!(stages.last(), Some(Stage::Activation(Activation::Relu)));
+                    width = rows;
+                    Stage::Linear { wt, bias, after_relu }
+                }
+                Layer::Activation(a) => Stage::Activation(a),
+            });
+        }
+        Ok(PoseHead { h0, w0, offset, scale, stages })
     }
 
     /// Pose features the head takes.
@@ -311,34 +333,36 @@ impl PoseHead {
         let d = self.dim();
         let x: Vec<f64> = (0..d).map(|k| (f[k] - self.offset[k]) / self.scale[k]).collect();
         let mut h: Vec<f64> = self.h0.iter().zip(self.w0.chunks_exact(d)).map(|(h0, w)| h0 + dot(w, &x)).collect();
-        let mut inputs: Vec<Vec<f64>> = Vec::with_capacity(self.layers.len());
-        for layer in &self.layers {
-            let next = match layer {
-                Layer::Linear { weight, bias } => {
-                    let cols = h.len();
-                    bias.iter().zip(weight.chunks_exact(cols)).map(|(b, w)| b + dot(w, &h)).collect()
+        let mut inputs: Vec<Vec<f64>> = Vec::with_capacity(self.stages.len());
+        for stage in &self.stages {
+            let next = match stage {
+                Stage::Linear { wt, bias, .. } => {
+                    let mut out = bias.clone();
+                    for (&x, w) in h.iter().zip(wt.chunks_exact(bias.len())) {
+                        if x != 0.0 {
+                            out.iter_mut().zip(w).for_each(|(o, w)| *o += x * w);
+                        }
+                    }
+                    out
                 }
-                Layer::Activation(a) => h.iter().map(|&v| a.value(v)).collect(),
+                Stage::Activation(a) => h.iter().map(|&v| a.value(v)).collect(),
             };
             inputs.push(std::mem::replace(&mut h, next));
         }
         let s = h[0];
         let Some(grad) = grad else { return s };
         let mut gh = vec![1.0];
-        for (layer, input) in self.layers.iter().zip(&inputs).rev() {
-            match layer {
-                Layer::Linear { weight, .. } => {
-                    let cols = input.len();
-                    let mut back = vec![0.0; cols];
-                    for (r, w) in weight.chunks_exact(cols).enumerate() {
-                        if gh[r] != 0.0 {
-                            // rows a ReLU switched off carry nothing back
-                            back.iter_mut().zip(w).for_each(|(b, w)| *b += gh[r] * w);
-                        }
-                    }
-                    gh = back;
+        for (stage, input) in self.stages.iter().zip(&inputs).rev() {
+            match stage {
+                Stage::Linear { wt, bias, after_relu } => {
+                    // behind a ReLU, a zero input had a zero slope: its gradient is not needed
+                    gh = input
+                        .iter()
+                        .zip(wt.chunks_exact(bias.len()))
+                        .map(|(&x, w)| if *after_relu && x == 0.0 { 0.0 } else { dot(w, &gh) })
+                        .collect();
                 }
-                Layer::Activation(a) => gh.iter_mut().zip(input).for_each(|(g, &v)| *g *= a.slope(v)),
+                Stage::Activation(a) => gh.iter_mut().zip(input).for_each(|(g, &v)| *g *= a.slope(v)),
             }
         }
         grad.fill(0.0);
@@ -754,7 +778,8 @@ mod tests {
     #[test]
     fn head_gradient_matches_finite_differences() {
         let mut rng = Rng::for_item(6, 0, 0);
-        for act in [Activation::Elu { alpha: 1.0 }, Activation::Softplus { beta: 1.0, threshold: 20.0 }] {
+        // ReLU too, away from its kinks: the inputs it switches off are skipped both ways
+        for act in [Activation::Relu, Activation::Elu { alpha: 1.0 }, Activation::Softplus { beta: 1.0, threshold: 20.0 }] {
             let head = random_head(&mut rng, 7, &[40, 12], act);
             let f: Vec<f64> = (0..7).map(|_| rng.range(-1.0, 1.0)).collect();
             let mut grad = vec![0.0; 7];
@@ -777,6 +802,8 @@ mod tests {
         assert!(bad.is_err());
         let wide = PoseHead::new(vec![0.0; 3], vec![0.0; 6], vec![0.0; 2], vec![1.0; 2], vec![]);
         assert!(wide.is_err(), "three outputs where one is needed");
+        let empty = vec![Layer::Linear { weight: vec![], bias: vec![] }, Layer::Linear { weight: vec![], bias: vec![0.0] }];
+        assert!(PoseHead::new(vec![0.0; 3], vec![0.0; 6], vec![0.0; 2], vec![1.0; 2], empty).is_err(), "a layer of no outputs");
     }
 
     fn objective(rng: &mut Rng) -> Objective {
