@@ -154,7 +154,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--object",
         action="append",
-        help="fixture object (repeatable; default: bottle, 1k triangles, and knot16k, a real-size mesh of 16k)",
+        help="fixture object (repeatable; default: bottle, 576 triangles, and knot16k, a real-size mesh of 16k)",
     )
     ap.add_argument("--starts", type=int, default=64)
     ap.add_argument("--threads", type=int, help="torch threads (default: the environment's, as a user would run it)")
