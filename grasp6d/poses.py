@@ -8,7 +8,8 @@
   with the URDF / extrinsic-xyz Euler angles, R = Rz(yaw) @ Ry(pitch) @ Rx(roll), each wrapped into
   [0, 2 pi) as the paper fed them (pitch from a matrix lies in [-pi/2, pi/2] before wrapping);
   "quat" (x, y, z, qw, qx, qy, qz with qw >= 0); "6d" (x, y, z and the first two columns of R,
-  Zhou et al. 2019). `rpy_jacobian` relates roll, pitch, yaw rates to the angular velocity.
+  Zhou et al. 2019). `features_of_rpy` gives any encoding of an rpy pose with its Jacobian (the
+  core's, where the planner's chain rule to roll, pitch and yaw rates lives).
 """
 
 from __future__ import annotations
@@ -102,18 +103,6 @@ def wrap(g) -> np.ndarray:
     g = np.array(g, dtype=np.float64)
     g[..., 3:] = np.mod(g[..., 3:], TAU)
     return g
-
-
-def rpy_jacobian(rpy) -> np.ndarray:
-    """E (..., 3, 3): the spatial angular velocity of R = Rz(y) Ry(p) Rx(r) is E @ d(r, p, y)."""
-    rpy = np.asarray(rpy, dtype=np.float64)
-    p, y = rpy[..., 1], rpy[..., 2]
-    cz, sz, cy, sy = np.cos(y), np.sin(y), np.cos(p), np.sin(p)
-    E = np.zeros((*rpy.shape[:-1], 3, 3))
-    E[..., 0, 0], E[..., 1, 0], E[..., 2, 0] = cz * cy, sz * cy, -sy  # Rz Ry e_x
-    E[..., 0, 1], E[..., 1, 1] = -sz, cz  # Rz e_y
-    E[..., 2, 2] = 1.0  # e_z
-    return E
 
 
 def features_of_rpy(g, encoding: str) -> tuple[np.ndarray, np.ndarray]:

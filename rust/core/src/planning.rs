@@ -287,31 +287,18 @@ impl PoseHead {
         }
         let mut width = h0.len();
         let mut all = h0.iter().chain(&w0).chain(&offset).all(|x| x.is_finite());
-        for (i, layer) in layers.iter().enumerate() {
-            if let Layer::Linear { weight, bias } = layer {
-                if bias.is_empty() || weight.len() != bias.len() * width {
-                    return Err(Error::Invalid(format!(
-                        "pose head: layer {i} has {} weights for {} outputs of {width} inputs",
-                        weight.len(),
-                        bias.len()
-                    )));
-                }
-                all &= weight.iter().chain(bias).all(|x| x.is_finite());
-                width = bias.len();
-            }
-        }
-        if width != 1 {
-            return Err(Error::Invalid(format!("pose head: the last layer must have one output, got {width}")));
-        }
-        if !all {
-            return Err(Error::Invalid("pose head: weights must be finite".into()));
-        }
         let mut stages: Vec<Stage> = Vec::with_capacity(layers.len());
-        let mut width = h0.len();
-        for layer in layers {
+        for (i, layer) in layers.into_iter().enumerate() {
             stages.push(match layer {
                 Layer::Linear { weight, bias } => {
                     let rows = bias.len();
+                    if rows == 0 || weight.len() != rows * width {
+                        return Err(Error::Invalid(format!(
+                            "pose head: layer {i} has {} weights for {rows} outputs of {width} inputs",
+                            weight.len()
+                        )));
+                    }
+                    all &= weight.iter().chain(&bias).all(|x| x.is_finite());
                     let wt = (0..width * rows).map(|k| weight[(k % rows) * width + k / rows]).collect();
                     let after_relu = matches!(stages.last(), Some(Stage::Activation(Activation::Relu)));
                     width = rows;
@@ -319,6 +306,12 @@ impl PoseHead {
                 }
                 Layer::Activation(a) => Stage::Activation(a),
             });
+        }
+        if width != 1 {
+            return Err(Error::Invalid(format!("pose head: the last layer must have one output, got {width}")));
+        }
+        if !all {
+            return Err(Error::Invalid("pose head: weights must be finite".into()));
         }
         Ok(PoseHead { h0, w0, offset, scale, stages })
     }

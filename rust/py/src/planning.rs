@@ -1,7 +1,7 @@
 //! Planning bindings: the network's pose stage (`PoseHead`), the planner's objective and its BFGS
 //! (`PlanObjective`), and the pose features of g (`features_of_rpy`).
 
-use crate::convert::{check_shape, guard, slice};
+use crate::convert::{check_shape, guard, slice, to_py};
 use crate::hand::PyHand;
 use crate::object::PyObjectShape;
 use grasp6d_core::parallel::with_threads;
@@ -21,10 +21,6 @@ type A2<'py> = Arr<'py, f64, numpy::Ix2>;
 
 /// Batches smaller than this are evaluated on the calling thread (a pool's wake-up costs more).
 const SMALL_BATCH: usize = 4;
-
-fn to_py(e: grasp6d_core::Error) -> PyErr {
-    crate::convert::to_py(e)
-}
 
 fn vector(name: &str, a: &PyReadonlyArrayDyn<'_, f64>) -> PyResult<Vec<f64>> {
     check_shape(name, a.shape(), &[None])?;
