@@ -275,6 +275,56 @@ def test_stop_at_max_steps_then_resume_in_process(data_dir, tmp_path):
     assert all(torch.equal(a[k], b[k]) for k in a)
 
 
+def test_init_starts_from_a_models_weights_and_refuses_what_would_not_fit(data_dir, trained_run, tmp_path):
+    from grasp6d.model.files import weights_digest
+
+    cfg, _ = trained_run
+    quiet = lambda m: None  # noqa: E731
+    base = dict(
+        data=str(data_dir),
+        epochs=1,
+        batch=32,
+        lr=1e-12,  # too small to move the weights: a run ends where it began
+        schedule="constant",
+        weight_decay=0.0,
+        eval_images=2,
+        eval_grasps=4,
+        threads=1,
+        workers=0,
+        checkpoint_minutes=0,
+        **SMALL_NET,
+    )
+    train(TrainConfig(out=str(tmp_path / "ft"), init=cfg.out, **base), progress=False, log=quiet)
+    train(TrainConfig(out=str(tmp_path / "fresh"), **base), progress=False, log=quiet)
+    start, ft, fresh = weights(Path(cfg.out)), weights(tmp_path / "ft"), weights(tmp_path / "fresh")
+    assert all(torch.allclose(ft[k], start[k], rtol=0, atol=1e-9) for k in start)
+    assert not all(torch.allclose(fresh[k], start[k], rtol=0, atol=1e-3) for k in start)
+    init = load_model(tmp_path / "ft").config.provenance["init"]
+    assert init["digest"] == weights_digest(cfg.out) and init["provenance"]["split_seed"] == cfg.split_seed
+    with pytest.raises(ValueError, match="another network"):
+        train(TrainConfig(out=str(tmp_path / "r1"), init=cfg.out, **{**base, "fc_hidden": [128, 64]}), progress=False)
+    with pytest.raises(ValueError, match="test parts"):
+        train(TrainConfig(out=str(tmp_path / "r2"), init=cfg.out, split_seed=1, **base), progress=False, log=quiet)
+    with pytest.raises(FileNotFoundError):
+        train(TrainConfig(out=str(tmp_path / "r3"), init=str(tmp_path / "none"), **base), progress=False, log=quiet)
+    # a resume keeps its starting weights: none, or others, are refused before anything is written
+    before = (tmp_path / "ft" / "train_config.json").read_text()
+    with pytest.raises(ValueError, match="same --init"):
+        train(TrainConfig(out=str(tmp_path / "ft"), **base), progress=False, log=quiet)
+    assert (tmp_path / "ft" / "train_config.json").read_text() == before
+
+
+def test_the_model_cards_command_names_no_folder_of_this_machine():
+    from grasp6d.evaluation.model_card import _init_line, _train_command
+
+    tc = {"argv": ["grasp6d", "train", "--data", "/d/x", "--out", "/r/y", "--init", "/m/z", "--epochs", "6"]}
+    assert _train_command({**tc, "data": "/d/x", "out": "/r/y"}) == (
+        "grasp6d train --data DATA --out RUN --init INIT --epochs 6"
+    )
+    line = _init_line({"file": "run/model.safetensors", "digest": "ab", "provenance": {"run": "r", "data_hash": "h"}})
+    assert line and "`run/model.safetensors`" in line[0] and "`h`" in line[0] and not _init_line(None)
+
+
 def test_a_run_with_loose_negatives_learns_its_own_part_and_measures_the_papers(data_dir, tmp_path):
     cfg = TrainConfig(
         data=str(data_dir),

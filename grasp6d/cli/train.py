@@ -96,6 +96,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--workers", type=int, help=f"DataLoader workers (default here: {default_workers()})")
     ap.add_argument("--threads", type=int, help="torch threads (default: all cores)")
     ap.add_argument("--max-steps", type=int, help="stop with a checkpoint after this many steps in all")
+    ap.add_argument(
+        "--init",
+        help="a model (file or run folder) whose weights start the run instead of --seed's: fine-tuning, "
+        "or more epochs for a model whose checkpoint is gone; the optimiser and schedule start afresh",
+    )
     ap.add_argument("--nondeterministic", action="store_true", help="allow nondeterministic (faster GPU) kernels")
     ap.add_argument("--no-channels-last", action="store_true", help="plain NCHW convolutions")
     ap.add_argument("--no-progress", action="store_true")

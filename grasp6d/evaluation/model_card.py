@@ -49,7 +49,8 @@ def _train_command(tc: dict) -> str:
     argv = list(tc.get("argv", [])[1:])
     if argv[:1] == ["train"]:  # run through the `grasp6d` dispatcher
         argv = argv[1:]
-    argv = ["DATA" if a == str(tc.get("data")) else "RUN" if a == str(tc.get("out")) else a for a in argv]
+    places = {str(tc.get("data")): "DATA", str(tc.get("out")): "RUN"}
+    argv = ["INIT" if before == "--init" else places.get(a, a) for before, a in zip(["", *argv], argv, strict=False)]
     return " ".join(["grasp6d", "train", *argv])
 
 
@@ -114,6 +115,7 @@ def export_model(
         "epochs": len(history),
         "train_command": _train_command(tc),
         "data_manifest_hash": d.manifest["config_hash"],
+        **({"init": model.config.provenance["init"]} if "init" in model.config.provenance else {}),
         "evaluation": {
             p: {k: m.get(k) for k in ("accuracy", "accuracy_ci95", "precision", "recall", "roc_auc", "ece", "n")}
             for p, m in ev["parts"].items()
@@ -207,6 +209,18 @@ def _training_section(info: dict, tc: dict, history: list) -> list[str]:
         f"- command: `{info['train_command']}`",
         f"- settings: `{json.dumps({k: tc[k] for k in TrainConfig.RESULT_FIELDS if k in tc}, sort_keys=True)}`",
         f"- epochs: {len(history)}, steps {last.get('step')}, last train loss {last.get('train_loss', float('nan')):.4f}",
+        *_init_line(info.get("init")),
+    ]
+
+
+def _init_line(init: dict | None) -> list[str]:
+    """Where the weights started, for a run made with `--init` (INIT in the command)."""
+    if not init:
+        return []
+    prov = init.get("provenance", {})
+    return [
+        f"- INIT: the weights `{init['file']}` (digest `{init['digest']}`) of the run `{prov.get('run')}` on data "
+        f"`{prov.get('data_hash')}`; the epochs above are this run's alone"
     ]
 
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -63,6 +64,12 @@ def model_path(path: str | Path) -> Path:
     if not p.is_file():
         raise FileNotFoundError(f"no model at {path} (expected a .safetensors file or a folder with {MODEL_FILE})")
     return p
+
+
+def weights_digest(path: str | Path) -> str:
+    """The first 16 hex digits of the SHA-256 of a model file (or a folder's model.safetensors):
+    names the weights a run started from, wherever the file lies."""
+    return hashlib.sha256(model_path(path).read_bytes()).hexdigest()[:16]
 
 
 def load_model(path: str | Path, device: str | torch.device = "cpu") -> MixinCNN:

@@ -58,6 +58,9 @@ class TrainConfig:
     deterministic: bool = True
     channels_last: bool = True
     max_steps: int | None = None  #: stop (with a checkpoint) after this many steps in all (tests, budgets)
+    #: a model (file or folder) whose weights start the run instead of `seed`'s initialisation:
+    #: fine-tuning, or more epochs for a model whose checkpoint is gone (a resume checks its digest)
+    init: str | None = None
 
     RESULT_FIELDS = (
         "batch",

@@ -42,7 +42,7 @@ from .._internal.io import write_atomic
 from ..dataset.reader import DatasetFolder
 from ..dataset.splits import PARTS, Splits, make_splits
 from ..labels import ROBUST_CLASS
-from ..model.files import save_model
+from ..model.files import load_model, model_path, save_model, weights_digest
 from ..model.measure import predict_part, roc_auc
 from ..model.network import MixinCNN, ModelConfig, model_summary
 from .checkpoint import CHECKPOINT, load_checkpoint, rng_state, save_checkpoint, set_rng_state
@@ -151,6 +151,7 @@ class _Run:
     step: int = 0  #: steps done in all
     history: list[dict] = field(default_factory=list)
     sums: dict = field(default_factory=_new_sums)
+    init: str | None = None  #: digest of the weights the run started from (`cfg.init`)
 
     @property
     def data_hash(self) -> str:
@@ -163,6 +164,7 @@ class _Run:
                 "format": 1,
                 "config": json.dumps(self.cfg.result_dict()),
                 "data_hash": self.data_hash,
+                "init": self.init,
                 "epochs": self.cfg.epochs,
                 "epoch": self.epoch,
                 "pos": self.pos,
@@ -206,9 +208,10 @@ def _set_determinism(cfg: TrainConfig, device: torch.device) -> None:
             os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
 
 
-def _open_run(cfg: TrainConfig, data: DatasetFolder) -> tuple[Path, dict | None, Splits]:
-    """The run folder, its checkpoint (None for a new run) and its splits, checked against `cfg`
-    and `data`; writes the splits of a new run and the run's configuration."""
+def _open_run(cfg: TrainConfig, data: DatasetFolder, init: str | None) -> tuple[Path, dict | None, Splits]:
+    """The run folder, its checkpoint (None for a new run) and its splits, checked against `cfg`,
+    `data` and `init` (the digest of the starting weights); writes the splits of a new run and the
+    run's configuration."""
     data_hash = data.manifest["config_hash"]
     run = Path(cfg.out)
     run.mkdir(parents=True, exist_ok=True)
@@ -225,6 +228,11 @@ def _open_run(cfg: TrainConfig, data: DatasetFolder) -> tuple[Path, dict | None,
             )
         if state["data_hash"] != data_hash:
             raise ValueError(f"{run} was trained on data {state['data_hash']}, --data {cfg.data} is {data_hash}")
+        if state.get("init") != init:
+            raise ValueError(
+                f"{run} started from the weights {state.get('init') or 'of --seed'}, --init gives {init or 'none'}; "
+                "use another --out or the same --init to resume"
+            )
         splits = Splits.from_json((run / SPLITS).read_text())
     else:
         if (run / SPLITS).exists() or (run / "metrics.jsonl").exists():
@@ -267,9 +275,53 @@ def _build_model(cfg: TrainConfig, data: DatasetFolder, run: Path, device: torch
         },
     )
     model = MixinCNN(mcfg)
+    if cfg.init is not None:
+        model.config.provenance["init"] = _init_from(cfg, model)
     if cfg.channels_last:
         model.use_channels_last()
     return model.to(device)
+
+
+#: what an init model's config must share with the run's network for its weights to mean the same
+_INIT_MUST_MATCH = (
+    "image_height",
+    "image_width",
+    "encoding",
+    "conv_channels",
+    "conv_kernels",
+    "fc_hidden",
+    "activation",
+    "depth_offset",
+    "depth_scale",
+    "pose_offset",
+    "pose_scale",
+    "camera",
+    "hand",
+)
+
+
+def _init_from(cfg: TrainConfig, model: MixinCNN) -> dict:
+    """Copies the weights of the model `cfg.init` into `model`; returns what the provenance keeps
+    of it. Refuses another network, camera or hand, and a model trained on this data with other
+    splits: this run would train on its test parts."""
+    path = model_path(str(cfg.init))
+    start = load_model(path)
+    mine, its = model.config.to_dict(), start.config.to_dict()
+    diff = {k: (its[k], mine[k]) for k in _INIT_MUST_MATCH if its[k] != mine[k]}
+    if diff:
+        raise ValueError(
+            f"--init {cfg.init} is another network than this run's: {diff} (its, this run's); "
+            "pass the options it was trained with"
+        )
+    prov = dict(start.config.provenance or {})
+    same_data = prov.get("data_hash") == mine["provenance"]["data_hash"]
+    if same_data and (prov.get("split_seed"), prov.get("min_robust")) != (cfg.split_seed, cfg.min_robust):
+        raise ValueError(
+            f"--init {cfg.init} was trained on this data with --split-seed {prov.get('split_seed')} --min-robust "
+            f"{prov.get('min_robust')}: other splits would train on its test parts; pass those"
+        )
+    model.load_state_dict(start.state_dict())
+    return {"digest": weights_digest(path), "file": f"{path.parent.name}/{path.name}", "provenance": prov}
 
 
 def _prepare(cfg: TrainConfig, log: Callable[[str], None]) -> tuple[_Run, dict | None, int]:
@@ -281,7 +333,8 @@ def _prepare(cfg: TrainConfig, log: Callable[[str], None]) -> tuple[_Run, dict |
     data = DatasetFolder(cfg.data)
     if len(data) == 0:
         raise ValueError(f"dataset {cfg.data} has no objects")
-    run_dir, state, splits = _open_run(cfg, data)
+    init = None if cfg.init is None else weights_digest(cfg.init)
+    run_dir, state, splits = _open_run(cfg, data, init)
     samples = PairDataset(data, _training_splits(cfg, splits), "train", cfg.encoding, soft=cfg.target == "soft")
     if len(samples) == 0:
         n_ok = len(splits.seen) + len(splits.unseen)
@@ -294,7 +347,17 @@ def _prepare(cfg: TrainConfig, log: Callable[[str], None]) -> tuple[_Run, dict |
     length = EpochSampler(samples, cfg.seed, 0, cfg.samples_per_epoch, group=cfg.grasps_per_image).length
     steps_per_epoch = math.ceil(length / cfg.batch)
     r = _Run(
-        cfg, run_dir, device, data, splits, samples, model, optimizer, steps_per_epoch, steps_per_epoch * cfg.epochs
+        cfg,
+        run_dir,
+        device,
+        data,
+        splits,
+        samples,
+        model,
+        optimizer,
+        steps_per_epoch,
+        steps_per_epoch * cfg.epochs,
+        init=init,
     )
     return r, state, threads
 
@@ -304,6 +367,8 @@ def _restore(r: _Run, state: dict | None, threads: int, log: Callable[[str], Non
     cfg = r.cfg
     if state is None:
         log(model_summary(r.model))
+        if cfg.init is not None:
+            log(f"weights from {cfg.init} (digest {r.init}); optimiser and learning-rate schedule start afresh")
         log(
             f"{len(r.splits.seen)} seen / {len(r.splits.unseen)} unseen objects; "
             f"{EpochSampler(r.samples, cfg.seed, 0).pass_len} training grasps; "
