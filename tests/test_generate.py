@@ -335,6 +335,48 @@ def test_sources_joined_by_plus_are_one_dataset_with_their_mix_recorded(tmp_path
     assert m["done"] == len(refs)
 
 
+def test_a_dataset_is_named_alike_wherever_its_sources_lie_and_old_names_are_kept(tmp_path, monkeypatch):
+    import importlib
+    import shutil
+
+    import h5py
+
+    from grasp6d.dataset.schema import path_config_hash
+
+    gen = importlib.import_module("grasp6d.dataset.generate")  # the module (the package exports its function)
+
+    tiny = {**SMALL, "grasps_per_object": 4, "images_per_object": 1, "shakes": 1}
+    here, there = tmp_path / "a" / "meshes", tmp_path / "b" / "c" / "meshes"
+    here.mkdir(parents=True)
+    trimesh.creation.box((0.05, 0.04, 0.06)).export(here / "good.stl")
+    (here / "empty.obj").write_text("")
+    shutil.copytree(here, there)
+    cfg = GenerateConfig(objects=str(here), **tiny)
+    m1 = generate(cfg, tmp_path / "out1", workers=1, progress=False)
+    m2 = generate(GenerateConfig(objects=str(there), **tiny), tmp_path / "out2", workers=1, progress=False)
+    assert m1["config_hash"] == m2["config_hash"] != path_config_hash(cfg.to_dict())
+    assert_same(shard_contents(tmp_path / "out1"), shard_contents(tmp_path / "out2"))
+    # a dataset named by grasp6d 0.1.0, with the source's path: a resume renames it, simulating nothing
+    out, old = tmp_path / "out1", path_config_hash(cfg.to_dict())
+    (shard,) = (out / "shards").glob("*.h5")
+    with h5py.File(shard, "r+") as f:
+        f.attrs["config_hash"] = old
+    (skip,) = (out / "shards").glob("*.skip.json")
+    skip.write_text(json.dumps({**json.loads(skip.read_text()), "config_hash": old}))
+    manifest = out / "manifest.json"
+    manifest.write_text(json.dumps({**json.loads(manifest.read_text()), "config_hash": old}))
+    monkeypatch.setattr(gen, "run_unit", lambda *a: pytest.fail("a kept shard was made again"))
+    m3 = generate(cfg, out, workers=1, progress=False)
+    assert m3["config_hash"] == m1["config_hash"] and m3["former_hashes"] == [old]
+    assert (m3["done"], m3["grasps"], m3["labels"]) == (m1["done"], m1["grasps"], m1["labels"])
+    assert_same(shard_contents(out), shard_contents(tmp_path / "out2"))
+    data = DatasetFolder(out)
+    assert data.is_named(old) and data.is_named(m1["config_hash"]) and not data.is_named("0" * 16)
+    assert generate(cfg, out, workers=1, progress=False)["former_hashes"] == [old]  # and keeps it
+    with pytest.raises(ValueError, match="another configuration"):
+        generate(GenerateConfig(objects=str(here), **{**tiny, "seed": 8}), out, workers=1, progress=False)
+
+
 def test_the_model_card_names_sources_without_machine_paths():
     from grasp6d.evaluation.model_card import _generate_command, _mix
 

@@ -20,6 +20,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import h5py
 from tqdm import tqdm
 
 from .._internal import seeds
@@ -34,6 +35,7 @@ from .schema import (
     NONDETERMINISTIC,
     SHARDS,
     config_hash,
+    path_config_hash,
     read_shard_summary,
     shard_attrs,
     shard_name,
@@ -172,9 +174,9 @@ def _is_skipped(final: Path, chash: str) -> dict | None:
     return None
 
 
-def build_manifest(out: Path, cfg: GenerateConfig, refs, mix: list[dict]) -> dict:
+def build_manifest(out: Path, cfg: GenerateConfig, refs, mix: list[dict], former: list[str]) -> dict:
     """Scans the shards (the source of truth) and writes the manifest atomically; `mix` is
-    `source_mix` of the sources."""
+    `source_mix` of the sources, `former` the data's former names (`_check_resumable`)."""
     chash = cfg.hash()
     objects, skipped = [], []
     for unit, ref in enumerate(refs):
@@ -184,7 +186,7 @@ def build_manifest(out: Path, cfg: GenerateConfig, refs, mix: list[dict]) -> dic
             objects.append(s)
         elif (record := _is_skipped(final, chash)) is not None:
             skipped.append(record)
-    return write_manifest(out, cfg.to_dict(), len(refs), objects, skipped, mix)
+    return write_manifest(out, cfg.to_dict(), len(refs), objects, skipped, mix, former)
 
 
 def source_mix(parts: list[tuple[str, list[ObjectRef]]]) -> list[dict]:
@@ -219,8 +221,18 @@ def pending_units(out: Path, cfg: GenerateConfig, refs) -> list[int]:
 class _Progress:
     """After each unit: the manifest rebuilt, the skip reported, the bar moved."""
 
-    def __init__(self, out: Path, cfg: GenerateConfig, refs, mix: list[dict], done: int, counts: dict, show: bool):
-        self.out, self.cfg, self.refs, self.mix, self.counts = out, cfg, refs, mix, dict(counts)
+    def __init__(
+        self,
+        out: Path,
+        cfg: GenerateConfig,
+        refs,
+        mix: list[dict],
+        former: list[str],
+        done: int,
+        counts: dict,
+        show: bool,
+    ):
+        self.out, self.cfg, self.refs, self.mix, self.former, self.counts = out, cfg, refs, mix, former, dict(counts)
         self.grasps, self.t0 = 0, time.perf_counter()
         self.bar = (
             tqdm(total=len(refs), initial=done, unit="obj", desc="generate", dynamic_ncols=True) if show else None
@@ -233,7 +245,7 @@ class _Progress:
             self.grasps += summary["grasps"]
             for k, v in summary["labels"].items():
                 self.counts[k] = self.counts.get(k, 0) + v
-        build_manifest(self.out, self.cfg, self.refs, self.mix)
+        build_manifest(self.out, self.cfg, self.refs, self.mix, self.former)
         if self.bar is not None:
             rate = self.grasps / max(time.perf_counter() - self.t0, 1e-9)
             self.bar.update(1)
@@ -244,15 +256,39 @@ class _Progress:
             self.bar.close()
 
 
-def _check_resumable(out: Path, cfg: GenerateConfig) -> None:
+def _check_resumable(out: Path, cfg: GenerateConfig) -> list[str]:
+    """The former names of the dataset in `out` (none for a new one). Refuses one of another
+    configuration; renames one named with its source's paths (`path_config_hash`)."""
     old = out / MANIFEST
-    if old.exists():
-        prev = json.loads(old.read_text())
-        if prev.get("config_hash") != cfg.hash():
-            raise ValueError(
-                f"{out} holds a dataset made with another configuration (hash {prev.get('config_hash')}, now {cfg.hash()}); "
-                "use another --out, or the same options as before to resume"
-            )
+    if not old.exists():
+        return []
+    prev = json.loads(old.read_text())
+    have, want, former = prev.get("config_hash"), cfg.hash(), list(prev.get("former_hashes", []))
+    if have == want:
+        return former
+    if have == path_config_hash(cfg.to_dict()):
+        _rename(out, have, want)
+        return [*former, have]
+    raise ValueError(
+        f"{out} holds a dataset made with another configuration (hash {have}, now {want}); "
+        "use another --out, or the same options as before to resume"
+    )
+
+
+def _rename(out: Path, old: str, new: str) -> None:
+    """Gives the shards and skip records named `old` the name `new` (their content stays); a
+    rename cut short is taken up by the next resume, which still finds the old manifest."""
+    for shard in sorted((out / SHARDS).glob("*.h5")):
+        try:
+            with h5py.File(shard, "r+") as f:
+                if f.attrs.get("config_hash") == old:
+                    f.attrs["config_hash"] = new
+        except OSError:
+            continue  # not a whole shard: pending_units redoes it
+    for skip in sorted((out / SHARDS).glob("*.skip.json")):
+        record = json.loads(skip.read_text())
+        if record.get("config_hash") == old:
+            write_atomic(skip, json.dumps({**record, "config_hash": new}))
 
 
 def generate(
@@ -267,20 +303,20 @@ def generate(
     cfg.validate()
     out = Path(out)
     (out / SHARDS).mkdir(parents=True, exist_ok=True)
-    _check_resumable(out, cfg)
+    former = _check_resumable(out, cfg)
     parts = discover_parts(cfg.objects, cfg.scale)
     refs, mix = [ref for _, found in parts for ref in found], source_mix(parts)
     if not refs:
         raise ValueError(f"no objects in {cfg.objects!r}")
     todo = pending_units(out, cfg, refs)
-    manifest = build_manifest(out, cfg, refs, mix)
+    manifest = build_manifest(out, cfg, refs, mix, former)
     if not todo:
         return manifest
     if executor not in ("local", "ray"):
         raise ValueError(f"executor must be 'local' or 'ray', got {executor!r}")
     workers = workers or os.cpu_count() or 1
     threads = 1 if workers > 1 else None  # one Rust thread per worker process, or all cores
-    done = _Progress(out, cfg, refs, mix, len(refs) - len(todo), manifest["labels"], progress)
+    done = _Progress(out, cfg, refs, mix, former, len(refs) - len(todo), manifest["labels"], progress)
     units: list[_Unit] = [(asdict(cfg), u, refs[u].to_dict(), str(out)) for u in todo]
     try:
         if executor == "ray":
@@ -292,7 +328,7 @@ def generate(
             _run_processes(units, done, workers, threads)
     finally:
         done.close()
-    return build_manifest(out, cfg, refs, mix)
+    return build_manifest(out, cfg, refs, mix, former)
 
 
 def _run_processes(units: list[_Unit], done: Callable[[dict], None], workers: int, threads: int | None) -> None:

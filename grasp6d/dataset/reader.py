@@ -33,6 +33,13 @@ class DatasetFolder:
         self._pid = os.getpid()
         self._cache: dict[tuple[int, str], np.ndarray] = {}
 
+    def is_named(self, data_hash: str | None) -> bool:
+        """Whether `data_hash` names this data: its configuration hash, or a former one (what a
+        model, a checkpoint or soft labels made before the data was renamed record)."""
+        return data_hash is not None and (
+            data_hash == self.manifest["config_hash"] or data_hash in self.manifest.get("former_hashes", [])
+        )
+
     @property
     def camera(self) -> Camera:
         return Camera.from_dict(self.manifest["config"]["camera"])

@@ -11,6 +11,12 @@ A dataset folder holds ``manifest.json`` and ``shards/<unit>-<name>.h5``, one sh
   images/rotations (K,3,3) f8 -- object orientation of each image; images/depth (K,H,W) f4
 A shard is written as ``<shard>.partial``, flushed to disk and renamed: one that exists is whole.
 The manifest is rebuilt from the shards, which are the source of truth.
+
+A dataset is named by `config_hash`, a digest of its configuration with each folder of its
+object source by its name only: the same command makes the same dataset, with the same name, on
+any machine and wherever the sources lie. The manifest's ``former_hashes`` lists names the same
+data had under an earlier definition (`path_config_hash`), so that what was made with them (a
+model's provenance, a run's checkpoint, soft labels) still knows it.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import numpy as np
 
 from .. import __version__
 from .._internal.io import fsync_dir, write_atomic
+from ..objects.sources import portable_source
 
 FORMAT = 1
 MANIFEST = "manifest.json"
@@ -34,9 +41,23 @@ SHARDS = "shards"
 NONDETERMINISTIC = ("cpu_seconds",)
 
 
-def config_hash(config: dict) -> str:
-    """The name of a dataset's content: a digest of its full configuration."""
+def _digest(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def config_hash(config: dict) -> str:
+    """The name of a dataset's content: a digest of its full configuration, the object source
+    with its folders by name (`portable_source`), never by path."""
+    if "objects" in config:
+        config = {**config, "objects": portable_source(config["objects"])}
+    return _digest(config)
+
+
+def path_config_hash(config: dict) -> str:
+    """The name grasp6d 0.1.0 gave a dataset: the digest with the source's paths as given (the
+    same as `config_hash` for procedural and fixture sources). `generate` renames such a dataset
+    when it resumes it."""
+    return _digest(config)
 
 
 def shard_name(unit: int, name: str) -> str:
@@ -123,10 +144,17 @@ def read_shard_summary(path: Path, config_hash: str) -> dict | None:
 
 
 def write_manifest(
-    out: Path, config: dict, units: int, objects: list[dict], skipped: list[dict], sources: list[dict]
+    out: Path,
+    config: dict,
+    units: int,
+    objects: list[dict],
+    skipped: list[dict],
+    sources: list[dict],
+    former_hashes: list[str] | None = None,
 ) -> dict:
     """Writes the manifest of the shards summarised in `objects` (and the skip records) atomically;
-    `sources` is the mix of object sources (`source`, `objects`, `kinds` of each)."""
+    `sources` is the mix of object sources (`source`, `objects`, `kinds` of each), `former_hashes`
+    the data's earlier names (see the module)."""
     totals: dict[str, int] = {}
     for s in objects:
         for k, v in s["labels"].items():
@@ -136,6 +164,7 @@ def write_manifest(
         "code_version": __version__,
         "config": config,
         "config_hash": config_hash(config),
+        **({"former_hashes": list(former_hashes)} if former_hashes else {}),
         "units": units,
         "sources": sources,
         "done": len(objects) + len(skipped),

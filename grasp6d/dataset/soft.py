@@ -49,7 +49,7 @@ def make_soft_labels(
     cfg = folder / CONFIG
     if cfg.is_file():
         old = json.loads(cfg.read_text())
-        if old != settings:
+        if not data.is_named(old.get("data_hash")) or {**old, "data_hash": settings["data_hash"]} != settings:
             raise ValueError(f"{folder} holds soft labels of other settings {old}; remove it or rerun with those")
     else:
         write_atomic(cfg, json.dumps(settings, indent=1))
@@ -89,6 +89,6 @@ def soft_label_settings(data: DatasetFolder) -> dict | None:
     if not path.is_file():
         return None
     settings = json.loads(path.read_text())
-    if settings.get("data_hash") != data.manifest["config_hash"]:
+    if not data.is_named(settings.get("data_hash")):
         raise ValueError(f"{path} belongs to other data ({settings.get('data_hash')})")
     return settings

@@ -103,7 +103,7 @@ def export_model(
     run, dest = Path(run), Path(dest)
     model = load_model(run)
     d = DatasetFolder(data)
-    if model.config.provenance.get("data_hash") != d.manifest["config_hash"]:
+    if not d.is_named(model.config.provenance.get("data_hash")):
         raise ValueError(
             f"{run} was not trained on {data} (data hash {model.config.provenance.get('data_hash')} vs {d.manifest['config_hash']})"
         )

@@ -226,7 +226,7 @@ def _open_run(cfg: TrainConfig, data: DatasetFolder, init: str | None) -> tuple[
             raise ValueError(
                 f"{run} holds a run with other settings {diff} (saved, now); use another --out or the same options to resume"
             )
-        if state["data_hash"] != data_hash:
+        if not data.is_named(state["data_hash"]):
             raise ValueError(f"{run} was trained on data {state['data_hash']}, --data {cfg.data} is {data_hash}")
         if state.get("init") != init:
             raise ValueError(
@@ -276,7 +276,7 @@ def _build_model(cfg: TrainConfig, data: DatasetFolder, run: Path, device: torch
     )
     model = MixinCNN(mcfg)
     if cfg.init is not None:
-        model.config.provenance["init"] = _init_from(cfg, model)
+        model.config.provenance["init"] = _init_from(cfg, model, data)
     if cfg.channels_last:
         model.use_channels_last()
     return model.to(device)
@@ -300,7 +300,7 @@ _INIT_MUST_MATCH = (
 )
 
 
-def _init_from(cfg: TrainConfig, model: MixinCNN) -> dict:
+def _init_from(cfg: TrainConfig, model: MixinCNN, data: DatasetFolder) -> dict:
     """Copies the weights of the model `cfg.init` into `model`; returns what the provenance keeps
     of it. Refuses another network, camera or hand, and a model trained on this data with other
     splits: this run would train on its test parts."""
@@ -314,8 +314,10 @@ def _init_from(cfg: TrainConfig, model: MixinCNN) -> dict:
             "pass the options it was trained with"
         )
     prov = dict(start.config.provenance or {})
-    same_data = prov.get("data_hash") == mine["provenance"]["data_hash"]
-    if same_data and (prov.get("split_seed"), prov.get("min_robust")) != (cfg.split_seed, cfg.min_robust):
+    if data.is_named(prov.get("data_hash")) and (prov.get("split_seed"), prov.get("min_robust")) != (
+        cfg.split_seed,
+        cfg.min_robust,
+    ):
         raise ValueError(
             f"--init {cfg.init} was trained on this data with --split-seed {prov.get('split_seed')} --min-robust "
             f"{prov.get('min_robust')}: other splits would train on its test parts; pass those"
