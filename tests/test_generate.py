@@ -377,6 +377,18 @@ def test_a_dataset_is_named_alike_wherever_its_sources_lie_and_old_names_are_kep
         generate(GenerateConfig(objects=str(here), **{**tiny, "seed": 8}), out, workers=1, progress=False)
 
 
+def test_a_run_without_a_bar_logs_where_it_stands(tmp_path, monkeypatch, capsys):
+    import importlib
+
+    gen = importlib.import_module("grasp6d.dataset.generate")
+    monkeypatch.setattr(gen._Progress, "LOG_MINUTES", 0.0)
+    tiny = {**SMALL, "grasps_per_object": 4, "images_per_object": 1, "shakes": 1}
+    generate(GenerateConfig(objects="procedural:2", **tiny), tmp_path, workers=1, progress=False)
+    lines = [x for x in capsys.readouterr().err.splitlines() if " generate: " in x]
+    assert [x.split(" generate: ")[1].split(",")[0] for x in lines] == ["1/2 objects", "2/2 objects"]
+    assert lines[0].endswith("h left") and "objects/h" in lines[0]
+
+
 def test_the_model_card_names_sources_without_machine_paths():
     from grasp6d.evaluation.model_card import _generate_command, _mix
 

@@ -219,7 +219,10 @@ def pending_units(out: Path, cfg: GenerateConfig, refs) -> list[int]:
 
 
 class _Progress:
-    """After each unit: the manifest rebuilt, the skip reported, the bar moved."""
+    """After each unit: the manifest rebuilt, the skip reported, the bar moved (without a bar, a
+    line on stderr every `LOG_MINUTES`, for runs in the background)."""
+
+    LOG_MINUTES = 10.0
 
     def __init__(
         self,
@@ -233,7 +236,8 @@ class _Progress:
         show: bool,
     ):
         self.out, self.cfg, self.refs, self.mix, self.former, self.counts = out, cfg, refs, mix, former, dict(counts)
-        self.grasps, self.t0 = 0, time.perf_counter()
+        self.grasps, self.t0, self.done, self.units = 0, time.perf_counter(), done, 0
+        self.last_log = self.t0
         self.bar = (
             tqdm(total=len(refs), initial=done, unit="obj", desc="generate", dynamic_ncols=True) if show else None
         )
@@ -246,10 +250,25 @@ class _Progress:
             for k, v in summary["labels"].items():
                 self.counts[k] = self.counts.get(k, 0) + v
         build_manifest(self.out, self.cfg, self.refs, self.mix, self.former)
+        self.done, self.units = self.done + 1, self.units + 1
+        now = time.perf_counter()
+        if self.bar is None and now - self.last_log >= 60 * self.LOG_MINUTES:
+            self.last_log = now
+            print(self.line(now), file=sys.stderr, flush=True)
         if self.bar is not None:
             rate = self.grasps / max(time.perf_counter() - self.t0, 1e-9)
             self.bar.update(1)
             self.bar.set_postfix({**self.counts, "grasps/s": f"{rate:.0f}"}, refresh=False)
+
+    def line(self, now: float) -> str:
+        """Where the run stands: objects done, this run's rate and the time left at that rate."""
+        hours = max(now - self.t0, 1e-9) / 3600
+        rate, left = self.units / hours, len(self.refs) - self.done
+        eta = f"{left / rate:.1f} h left" if rate > 0 else "no estimate yet"
+        return (
+            f"{time.strftime('%Y-%m-%d %H:%M')} generate: {self.done}/{len(self.refs)} objects, "
+            f"{rate:.0f} objects/h and {self.grasps / (3600 * hours):.0f} grasps/s in this run, {eta}"
+        )
 
     def close(self) -> None:
         if self.bar is not None:
