@@ -372,6 +372,7 @@ def test_a_dataset_is_named_alike_wherever_its_sources_lie_and_old_names_are_kep
     assert_same(shard_contents(out), shard_contents(tmp_path / "out2"))
     data = DatasetFolder(out)
     assert data.is_named(old) and data.is_named(m1["config_hash"]) and not data.is_named("0" * 16)
+    assert data.info()["former_hashes"] == [old] and DatasetFolder(tmp_path / "out2").info()["former_hashes"] == []
     assert generate(cfg, out, workers=1, progress=False)["former_hashes"] == [old]  # and keeps it
     with pytest.raises(ValueError, match="another configuration"):
         generate(GenerateConfig(objects=str(here), **{**tiny, "seed": 8}), out, workers=1, progress=False)

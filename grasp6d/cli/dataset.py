@@ -25,7 +25,8 @@ def info(argv=None) -> int:
         summary = DatasetFolder(a.root).info()
     except FileNotFoundError as e:
         return fail("dataset info", e)
-    print(f"dataset {summary['root']} (config {summary['config_hash']}, grasp6d {summary['code_version']})")
+    former = f"; formerly {', '.join(summary['former_hashes'])}" if summary["former_hashes"] else ""
+    print(f"dataset {summary['root']} (config {summary['config_hash']}{former}, grasp6d {summary['code_version']})")
     print(
         f"  objects {summary['objects']} of {summary['units']} ({summary['skipped']} skipped), shards {summary['shards']}, {summary['bytes'] / 1e6:.1f} MB"
     )

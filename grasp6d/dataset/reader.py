@@ -126,6 +126,7 @@ class DatasetFolder:
         return {
             "root": str(self.root),
             "config_hash": self.manifest["config_hash"],
+            "former_hashes": self.manifest.get("former_hashes", []),
             "code_version": self.manifest["code_version"],
             "objects": len(self.objects),
             "skipped": len(self.manifest["skipped"]),
