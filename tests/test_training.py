@@ -314,6 +314,35 @@ def test_init_starts_from_a_models_weights_and_refuses_what_would_not_fit(data_d
     assert (tmp_path / "ft" / "train_config.json").read_text() == before
 
 
+def test_the_same_configuration_with_other_objects_is_other_data(data_dir, trained_run, tmp_path):
+    import shutil
+
+    from grasp6d.evaluation.classifier import classifier_splits
+
+    cfg, _ = trained_run
+    part = tmp_path / "part"  # the generation not finished: its last object missing
+    shutil.copytree(data_dir, part)
+    m = json.loads((part / "manifest.json").read_text())
+    (part / m["objects"].pop()["shard"]).unlink()
+    m["done"] -= 1
+    (part / "manifest.json").write_text(json.dumps(m))
+    data, whole, model = DatasetFolder(part), DatasetFolder(data_dir), load_model(cfg.out)
+    prov = model.config.provenance
+    assert data.is_named(prov["data_hash"]) and not data.holds(prov) and whole.holds(prov)
+    before = {k: v for k, v in prov.items() if k != "data_objects"}  # a model from before the digest was kept
+    assert whole.holds(before) and not data.holds(before)
+    with pytest.raises(ValueError, match="other objects"):
+        classifier_splits(cfg.out, model, data)  # its splits would index other objects
+    base = {"epochs": 1, "batch": 32, "eval_images": 2, "eval_grasps": 4, "threads": 1, "workers": 0}
+    base |= {"checkpoint_minutes": 0}
+    with pytest.raises(ValueError, match="other objects"):
+        train(TrainConfig(data=str(part), out=str(tmp_path / "ft"), init=cfg.out, **base, **SMALL_NET), progress=False)
+    run = tmp_path / "run"
+    train(TrainConfig(data=str(data_dir), out=str(run), max_steps=2, **base, **SMALL_NET), progress=False)
+    with pytest.raises(ValueError, match="other objects"):
+        train(TrainConfig(data=str(part), out=str(run), **base, **SMALL_NET), progress=False)
+
+
 def test_the_model_cards_command_names_no_folder_of_this_machine():
     from grasp6d.evaluation.model_card import _init_line, _train_command
 

@@ -13,7 +13,7 @@ from ..geometry.depth import Camera, object_in_camera
 from ..geometry.hand import Hand
 from ..objects.mesh import Object
 from ..poses import encode
-from .schema import MANIFEST
+from .schema import MANIFEST, digest
 
 
 class DatasetFolder:
@@ -39,6 +39,37 @@ class DatasetFolder:
         return data_hash is not None and (
             data_hash == self.manifest["config_hash"] or data_hash in self.manifest.get("former_hashes", [])
         )
+
+    @property
+    def is_complete(self) -> bool:
+        """Whether every object of the configuration has its shard (or skip record)."""
+        return self.manifest["done"] == self.manifest["units"]
+
+    @property
+    def objects_digest(self) -> str:
+        """Which objects the folder holds (units and shards): splits index objects in this order,
+        so the same configuration with objects added or missing is other data to them."""
+        return digest([(o["unit"], o["shard"]) for o in self.objects])
+
+    def holds(self, record: dict) -> bool:
+        """Whether this folder holds the data a record names (a model's provenance, a checkpoint):
+        `data_hash`, and `data_objects` (the objects digest; a record without one was made before
+        it was kept, on a complete dataset)."""
+        if not self.is_named(record.get("data_hash")):
+            return False
+        if "data_objects" in record:
+            return record["data_objects"] == self.objects_digest
+        return self.is_complete
+
+    def check_holds(self, record: dict, what: str) -> None:
+        """Refuses data of the record's configuration with other objects (a generation not yet
+        finished, or grown since): indices into it would name other objects."""
+        if self.is_named(record.get("data_hash")) and not self.holds(record):
+            raise ValueError(
+                f"{self.root} has the configuration of the data {what} was made on, but other objects "
+                f"({self.manifest['done']} of {self.manifest['units']} units done): finish its generation "
+                "(rerun `grasp6d generate`) or use the data it was made on"
+            )
 
     @property
     def camera(self) -> Camera:

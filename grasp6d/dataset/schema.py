@@ -41,8 +41,9 @@ SHARDS = "shards"
 NONDETERMINISTIC = ("cpu_seconds",)
 
 
-def _digest(config: dict) -> str:
-    return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:16]
+def digest(record) -> str:
+    """16 hex digits of the SHA-256 of a JSON-able record (keys sorted)."""
+    return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def config_hash(config: dict) -> str:
@@ -50,14 +51,14 @@ def config_hash(config: dict) -> str:
     with its folders by name (`portable_source`), never by path."""
     if "objects" in config:
         config = {**config, "objects": portable_source(config["objects"])}
-    return _digest(config)
+    return digest(config)
 
 
 def path_config_hash(config: dict) -> str:
     """The name grasp6d 0.1.0 gave a dataset: the digest with the source's paths as given (the
     same as `config_hash` for procedural and fixture sources). `generate` renames such a dataset
     when it resumes it."""
-    return _digest(config)
+    return digest(config)
 
 
 def shard_name(unit: int, name: str) -> str:

@@ -67,8 +67,9 @@ class ModelConfig:
     """Architecture, input normalisation and provenance of a :class:`MixinCNN` (JSON-able).
 
     `provenance` records where the weights came from (the data manifest's ``config_hash``, the
-    split seed and balancing threshold, the dataset's and the run's folder names, never their
-    paths); it does not change the network."""
+    digest of the objects it held (`DatasetFolder.objects_digest`), the split seed and balancing
+    threshold, the dataset's and the run's folder names, never their paths); it does not change
+    the network."""
 
     image_height: int = _DEFAULT_CAMERA.height  #: the default camera's (the core's camera_defaults())
     image_width: int = _DEFAULT_CAMERA.width

@@ -164,6 +164,7 @@ class _Run:
                 "format": 1,
                 "config": json.dumps(self.cfg.result_dict()),
                 "data_hash": self.data_hash,
+                "data_objects": self.data.objects_digest,
                 "init": self.init,
                 "epochs": self.cfg.epochs,
                 "epoch": self.epoch,
@@ -226,7 +227,8 @@ def _open_run(cfg: TrainConfig, data: DatasetFolder, init: str | None) -> tuple[
             raise ValueError(
                 f"{run} holds a run with other settings {diff} (saved, now); use another --out or the same options to resume"
             )
-        if not data.is_named(state["data_hash"]):
+        data.check_holds(state, f"the run {run}")
+        if not data.holds(state):
             raise ValueError(f"{run} was trained on data {state['data_hash']}, --data {cfg.data} is {data_hash}")
         if state.get("init") != init:
             raise ValueError(
@@ -268,6 +270,7 @@ def _build_model(cfg: TrainConfig, data: DatasetFolder, run: Path, device: torch
         # the folders by name only: the weights travel, this machine's paths must not
         provenance={
             "data_hash": data.manifest["config_hash"],
+            "data_objects": data.objects_digest,
             "data": Path(cfg.data).resolve().name,
             "split_seed": cfg.split_seed,
             "min_robust": cfg.min_robust,
@@ -314,7 +317,8 @@ def _init_from(cfg: TrainConfig, model: MixinCNN, data: DatasetFolder) -> dict:
             "pass the options it was trained with"
         )
     prov = dict(start.config.provenance or {})
-    if data.is_named(prov.get("data_hash")) and (prov.get("split_seed"), prov.get("min_robust")) != (
+    data.check_holds(prov, f"--init {cfg.init}")
+    if data.holds(prov) and (prov.get("split_seed"), prov.get("min_robust")) != (
         cfg.split_seed,
         cfg.min_robust,
     ):
