@@ -307,6 +307,7 @@ def test_init_starts_from_a_models_weights_and_refuses_what_would_not_fit(data_d
         train(TrainConfig(out=str(tmp_path / "r2"), init=cfg.out, split_seed=1, **base), progress=False, log=quiet)
     with pytest.raises(FileNotFoundError):
         train(TrainConfig(out=str(tmp_path / "r3"), init=str(tmp_path / "none"), **base), progress=False, log=quiet)
+    assert not any((tmp_path / r).exists() for r in ("r1", "r2", "r3"))  # refused before anything was written
     # a resume keeps its starting weights: none, or others, are refused before anything is written
     before = (tmp_path / "ft" / "train_config.json").read_text()
     with pytest.raises(ValueError, match="same --init"):

@@ -340,6 +340,7 @@ def _prepare(cfg: TrainConfig, log: Callable[[str], None]) -> tuple[_Run, dict |
     if len(data) == 0:
         raise ValueError(f"dataset {cfg.data} has no objects")
     init = None if cfg.init is None else weights_digest(cfg.init)
+    model = _build_model(cfg, data, Path(cfg.out), device)  # refuses a bad --init before anything is written
     run_dir, state, splits = _open_run(cfg, data, init)
     samples = PairDataset(data, _training_splits(cfg, splits), "train", cfg.encoding, soft=cfg.target == "soft")
     if len(samples) == 0:
@@ -348,7 +349,6 @@ def _prepare(cfg: TrainConfig, log: Callable[[str], None]) -> tuple[_Run, dict |
             f"no training samples in {cfg.data}: {n_ok} of {len(data)} objects have >= {cfg.min_robust} robust grasps "
             f"and {len(splits.seen)} are seen (lower --min-robust or generate more grasps)"
         )
-    model = _build_model(cfg, data, run_dir, device)
     optimizer = make_optimizer(model, cfg.lr, cfg.weight_decay)
     length = EpochSampler(samples, cfg.seed, 0, cfg.samples_per_epoch, group=cfg.grasps_per_image).length
     steps_per_epoch = math.ceil(length / cfg.batch)
