@@ -378,6 +378,30 @@ def test_a_dataset_is_named_alike_wherever_its_sources_lie_and_old_names_are_kep
         generate(GenerateConfig(objects=str(here), **{**tiny, "seed": 8}), out, workers=1, progress=False)
 
 
+def test_the_manifest_kept_up_to_date_is_the_one_a_scan_writes(tmp_path, monkeypatch):
+    import importlib
+
+    gen = importlib.import_module("grasp6d.dataset.generate")
+    src = tmp_path / "meshes"
+    src.mkdir()
+    trimesh.creation.box((0.05, 0.04, 0.06)).export(src / "good.stl")
+    (src / "empty.obj").write_text("")  # a skip record among the shards
+    out, kept, scanned = tmp_path / "out", [], []
+    update = gen._Progress.__call__
+
+    def update_then_scan(self, summary):
+        update(self, summary)
+        kept.append((out / "manifest.json").read_text())
+        gen.build_manifest(self.out, self.cfg, self.refs, self.mix, self.former)
+        scanned.append((out / "manifest.json").read_text())
+
+    monkeypatch.setattr(gen._Progress, "__call__", update_then_scan)
+    tiny = {**SMALL, "grasps_per_object": 4, "images_per_object": 1, "shakes": 1}
+    generate(GenerateConfig(objects=f"procedural:2+{src}", **tiny), out, workers=1, progress=False)
+    assert len(kept) == 4 and kept == scanned
+    assert [json.loads(k)["done"] for k in kept] == [1, 2, 3, 4] and json.loads(kept[-1])["skipped"]
+
+
 def test_a_run_without_a_bar_logs_where_it_stands(tmp_path, monkeypatch, capsys):
     import importlib
 

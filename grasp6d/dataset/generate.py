@@ -5,7 +5,8 @@ Each object is a deterministic work unit: its generators derive from (seed, obje
 shard is the same whatever the executor, the worker count or the order of completion. Killing the
 run at any moment and rerunning the same command resumes it: whole shards made with the same
 configuration are kept, partial or corrupt ones are redone, and nothing is doubled. The manifest
-is rebuilt from the shards after every unit.
+is rebuilt from the shards (the source of truth) when a run starts and ends, and brought up to date
+after every unit.
 """
 
 from __future__ import annotations
@@ -106,10 +107,14 @@ def _skip_file(final: Path) -> Path:
     return final.with_name(final.stem + ".skip.json")
 
 
+def _skip_entry(unit: int, name: str, reason: str, chash: str) -> dict:
+    """A skip record: its file beside the shards, and the manifest's entry."""
+    return {"unit": unit, "name": name, "reason": reason, "config_hash": chash}
+
+
 def _skip_record(final: Path, unit: int, ref: ObjectRef, reason: str, chash: str) -> dict:
     """Records an object that cannot be loaded (with its reason), so that a resume skips it too."""
-    record = {"unit": unit, "name": ref.name, "reason": reason, "config_hash": chash}
-    write_atomic(_skip_file(final), json.dumps(record))
+    write_atomic(_skip_file(final), json.dumps(_skip_entry(unit, ref.name, reason, chash)))
     return {"unit": unit, "name": ref.name, "skipped": reason}
 
 
@@ -219,8 +224,10 @@ def pending_units(out: Path, cfg: GenerateConfig, refs) -> list[int]:
 
 
 class _Progress:
-    """After each unit: the manifest rebuilt, the skip reported, the bar moved (without a bar, a
-    line on stderr every `LOG_MINUTES`, for runs in the background)."""
+    """After each unit: the unit's summary (or skip record) added to the manifest, which is
+    written again, the skip reported, the bar moved (without a bar, a line on stderr every
+    `LOG_MINUTES`, for runs in the background). The manifest starts as `build_manifest`'s scan
+    of the shards: scanning them after every unit would cost time in the square of their number."""
 
     LOG_MINUTES = 10.0
 
@@ -231,11 +238,13 @@ class _Progress:
         refs,
         mix: list[dict],
         former: list[str],
-        done: int,
-        counts: dict,
+        manifest: dict,
         show: bool,
     ):
-        self.out, self.cfg, self.refs, self.mix, self.former, self.counts = out, cfg, refs, mix, former, dict(counts)
+        self.out, self.cfg, self.refs, self.mix, self.former = out, cfg, refs, mix, former
+        self.objects = {s["unit"]: s for s in manifest["objects"]}
+        self.skipped = {s["unit"]: s for s in manifest["skipped"]}
+        self.counts, done = dict(manifest["labels"]), manifest["done"]
         self.grasps, self.t0, self.done, self.units = 0, time.perf_counter(), done, 0
         self.last_log = self.t0
         self.bar = (
@@ -243,13 +252,24 @@ class _Progress:
         )
 
     def __call__(self, summary: dict) -> None:
+        unit = summary["unit"]
         if "skipped" in summary:
-            print(f"skipped object {summary['unit']} ({summary['name']}): {summary['skipped']}", file=sys.stderr)
+            print(f"skipped object {unit} ({summary['name']}): {summary['skipped']}", file=sys.stderr)
+            self.skipped[unit] = _skip_entry(unit, summary["name"], summary["skipped"], self.cfg.hash())
         else:
+            self.objects[unit] = summary
             self.grasps += summary["grasps"]
             for k, v in summary["labels"].items():
                 self.counts[k] = self.counts.get(k, 0) + v
-        build_manifest(self.out, self.cfg, self.refs, self.mix, self.former)
+        write_manifest(
+            self.out,
+            self.cfg.to_dict(),
+            len(self.refs),
+            [self.objects[u] for u in sorted(self.objects)],
+            [self.skipped[u] for u in sorted(self.skipped)],
+            self.mix,
+            self.former,
+        )
         self.done, self.units = self.done + 1, self.units + 1
         now = time.perf_counter()
         if self.bar is None and now - self.last_log >= 60 * self.LOG_MINUTES:
@@ -335,7 +355,7 @@ def generate(
         raise ValueError(f"executor must be 'local' or 'ray', got {executor!r}")
     workers = workers or os.cpu_count() or 1
     threads = 1 if workers > 1 else None  # one Rust thread per worker process, or all cores
-    done = _Progress(out, cfg, refs, mix, former, len(refs) - len(todo), manifest["labels"], progress)
+    done = _Progress(out, cfg, refs, mix, former, manifest, progress)
     units: list[_Unit] = [(asdict(cfg), u, refs[u].to_dict(), str(out)) for u in todo]
     try:
         if executor == "ray":
