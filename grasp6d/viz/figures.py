@@ -94,8 +94,7 @@ def draw_depth(ax, depth, title: str | None = None, background: float | None = N
     """A depth image (metres) with a colour bar; `background` pixels are shown white."""
     img = np.ma.masked_where(depth == background, depth) if background is not None else depth
     plt = pyplot()
-    cmap = plt.get_cmap("viridis_r").copy()
-    cmap.set_bad("white")
+    cmap = plt.get_cmap("viridis_r").with_extremes(bad="white")
     lo, hi = float(np.min(img)), float(np.max(img))
     if hi - lo < 0.01:  # a flat view (the top of a cylinder): a 1 cm colour range, not float noise
         lo, hi = (lo + hi) / 2 - 0.005, (lo + hi) / 2 + 0.005
