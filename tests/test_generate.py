@@ -387,17 +387,18 @@ def test_the_manifest_kept_up_to_date_is_the_one_a_scan_writes(tmp_path, monkeyp
     trimesh.creation.box((0.05, 0.04, 0.06)).export(src / "good.stl")
     (src / "empty.obj").write_text("")  # a skip record among the shards
     out, kept, scanned = tmp_path / "out", [], []
+    tiny = {**SMALL, "grasps_per_object": 4, "images_per_object": 1, "shakes": 1}
+    cfg = GenerateConfig(objects=f"procedural:2+{src}", **tiny)
     update = gen._Progress.__call__
 
     def update_then_scan(self, summary):
         update(self, summary)
         kept.append((out / "manifest.json").read_text())
-        gen.build_manifest(self.out, self.cfg, self.refs, self.mix, self.former)
+        gen.build_manifest(self.out, cfg, self.refs, self.mix, self.former)
         scanned.append((out / "manifest.json").read_text())
 
     monkeypatch.setattr(gen._Progress, "__call__", update_then_scan)
-    tiny = {**SMALL, "grasps_per_object": 4, "images_per_object": 1, "shakes": 1}
-    generate(GenerateConfig(objects=f"procedural:2+{src}", **tiny), out, workers=1, progress=False)
+    generate(cfg, out, workers=1, progress=False)
     assert len(kept) == 4 and kept == scanned
     assert [json.loads(k)["done"] for k in kept] == [1, 2, 3, 4] and json.loads(kept[-1])["skipped"]
 

@@ -241,21 +241,27 @@ class _Progress:
         manifest: dict,
         show: bool,
     ):
-        self.out, self.cfg, self.refs, self.mix, self.former = out, cfg, refs, mix, former
+        self.out, self.refs, self.mix, self.former = out, refs, mix, former
+        self.config, self.chash = cfg.to_dict(), cfg.hash()
         self.objects = {s["unit"]: s for s in manifest["objects"]}
         self.skipped = {s["unit"]: s for s in manifest["skipped"]}
-        self.counts, done = dict(manifest["labels"]), manifest["done"]
-        self.grasps, self.t0, self.done, self.units = 0, time.perf_counter(), done, 0
+        self.counts = dict(manifest["labels"])
+        self.grasps, self.t0, self.units = 0, time.perf_counter(), 0
         self.last_log = self.t0
         self.bar = (
-            tqdm(total=len(refs), initial=done, unit="obj", desc="generate", dynamic_ncols=True) if show else None
+            tqdm(total=len(refs), initial=self.done, unit="obj", desc="generate", dynamic_ncols=True) if show else None
         )
+
+    @property
+    def done(self) -> int:
+        """Units with a shard or a skip record."""
+        return len(self.objects) + len(self.skipped)
 
     def __call__(self, summary: dict) -> None:
         unit = summary["unit"]
         if "skipped" in summary:
             print(f"skipped object {unit} ({summary['name']}): {summary['skipped']}", file=sys.stderr)
-            self.skipped[unit] = _skip_entry(unit, summary["name"], summary["skipped"], self.cfg.hash())
+            self.skipped[unit] = _skip_entry(unit, summary["name"], summary["skipped"], self.chash)
         else:
             self.objects[unit] = summary
             self.grasps += summary["grasps"]
@@ -263,14 +269,14 @@ class _Progress:
                 self.counts[k] = self.counts.get(k, 0) + v
         write_manifest(
             self.out,
-            self.cfg.to_dict(),
+            self.config,
             len(self.refs),
             [self.objects[u] for u in sorted(self.objects)],
             [self.skipped[u] for u in sorted(self.skipped)],
             self.mix,
             self.former,
         )
-        self.done, self.units = self.done + 1, self.units + 1
+        self.units += 1
         now = time.perf_counter()
         if self.bar is None and now - self.last_log >= 60 * self.LOG_MINUTES:
             self.last_log = now

@@ -61,15 +61,17 @@ class DatasetFolder:
             return record["data_objects"] == self.objects_digest
         return self.is_complete
 
-    def check_holds(self, record: dict, what: str) -> None:
-        """Refuses data of the record's configuration with other objects (a generation not yet
-        finished, or grown since): indices into it would name other objects."""
-        if self.is_named(record.get("data_hash")) and not self.holds(record):
+    def check_holds(self, record: dict, what: str) -> bool:
+        """`holds(record)`, refusing data of the record's configuration with other objects (a
+        generation not yet finished, or grown since): indices into it would name other objects."""
+        held = self.holds(record)
+        if not held and self.is_named(record.get("data_hash")):
             raise ValueError(
                 f"{self.root} has the configuration of the data {what} was made on, but other objects "
                 f"({self.manifest['done']} of {self.manifest['units']} units done): finish its generation "
                 "(rerun `grasp6d generate`) or use the data it was made on"
             )
+        return held
 
     @property
     def camera(self) -> Camera:

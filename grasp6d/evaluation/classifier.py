@@ -32,8 +32,7 @@ def classifier_splits(model_path: str | Path | None, model: MixinCNN, data: Data
     model.config.check_hand(data.hand(), f"the data {data.root.name}")
     prov = model.config.provenance or {}
     min_robust = int(prov.get("min_robust", 10))
-    data.check_holds(prov, "the model")
-    if not data.holds(prov):
+    if not data.check_holds(prov, "the model"):
         return all_unseen(data, min_robust), "all objects unseen (the model was trained on other data)"
     if model_path is not None:
         p = Path(model_path)

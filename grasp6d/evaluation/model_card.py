@@ -103,8 +103,7 @@ def export_model(
     run, dest = Path(run), Path(dest)
     model = load_model(run)
     d = DatasetFolder(data)
-    d.check_holds(model.config.provenance, str(run))
-    if not d.holds(model.config.provenance):
+    if not d.check_holds(model.config.provenance, str(run)):
         raise ValueError(
             f"{run} was not trained on {data} (data hash {model.config.provenance.get('data_hash')} vs {d.manifest['config_hash']})"
         )

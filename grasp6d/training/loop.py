@@ -151,7 +151,11 @@ class _Run:
     step: int = 0  #: steps done in all
     history: list[dict] = field(default_factory=list)
     sums: dict = field(default_factory=_new_sums)
-    init: str | None = None  #: digest of the weights the run started from (`cfg.init`)
+
+    @property
+    def init(self) -> str | None:
+        """The digest of the weights the run started from (`cfg.init`; None: `cfg.seed`'s)."""
+        return _init_digest(self.model)
 
     @property
     def data_hash(self) -> str:
@@ -227,8 +231,7 @@ def _open_run(cfg: TrainConfig, data: DatasetFolder, init: str | None) -> tuple[
             raise ValueError(
                 f"{run} holds a run with other settings {diff} (saved, now); use another --out or the same options to resume"
             )
-        data.check_holds(state, f"the run {run}")
-        if not data.holds(state):
+        if not data.check_holds(state, f"the run {run}"):
             raise ValueError(f"{run} was trained on data {state['data_hash']}, --data {cfg.data} is {data_hash}")
         if state.get("init") != init:
             raise ValueError(
@@ -278,7 +281,7 @@ def _build_model(cfg: TrainConfig, data: DatasetFolder, run: Path, device: torch
         },
     )
     model = MixinCNN(mcfg)
-    if cfg.init is not None:
+    if cfg.init is not None:  # the provenance keeps its digest: `_init_digest`
         model.config.provenance["init"] = _init_from(cfg, model, data)
     if cfg.channels_last:
         model.use_channels_last()
@@ -317,8 +320,7 @@ def _init_from(cfg: TrainConfig, model: MixinCNN, data: DatasetFolder) -> dict:
             "pass the options it was trained with"
         )
     prov = dict(start.config.provenance or {})
-    data.check_holds(prov, f"--init {cfg.init}")
-    if data.holds(prov) and (prov.get("split_seed"), prov.get("min_robust")) != (
+    if data.check_holds(prov, f"--init {cfg.init}") and (prov.get("split_seed"), prov.get("min_robust")) != (
         cfg.split_seed,
         cfg.min_robust,
     ):
@@ -330,6 +332,11 @@ def _init_from(cfg: TrainConfig, model: MixinCNN, data: DatasetFolder) -> dict:
     return {"digest": weights_digest(path), "file": f"{path.parent.name}/{path.name}", "provenance": prov}
 
 
+def _init_digest(model: MixinCNN) -> str | None:
+    """The digest of the weights `model` started from (None: its seed's initialisation)."""
+    return model.config.provenance.get("init", {}).get("digest")
+
+
 def _prepare(cfg: TrainConfig, log: Callable[[str], None]) -> tuple[_Run, dict | None, int]:
     """Everything a run needs before its first step: (run, checkpoint or None, torch threads)."""
     cfg.validate()
@@ -339,9 +346,8 @@ def _prepare(cfg: TrainConfig, log: Callable[[str], None]) -> tuple[_Run, dict |
     data = DatasetFolder(cfg.data)
     if len(data) == 0:
         raise ValueError(f"dataset {cfg.data} has no objects")
-    init = None if cfg.init is None else weights_digest(cfg.init)
     model = _build_model(cfg, data, Path(cfg.out), device)  # refuses a bad --init before anything is written
-    run_dir, state, splits = _open_run(cfg, data, init)
+    run_dir, state, splits = _open_run(cfg, data, _init_digest(model))
     samples = PairDataset(data, _training_splits(cfg, splits), "train", cfg.encoding, soft=cfg.target == "soft")
     if len(samples) == 0:
         n_ok = len(splits.seen) + len(splits.unseen)
@@ -353,17 +359,7 @@ def _prepare(cfg: TrainConfig, log: Callable[[str], None]) -> tuple[_Run, dict |
     length = EpochSampler(samples, cfg.seed, 0, cfg.samples_per_epoch, group=cfg.grasps_per_image).length
     steps_per_epoch = math.ceil(length / cfg.batch)
     r = _Run(
-        cfg,
-        run_dir,
-        device,
-        data,
-        splits,
-        samples,
-        model,
-        optimizer,
-        steps_per_epoch,
-        steps_per_epoch * cfg.epochs,
-        init=init,
+        cfg, run_dir, device, data, splits, samples, model, optimizer, steps_per_epoch, steps_per_epoch * cfg.epochs
     )
     return r, state, threads
 
