@@ -437,7 +437,7 @@ def test_clear_errors(data_dir, tmp_path):
 
 
 def test_metrics_against_brute_force():
-    from grasp6d.model.measure import binary_metrics, calibration_bins, roc_auc
+    from grasp6d.model.measure import binary_metrics, calibration_bins, per_object, roc_auc
 
     rng = np.random.default_rng(0)
     y = rng.integers(0, 2, 300)
@@ -452,6 +452,13 @@ def test_metrics_against_brute_force():
     assert m["recall"] == pytest.approx((pred & (y == 1)).sum() / (y == 1).sum())
     lo, hi = m["accuracy_ci95"]
     assert lo <= m["accuracy"] <= hi
+    objects = rng.integers(0, 3, 300)
+    by = per_object(p, y, objects, ["a", "b", "c"])
+    for k, name in enumerate("abc"):
+        s, yk = objects == k, y[objects == k] == 1
+        assert by[name]["pairs"] == s.sum() and by[name]["accuracy"] == pytest.approx(np.mean(pred[s] == yk))
+        assert by[name]["recall"] == pytest.approx(pred[s][yk].mean())
+        assert by[name]["specificity"] == pytest.approx((~pred[s][~yk]).mean())
     q = rng.random(20000)
     assert calibration_bins(q, rng.random(20000) < q)["ece"] < 0.02  # calibrated by construction
     assert calibration_bins(np.full(100, 0.9), np.zeros(100))["ece"] == pytest.approx(0.9)
@@ -509,6 +516,13 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     ds = PairDataset(data, splits, "unseen")
     p, y = predict(model, torch.utils.data.DataLoader(ds, batch_size=256), "cpu")
     assert res["parts"]["unseen"]["accuracy"] == pytest.approx(float(((p >= 0.5) == (y == 1)).mean()), abs=1e-9)
+    # the unseen objects one by one: every unseen object named, their pairs adding up to the part's
+    by = res["parts"]["unseen"]["by_object"]
+    assert sorted(by) == sorted(data.objects[i]["name"] for i in splits.unseen)
+    assert sum(m["pairs"] for m in by.values()) == res["parts"]["unseen"]["n"]
+    weighted = sum(m["pairs"] * m["accuracy"] for m in by.values()) / res["parts"]["unseen"]["n"]
+    assert weighted == pytest.approx(res["parts"]["unseen"]["accuracy"], abs=1e-12)
+    assert f"hardest unseen objects (of {len(by)})" in text
     # the labels' mix, loose included: every robust, loose and failed grasp of the unseen objects with 5
     # images each (the default)
     mix = res["label_mix"]

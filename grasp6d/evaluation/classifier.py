@@ -18,7 +18,7 @@ from tqdm import tqdm
 from .._internal.io import relative_to
 from ..dataset.reader import DatasetFolder
 from ..dataset.splits import PARTS, Splits, all_unseen, make_splits, part_pairs
-from ..model.measure import binary_metrics, predict_part
+from ..model.measure import binary_metrics, per_object, predict_part
 from ..model.network import MixinCNN
 from ..training.loop import SPLITS
 from ..viz.figures import pyplot, save_figure
@@ -67,12 +67,18 @@ def evaluate_classifier(
             )
             m = binary_metrics(r["p"], r["y"], r["group"], r["object"], seed=seed)
             m["images"] = r["images"]
+            if part == "unseen" and m["n"]:
+                m["by_object"] = per_object(r["p"], r["y"], r["object"], [o["name"] for o in data.objects])
             m["paper_accuracy"] = TABLE_I[part] / 100
             out[part] = m
     finally:
         if bar is not None:
             bar.close()
     return out
+
+
+#: how many of the unseen objects `table_i_text` names, the poorest first
+HARDEST = 5
 
 
 def _pct(m: dict) -> str:
@@ -103,6 +109,13 @@ def table_i_text(parts: dict, mode: str = "") -> str:
             f"{100 * m['precision']:>9.1f}{100 * m['recall']:>8.1f}{m['roc_auc']:>7.3f}{m['ece']:>7.3f}"
         )
     lines.append("95 % intervals: bootstrap over objects (o, parts with >= 5 objects) or over the drawn images (i)")
+    by = parts["unseen"].get("by_object")
+    if by:
+        worst = sorted(by.items(), key=lambda kv: kv[1]["accuracy"])[:HARDEST]
+        lines.append(
+            f"hardest unseen objects (of {len(by)}): "
+            + ", ".join(f"{n} {100 * m['accuracy']:.1f} % ({m['pairs']} pairs)" for n, m in worst)
+        )
     return "\n".join(lines)
 
 

@@ -176,6 +176,24 @@ def calibration_bins(p: np.ndarray, y: np.ndarray, bins: int = 10) -> dict:
     }
 
 
+def per_object(p: np.ndarray, y: np.ndarray, objects: np.ndarray, names: list[str]) -> dict[str, dict]:
+    """Each object's pairs (threshold 0.5), by name: how many, the accuracy, and the share of its
+    robust pairs called robust (recall) and of its failed ones called failed (specificity), so
+    that a poor object shows which way the model errs on it."""
+    p, y, objects = np.asarray(p), np.asarray(y).astype(bool), np.asarray(objects)
+    out = {}
+    for i in np.unique(objects):
+        s = objects == i
+        pred, yi = p[s] >= 0.5, y[s]
+        out[names[int(i)]] = {
+            "pairs": int(s.sum()),
+            "accuracy": float((pred == yi).mean()),
+            "recall": float(pred[yi].mean()) if yi.any() else None,
+            "specificity": float((~pred[~yi]).mean()) if (~yi).any() else None,
+        }
+    return out
+
+
 def _bootstrap_ci(correct: np.ndarray, groups: np.ndarray, seed: int, boot: int) -> list[float]:
     g = np.unique(groups, return_inverse=True)[1]
     per_c, per_n = np.bincount(g, weights=correct), np.bincount(g).astype(np.float64)
