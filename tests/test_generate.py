@@ -59,6 +59,15 @@ def test_manifest_and_info(small_dataset):
     assert abs(sum(info["fractions"].values()) - 1) < 1e-9
 
 
+def test_objects_of_the_same_name_keep_keys_of_their_own(small_dataset, tmp_path):
+    m = json.loads((small_dataset / "manifest.json").read_text())
+    m["objects"] = [{**o, "name": "same"} for o in m["objects"]]  # joined sources repeat names
+    (tmp_path / "manifest.json").write_text(json.dumps(m))
+    d = DatasetFolder(tmp_path)
+    keys = [d.key(i) for i in range(len(d))]
+    assert len(set(keys)) == len(d) and keys == [Path(o["shard"]).stem for o in d.objects]
+
+
 def test_two_workers_give_the_same_dataset(small_dataset, tmp_path):
     generate(GenerateConfig(objects="procedural:3", **SMALL), tmp_path, workers=2, progress=False)
     assert_same(shard_contents(small_dataset), shard_contents(tmp_path))

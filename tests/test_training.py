@@ -518,7 +518,7 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     assert res["parts"]["unseen"]["accuracy"] == pytest.approx(float(((p >= 0.5) == (y == 1)).mean()), abs=1e-9)
     # the unseen objects one by one: every unseen object named, their pairs adding up to the part's
     by = res["parts"]["unseen"]["by_object"]
-    assert sorted(by) == sorted(data.objects[i]["name"] for i in splits.unseen)
+    assert sorted(by) == sorted(data.key(i) for i in splits.unseen)
     assert sum(m["pairs"] for m in by.values()) == res["parts"]["unseen"]["n"]
     weighted = sum(m["pairs"] * m["accuracy"] for m in by.values()) / res["parts"]["unseen"]["n"]
     assert weighted == pytest.approx(res["parts"]["unseen"]["accuracy"], abs=1e-12)

@@ -90,6 +90,11 @@ class DatasetFolder:
     def __len__(self) -> int:
         return len(self.objects)
 
+    def key(self, i: int) -> str:
+        """Object i's name unique in this folder, its shard's (unit number and name): names alone
+        repeat when sources are joined with `+`."""
+        return Path(self.objects[i]["shard"]).stem
+
     def _file(self, i: int) -> h5py.File:
         if os.getpid() != self._pid:  # forked into a worker: never share HDF5 handles
             self._files, self._pid = {}, os.getpid()

@@ -35,7 +35,7 @@ def soft_settings(data: DatasetFolder, repeats: Repeats, seed: int) -> dict:
 
 
 def soft_label_file(data: DatasetFolder, i: int) -> Path:
-    return data.root / SOFT_DIR / (Path(data.objects[i]["shard"]).stem + ".npy")
+    return data.root / SOFT_DIR / (data.key(i) + ".npy")
 
 
 def make_soft_labels(

@@ -68,7 +68,7 @@ def evaluate_classifier(
             m = binary_metrics(r["p"], r["y"], r["group"], r["object"], seed=seed)
             m["images"] = r["images"]
             if part == "unseen" and m["n"]:
-                m["by_object"] = per_object(r["p"], r["y"], r["object"], [o["name"] for o in data.objects])
+                m["by_object"] = per_object(r["p"], r["y"], r["object"], [data.key(i) for i in range(len(data))])
             m["paper_accuracy"] = TABLE_I[part] / 100
             out[part] = m
     finally:

@@ -177,7 +177,7 @@ def calibration_bins(p: np.ndarray, y: np.ndarray, bins: int = 10) -> dict:
 
 
 def per_object(p: np.ndarray, y: np.ndarray, objects: np.ndarray, names: list[str]) -> dict[str, dict]:
-    """Each object's pairs (threshold 0.5), by name: how many, the accuracy, and the share of its
+    """Each object's pairs (threshold 0.5), by its name in `names` (unique): how many, the accuracy, and the share of its
     robust pairs called robust (recall) and of its failed ones called failed (specificity), so
     that a poor object shows which way the model errs on it."""
     p, y, objects = np.asarray(p), np.asarray(y).astype(bool), np.asarray(objects)
