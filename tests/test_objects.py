@@ -23,7 +23,7 @@ def test_centre_of_mass_of_an_asymmetric_solid():
     assert abs(o.volume - m.volume) < 1e-12
 
 
-@pytest.mark.parametrize("suffix", [".obj", ".stl", ".ply", ".off"])
+@pytest.mark.parametrize("suffix", grasp6d.objects.MESH_SUFFIXES)
 def test_load_formats_and_scale(tmp_path, suffix):
     m = trimesh.creation.icosphere(2, radius=0.2)
     p = tmp_path / f"sphere{suffix}"
@@ -31,6 +31,20 @@ def test_load_formats_and_scale(tmp_path, suffix):
     o = grasp6d.Object.load(p, scale=0.3)
     assert o.name == "sphere"
     assert abs(o.radius - 0.06) < 1e-6
+
+
+def test_gltf_scene_is_flattened_with_its_node_transforms(tmp_path):
+    # a 10 x 4 x 2 cm box placed by its node a quarter turn about z and 1 m away: the object has
+    # the node's extents (4 x 10 x 2 cm) and its centre of mass where the node put it
+    scene = trimesh.Scene()
+    turn = trimesh.transformations.rotation_matrix(np.pi / 2, [0, 0, 1])
+    turn[:3, 3] = [1.0, 0.0, 0.5]
+    scene.add_geometry(trimesh.creation.box((0.1, 0.04, 0.02)), transform=turn)
+    scene.export(tmp_path / "boxes.glb")
+    o = grasp6d.Object.load(tmp_path / "boxes.glb")
+    np.testing.assert_allclose(o.bounds[1] - o.bounds[0], [0.04, 0.1, 0.02], atol=1e-6)
+    np.testing.assert_allclose(o.input_center, [1.0, 0.0, 0.5], atol=1e-6)
+    assert o.watertight and abs(o.volume - 0.1 * 0.04 * 0.02) < 1e-9
 
 
 def test_off_polygons_are_triangulated(tmp_path):

@@ -63,7 +63,8 @@ def test_mesh_folders_and_bad_sources(tmp_path):
     (tmp_path / "a").mkdir()
     trimesh.creation.box((0.05, 0.05, 0.05)).export(tmp_path / "a" / "cube.stl")
     trimesh.creation.icosphere(radius=0.03).export(tmp_path / "ball.ply")
-    assert sorted(r.name for r in discover(tmp_path)) == ["a_cube", "ball"]
+    trimesh.creation.capsule(0.05, 0.02).export(tmp_path / "a" / "pill.glb")
+    assert sorted(r.name for r in discover(tmp_path)) == ["a_cube", "a_pill", "ball"]
     assert [r.name for r in discover("fixtures")] == [p.stem for p in grasp6d.objects.fixture_object_paths()]
     with pytest.raises(FileNotFoundError):
         discover(tmp_path / "missing")

@@ -20,7 +20,8 @@ from .. import _core
 if TYPE_CHECKING:
     import trimesh
 
-MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off")
+#: Mesh files read (glTF scenes are flattened with their node transforms; glTF is in metres).
+MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf")
 
 
 class Object:
@@ -74,7 +75,7 @@ class Object:
 
     @classmethod
     def load(cls, path: str | Path, scale: float = 1.0, name: str | None = None) -> Object:
-        """Reads a mesh file (OBJ/STL/PLY/OFF; polygons are triangulated) and scales it
+        """Reads a mesh file (`MESH_SUFFIXES`; polygons are triangulated, scenes flattened) and scales it
         (the paper scales the Princeton Shape Benchmark by 0.3)."""
         import trimesh  # cost: see the module's imports
 
