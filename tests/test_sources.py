@@ -7,7 +7,7 @@ import trimesh
 
 import grasp6d
 from grasp6d.objects.procedural import KINDS, MAX_SIZE, MIN_SIZE, make_mesh
-from grasp6d.objects.sources import PSB_SCALE, discover, read_cla
+from grasp6d.objects.sources import PSB_SCALE, discover, read_cla, urdf_mesh
 
 
 def test_procedural_objects_are_deterministic_watertight_and_graspable():
@@ -57,6 +57,24 @@ def test_urdf_object_folder(tmp_path):
     (d / "007.urdf").write_text('<robot name="o"><link name="l"/></robot>')
     with pytest.raises(ValueError, match="no <mesh>"):
         refs[0].load()
+
+
+def test_urdf_mesh_paths_in_ros_packages(tmp_path):
+    pkg = tmp_path / "my_objects"
+    (pkg / "meshes").mkdir(parents=True)
+    (pkg / "urdf").mkdir()
+    trimesh.creation.box((0.1, 0.06, 0.04)).export(pkg / "meshes" / "block.stl")
+    urdf = pkg / "urdf" / "block.urdf"
+    for filename in ("package://my_objects/meshes/block.stl", f"file://{pkg}/meshes/block.stl", "../meshes/block.stl"):
+        urdf.write_text(
+            f'<robot name="b"><link name="l"><collision><geometry><mesh filename="{filename}"/></geometry></collision></link></robot>'
+        )
+        assert urdf_mesh(urdf) == ((pkg / "meshes" / "block.stl").resolve(), 1.0), filename
+    urdf.write_text(
+        '<robot name="b"><link name="l"><visual><geometry><mesh filename="package://elsewhere/block.stl"/></geometry></visual></link></robot>'
+    )
+    with pytest.raises(ValueError, match="no folder above the URDF is called that"):
+        urdf_mesh(urdf)
 
 
 def test_mesh_folders_and_bad_sources(tmp_path):

@@ -115,8 +115,24 @@ def urdf_mesh(urdf: Path) -> tuple[Path, float]:
             s = [float(x) for x in m.get("scale", "1 1 1").split()]
             if len(set(s)) != 1:
                 raise ValueError(f"{urdf}: non-uniform mesh scale {s} is not supported")
-            return (urdf.parent / m.get("filename", "")).resolve(), s[0]
+            return mesh_file(urdf, m.get("filename", "")), s[0]
     raise ValueError(f"{urdf}: no <mesh> in a visual or collision element")
+
+
+def mesh_file(urdf: Path, filename: str) -> Path:
+    """Where a URDF's mesh `filename` lies: relative to the URDF, a ``file://`` path, or
+    ``package://NAME/rest`` under the nearest folder above the URDF called NAME (ROS's layout)."""
+    if filename.startswith("file://"):
+        return Path(filename[len("file://") :]).resolve()
+    if filename.startswith("package://"):
+        name, _, rest = filename[len("package://") :].partition("/")
+        for folder in urdf.resolve().parents:
+            if folder.name == name:
+                return folder / rest
+        raise ValueError(
+            f"{urdf}: mesh {filename!r} names package {name!r}, but no folder above the URDF is called that"
+        )
+    return (urdf.parent / filename).resolve()
 
 
 def read_cla(path: Path) -> dict[str, str]:
