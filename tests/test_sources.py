@@ -7,7 +7,7 @@ import trimesh
 
 import grasp6d
 from grasp6d.objects.procedural import KINDS, MAX_SIZE, MIN_SIZE, make_mesh
-from grasp6d.objects.sources import PSB_SCALE, discover, read_cla, urdf_mesh
+from grasp6d.objects.sources import PSB_SCALE, discover, load_objects, read_cla, urdf_mesh
 
 
 def test_procedural_objects_are_deterministic_watertight_and_graspable():
@@ -98,3 +98,16 @@ def test_procedural_objects_take_the_scale():
     a, b = plain.load(), half.load()
     np.testing.assert_allclose(b.vertices, 0.5 * a.vertices, atol=1e-9)
     assert half.scale == 0.5 and plain.scale == 1.0
+
+
+def test_a_broken_mesh_leaves_out_its_object_not_the_folder(tmp_path):
+    trimesh.creation.box((0.05, 0.05, 0.05)).export(tmp_path / "cube.stl")
+    trimesh.creation.box((50.0, 50.0, 50.0)).export(tmp_path / "in_millimetres.stl")
+    (tmp_path / "truncated.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 9\n")
+    objects, skipped = load_objects(discover(tmp_path))
+    assert [o.name for o in objects] == ["cube"]
+    assert sorted(skipped) == ["in_millimetres", "truncated"]
+    assert "absurd size" in skipped["in_millimetres"]
+    (tmp_path / "cube.stl").unlink()
+    with pytest.raises(ValueError, match="none of the 2 objects loads"):
+        load_objects(discover(tmp_path))

@@ -17,7 +17,7 @@ from ..evaluation.ceiling import CEILING_REPEATS, ceiling_text, label_ceiling, m
 from ..evaluation.planner_study import evaluate_planner, table_text
 from ..model.files import default_model_path, load_model, model_path
 from ..model.measure import label_mix
-from ..objects.sources import discover
+from ..objects.sources import discover, load_objects
 from .options import add_repeat_options, default_of, fail, parser, repeats_of
 from .plan import add_objective_options, add_verify_options, plan_config
 
@@ -42,7 +42,9 @@ Problems: robust grasps on unseen objects, the hand pulled back along its approa
 orientation perturbed, kept only if still qualified; the object seen in a random orientation.
 Each problem is optimised with BFGS and the result simulated: the fraction robust under one shake
 and under ten. Also: the same problems without the barrier, the starts themselves, uniform random
-poses, and the full pipeline from random qualified starts (the best predicted kept).
+poses, and the full pipeline from random qualified starts (the best predicted kept). An object
+that cannot be loaded (a broken mesh, a size in the wrong units) is left out and named, on stderr
+and in the JSON's `skipped_objects`.
 """
 
 
@@ -152,7 +154,9 @@ def planner(argv=None) -> int:
     a = ap.parse_args(argv)
     try:
         model = load_model(a.model or default_model_path())
-        objects = [r.load() for r in discover(a.objects, a.scale)]
+        objects, skipped = load_objects(discover(a.objects, a.scale))
+        for name, reason in skipped.items():
+            print(f"evaluate planner: left out {name}: {reason}", file=sys.stderr)
         config = plan_config(a)
         res = evaluate_planner(
             model,
@@ -168,6 +172,7 @@ def planner(argv=None) -> int:
         )
     except (ValueError, FileNotFoundError) as e:
         return fail("evaluate planner", e)
+    res["skipped_objects"] = skipped
     print(table_text(res))
     if a.json:
         a.json.write_text(json.dumps(res, indent=2))

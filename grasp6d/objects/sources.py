@@ -212,6 +212,20 @@ def _discover_one(s: str, scale: float | None) -> list[ObjectRef]:
     return [ObjectRef(n, "mesh", str(p), scale or 1.0) for n, p in zip(names, meshes, strict=True)]
 
 
+def load_objects(refs: list[ObjectRef]) -> tuple[list[Object], dict[str, str]]:
+    """Every object of `refs` that loads, and the reason of each that does not (by name): one broken
+    mesh of a folder leaves that object out, not the folder. ValueError when none loads."""
+    objects, skipped = [], {}
+    for ref in refs:
+        try:
+            objects.append(ref.load())
+        except (ValueError, OSError) as e:
+            skipped[ref.name] = str(e)
+    if refs and not objects:
+        raise ValueError(f"none of the {len(refs)} objects loads; the first: {next(iter(skipped.values()))}")
+    return objects, skipped
+
+
 def fixture_object_paths() -> list[Path]:
     """The fixture meshes shipped with the package, sorted by name."""
     return sorted(p for p in OBJECTS_DIR.iterdir() if p.suffix.lower() in MESH_SUFFIXES)
