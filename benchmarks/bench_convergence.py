@@ -22,6 +22,7 @@ import numpy as np
 import trimesh
 
 from grasp6d import Hand, Object, sample_qualified
+from grasp6d._internal.io import write_json
 from grasp6d._internal.seeds import rng
 from grasp6d.cli.options import parse_overrides
 from grasp6d.labels import LABEL_NAMES, ROBUST
@@ -194,7 +195,7 @@ def main(argv=None) -> int:
     print(f"chaos floor (the reference against itself, grasps moved 0.1 mm): {floor['agreement_with_reference']:.3f}")
     if a.json:
         out = {"grasps": n, "seed": a.seed, "objects": [o.name for o, _ in sets], "rows": rows}
-        a.json.write_text(json.dumps(out, indent=1))
+        write_json(a.json, out, indent=1)
     return 0
 
 

@@ -5,7 +5,6 @@ grasp) and the random-read rate of the torch Dataset (target: >= 10,000 samples/
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import tempfile
 import time
@@ -14,6 +13,7 @@ from pathlib import Path
 import torch
 from torch.utils.data import DataLoader, RandomSampler
 
+from grasp6d._internal.io import write_json
 from grasp6d.dataset import DatasetFolder, GenerateConfig, generate, make_splits
 from grasp6d.evaluation.paper import LABEL_FRACTIONS
 from grasp6d.training.samples import PairDataset
@@ -89,7 +89,7 @@ def main(argv=None) -> int:
     for w, r in res["read"].items():
         print(f"dataset reads: {r['samples_per_second']:.0f} random samples/s ({w} loader workers; target >= 10000)")
     if a.json:
-        a.json.write_text(json.dumps(res, indent=2, default=float))
+        write_json(a.json, res, indent=2)
     return 0
 
 

@@ -13,7 +13,6 @@ already built in the object frame (moving the rays into the object frame is in o
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -25,6 +24,7 @@ import numpy as np
 import trimesh
 
 from grasp6d import _core
+from grasp6d._internal.io import write_json
 from grasp6d._internal.shipped import OBJECTS_DIR
 from grasp6d.geometry.depth import Camera, camera_pose, random_rotations, render_depth
 from grasp6d.geometry.hand import Hand, core_hand
@@ -303,8 +303,7 @@ def main(argv=None) -> int:
     }
     _print_report(report)
     if a.json is not None:
-        a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps(report, indent=2))
+        write_json(a.json, report, indent=2)
         print(f"wrote {a.json}")
     return 0
 

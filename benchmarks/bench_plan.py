@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import os
 import subprocess
 import sys
@@ -21,6 +20,7 @@ import numpy as np
 import torch
 from threadpoolctl import threadpool_info
 
+from grasp6d._internal.io import write_json
 from grasp6d.geometry.depth import Camera, render_depth
 from grasp6d.geometry.hand import Hand
 from grasp6d.geometry.sampling import sample_qualified
@@ -190,7 +190,7 @@ def main(argv=None) -> int:
         print_report(res, a.starts)
         results.append(res)
     if a.json:
-        a.json.write_text(json.dumps(results, indent=2))
+        write_json(a.json, results, indent=2)
     return 0
 
 

@@ -9,13 +9,13 @@ a line share their label (how alike neighbours are), and the sampling and simula
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
 from grasp6d import Hand
+from grasp6d._internal.io import write_json
 from grasp6d.geometry.sampling import sample_qualified_with_stats
 from grasp6d.labels import FAILED, INVALID, LOOSE, ROBUST
 from grasp6d.objects import discover
@@ -72,7 +72,7 @@ def main(argv=None) -> int:
             f"{r['sampling_seconds']:>9.1f}s{r['simulation_seconds']:>11.1f}s"
         )
     if a.json:
-        a.json.write_text(json.dumps(rows, indent=1))
+        write_json(a.json, rows, indent=1)
     return 0
 
 

@@ -12,7 +12,6 @@ input normalisation, channels-last convolutions, AdamW).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import sys
@@ -25,6 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from grasp6d._internal.io import write_json
 from grasp6d.dataset import DatasetFolder, make_splits, write_synthetic_dataset
 from grasp6d.geometry.depth import Camera
 from grasp6d.model import MixinCNN
@@ -208,8 +208,7 @@ def main(argv=None) -> int:
             res["loader"].append(r)
             print(f"  workers {w}: {r['samples_per_second']:.0f}", flush=True)
     if a.json:
-        a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps(res, indent=1))
+        write_json(a.json, res, indent=1)
     return 0
 
 

@@ -289,11 +289,12 @@ def test_compressed_shards_read_the_same(small_dataset, tmp_path):
         np.testing.assert_array_equal(a.poses(i), b.poses(i))
 
 
-def test_dataset_commands(small_dataset, tmp_path):
+def test_dataset_commands(small_dataset, tmp_path, capsys):
     from grasp6d import cli
 
-    assert cli.main(["dataset", "info", str(small_dataset), "--json", str(tmp_path / "info.json")]) == 0
-    info = json.loads((tmp_path / "info.json").read_text())
+    out = tmp_path / "not" / "made" / "info.json"  # --json makes its folder
+    assert cli.main(["dataset", "info", str(small_dataset), "--json", str(out)]) == 0
+    info = json.loads(out.read_text())
     assert info["objects"] == 3 and info["grasps"] == 3 * SMALL["grasps_per_object"]
     png = tmp_path / "sample.png"
     assert (
@@ -306,6 +307,8 @@ def test_dataset_commands(small_dataset, tmp_path):
         )
         == 2
     )
+    assert cli.main(["dataset", "show", str(tmp_path)]) == 2
+    assert "not a grasp6d dataset" in capsys.readouterr().err
 
 
 def test_sampling_options_are_recorded_and_checked(small_dataset, tmp_path):

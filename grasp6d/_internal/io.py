@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -25,6 +26,14 @@ def write_atomic(path: Path, data: str | bytes) -> None:
         os.fsync(f.fileno())
     os.replace(tmp, path)
     fsync_dir(path.parent)
+
+
+def write_json(path: Path, obj, indent: int | None = 1) -> None:
+    """Writes a result as JSON, atomically, making its folder first (a command's `--json` output:
+    a missing folder must not lose a long run's result at its end)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, json.dumps(obj, indent=indent, default=float))
 
 
 def relative_to(path: Path, folder: Path) -> str:

@@ -16,7 +16,7 @@ from .bench import run_benchmark
 
 #: command -> ("module:function", help), the module under grasp6d.cli (function default `main`).
 COMMANDS = {
-    "demo": ("demo", "the main job: qualified grasps and pictures on the fixture objects"),
+    "demo": ("demo", "the main job: plan grasps with the shipped model on the fixture objects, simulate and draw them"),
     "generate": ("generate", "make (or resume) a dataset: grasps, simulated labels, depth images"),
     "train": ("train", "train the mix-in CNN on a dataset (resumable)"),
     "export": ("export", "ship a trained run: float16 weights and a model card with its figures"),

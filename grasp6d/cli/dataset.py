@@ -4,10 +4,10 @@ dataset's summary, one training sample drawn as a person would check it, and sof
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
+from .._internal.io import write_json
 from ..dataset import soft
 from ..dataset.reader import DatasetFolder
 from ..dataset.splits import PARTS, make_splits
@@ -34,7 +34,7 @@ def info(argv=None) -> int:
     for k, v in summary["labels"].items():
         print(f"  {k:<8} {v:>10}  {100 * summary['fractions'][k]:5.1f} %")
     if a.json:
-        a.json.write_text(json.dumps(summary, indent=2))
+        write_json(a.json, summary, indent=2)
     return 0
 
 
@@ -44,7 +44,7 @@ def show(argv=None) -> int:
         description="Draw one sample: its depth image with the grasp on it, beside hand and object.",
     )
     ap.add_argument("root", type=Path)
-    ap.add_argument("--sample", type=int, default=0, help="index into the training part (seed 0 splits)")
+    ap.add_argument("--sample", type=int, default=0, help="index into the part that --part picks (seed 0 splits)")
     ap.add_argument("--part", default="train", choices=sorted(PARTS))
     ap.add_argument(
         "--min-robust",
@@ -54,8 +54,11 @@ def show(argv=None) -> int:
     )
     ap.add_argument("--out", type=Path, default=Path("sample.png"))
     a = ap.parse_args(argv)
-    data = DatasetFolder(a.root)
-    ds = PairDataset(data, make_splits(data, min_robust=a.min_robust), a.part)
+    try:
+        data = DatasetFolder(a.root)
+        ds = PairDataset(data, make_splits(data, min_robust=a.min_robust), a.part)
+    except (ValueError, FileNotFoundError) as e:
+        return fail("dataset show", e)
     if not 0 <= a.sample < len(ds):
         print(
             f"grasp6d dataset show: sample {a.sample} is outside the {a.part!r} part ({len(ds)} samples)",

@@ -9,9 +9,9 @@ image (the geometry half of the pipeline).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from .._internal.io import write_json
 from ..evaluation.demo import run, run_planning
 from ..model.files import default_model_path
 from ..objects.sources import fixture_object_paths
@@ -82,5 +82,5 @@ def main(argv=None) -> int:
         print_table(rows, ["object", "faces", "qualified", "lines", "qualified_per_line", "sample_seconds"])
     print(f"pictures written to {a.out.resolve()}/")
     if a.json:
-        a.json.write_text(json.dumps(rows, indent=2))
+        write_json(a.json, rows, indent=2)
     return 0

@@ -4,12 +4,12 @@ paper's Table I and its planning study, beside its numbers, and the ceiling of t
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import torch
 
+from .._internal.io import write_json
 from ..dataset.reader import DatasetFolder
 from ..evaluation import ceiling as ceiling_study
 from ..evaluation import classifier as table_i
@@ -124,8 +124,7 @@ def classifier(argv=None) -> int:
         res = table_i.evaluation_record(parts, mode, path, data, a.data, fig, a.json, **settings)
         if mix is not None:
             res["label_mix"] = mix
-        a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps(res, indent=1))
+        write_json(a.json, res, indent=1)
     return 0
 
 
@@ -175,7 +174,7 @@ def planner(argv=None) -> int:
     res["skipped_objects"] = skipped
     print(table_text(res))
     if a.json:
-        a.json.write_text(json.dumps(res, indent=2))
+        write_json(a.json, res, indent=2)
     return 0
 
 
@@ -214,6 +213,5 @@ def ceiling(argv=None) -> int:
         return fail("evaluate ceiling", e)
     print(text)
     if a.json:
-        a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps(res))
+        write_json(a.json, res, indent=None)
     return 0

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._internal.io import write_json
 from ..geometry.depth import Camera, random_rotations, render_depth
 from ..geometry.sampling import sample_qualified
 from ..model.files import default_model_path, load_model
@@ -166,8 +167,7 @@ def main(argv=None) -> int:
             "robust_after_1_shake": bool(sim["robust_1"][0]),
             "robust_after_10_shakes": bool(sim["robust_all"][0]),
         }
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(json.dumps(out, indent=1))
+    write_json(a.out, out, indent=1)
     print(
         f"planned from {len(results)} start(s): {planner.config.score_name} {best.start_score:.2f} -> {best.score:.2f}, distance {1000 * best.distance:.1f} mm, {best.iterations} iterations, {1000 * best.seconds:.0f} ms"
     )

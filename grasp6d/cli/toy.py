@@ -8,11 +8,11 @@ beside the paper's, and draws a trajectory on the score surface.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import torch
 
+from .._internal.io import write_json
 from ..evaluation.paper import TOY_ERROR_BELOW
 from ..evaluation.toy import ToyConfig, run_toy
 from ..model.network import ACTIVATIONS
@@ -61,6 +61,5 @@ def main(argv=None) -> int:
     if "figure" in res:
         print(f"figure -> {res['figure']}")
     if a.json:
-        a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps(res, indent=1))
+        write_json(a.json, res, indent=1)
     return 0
