@@ -24,6 +24,7 @@ __all__ = [
     "camera_defaults",
     "camera_fits",
     "camera_pose",
+    "check_poses",
     "features_of_rpy",
     "hand_distance",
     "hand_intersects",
@@ -134,6 +135,7 @@ def sample_qualified(
     max_lines: int | None = None,
     threads: int | None = None,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
+def check_poses(poses: npt.NDArray[np.float64], name: str = "poses") -> None: ...
 def sampling_defaults(hand: Hand | None = None) -> dict[str, float | int | list[float]]: ...
 def hand_distance(
     hand: Hand,

@@ -351,6 +351,10 @@ def test_camera_dict_roundtrip_and_strictness():
         ({"near": 0.0}, "near > 0"),
         ({"projection": "fisheye"}, "projection"),
         ({"projection": "orthographic", "window": 0.0}, "window"),
+        ({"width": -5}, "width must be a positive"),
+        ({"height": 2**70}, "height must be a positive"),
+        ({"window": float("nan")}, "window must be finite"),  # unused by a perspective camera, but stored
+        ({"far": 1e40}, "float32"),
     ],
 )
 def test_bad_cameras_are_refused(kwargs, match):

@@ -73,6 +73,9 @@ def test_bad_meshes_raise_clear_errors(tmp_path):
         grasp6d.Object.from_arrays(v, box.faces)
     with pytest.raises(ValueError, match="degenerate"):
         grasp6d.Object.from_arrays(box.vertices, [[0, 0, 1], [2, 2, 2]])
+    for scale in ("a", None, np.array([1.0, 2.0, 3.0]), True, 0.0):
+        with pytest.raises(ValueError, match="scale must be a positive number"):
+            grasp6d.Object.from_arrays(box.vertices, box.faces, scale=scale)
     with pytest.raises(ValueError, match="absurd size"):
         grasp6d.Object.from_arrays(box.vertices * 1000, box.faces)
     with pytest.raises(ValueError, match="outside"):

@@ -279,3 +279,37 @@ def test_the_studys_intervals_are_wilsons():
         np.testing.assert_allclose(wilson_interval(k, n), [ci.low, ci.high], atol=1e-6)
     assert wilson_interval(0, 0) is None
     np.testing.assert_allclose(wilson_interval(93, 100), [0.8625, 0.9657], atol=1e-4)  # the textbook figures
+
+
+def test_the_planner_refuses_what_would_silently_mislead_it(planner):
+    model, hand, obj, cam = planner.model, planner.hand, planner.obj, planner.camera
+    depth = planner.depth[0, 0].numpy()
+    with pytest.raises(ValueError, match=r"another camera than the model's: distance 0\.8"):
+        Planner(model, hand, obj, depth, Camera(distance=0.8))
+    with pytest.raises(ValueError, match=r"\(128, 128\) image"):
+        Planner(model, hand, obj, depth[:64], cam)
+    holes = depth.copy()
+    holes[3, :5] = np.nan
+    with pytest.raises(ValueError, match="5 non-finite pixels"):
+        Planner(model, hand, obj, holes, cam)
+    with pytest.raises(TypeError, match=r"grasp6d\.Object"):
+        Planner(model, hand, "bottle", depth, cam)
+    g = start_g(planner)[0]
+    with pytest.raises(ValueError, match="6 finite numbers"):
+        planner.logit(np.stack([g, g]))  # one g, not a batch
+    with pytest.raises(ValueError, match="6 finite numbers"):
+        planner.distance(np.concatenate([g, g]))
+    with pytest.raises(ValueError, match="shape"):
+        planner.objective_batch(np.concatenate([g, g]))  # a flat 12 is not two poses
+    scaled, skewed = decode(g), decode(g)
+    scaled[:3, :3] *= 2
+    skewed[3, 0] = 0.5
+    for bad, match in ((scaled, "not a rotation"), (skewed, "bottom row")):
+        with pytest.raises(ValueError, match=match):
+            planner.plan(bad)
+        with pytest.raises(ValueError, match=match):
+            planner.plan_many(bad[None])
+    with pytest.raises(ValueError, match="no results"):
+        planner.best([])
+    with pytest.raises(ValueError, match="threads"):
+        PlanConfig(threads=-2).validate()

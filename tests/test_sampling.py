@@ -94,8 +94,16 @@ def test_stats_and_errors(hand, box_object):
         grasp6d.sample_qualified(hand, box_object, 5, closing=[400])
     with pytest.raises(ValueError, match="seed"):
         grasp6d.sample_qualified(hand, box_object, 5, seed=-2)
-    with pytest.raises(ValueError, match="threads"):
-        grasp6d.sample_qualified(hand, box_object, 5, threads=0)
+    for threads in (0, 100_000):  # a count of grasps passed as threads is refused, not started
+        with pytest.raises(ValueError, match="threads"):
+            grasp6d.sample_qualified(hand, box_object, 5, threads=threads)
+    for max_lines in (-1, 2.7, 2**70):
+        with pytest.raises(ValueError, match="max_lines"):
+            grasp6d.sample_qualified(hand, box_object, 5, max_lines=max_lines)
+    with pytest.raises(ValueError, match="at least one command"):
+        grasp6d.sample_qualified(hand, box_object, 5, closing=[])
+    one = grasp6d.sample_qualified(hand, box_object, 5, seed=1, closing=120)  # one command, as a number
+    np.testing.assert_array_equal(one, grasp6d.sample_qualified(hand, box_object, 5, seed=1, closing=[120]))
 
 
 def test_the_defaults_are_the_cores(hand, box_object):

@@ -24,10 +24,42 @@ def as_poses(poses, name: str = "poses") -> np.ndarray:
     return a
 
 
+def as_rigid_poses(poses, name: str = "poses") -> np.ndarray:
+    """`as_poses`, and each a rigid transform (a rotation block within the core's tolerance, bottom
+    row [0, 0, 0, 1]), checked by the core's own test."""
+    from .. import _core
+
+    a = as_poses(poses, name)
+    _core.check_poses(a, name)
+    return a
+
+
+def as_g(g, name: str = "g") -> np.ndarray:
+    """One planner pose g = (x, y, z, roll, pitch, yaw) as float64 (6,)."""
+    a = np.asarray(g)
+    if a.dtype.kind not in "fiu" or a.shape != (6,) or not np.all(np.isfinite(a)):
+        raise ValueError(
+            f"{name} must be 6 finite numbers (x, y, z, roll, pitch, yaw), got dtype {a.dtype}, shape {a.shape}"
+        )
+    return a.astype(np.float64)
+
+
+def as_g_batch(G, name: str = "G") -> np.ndarray:
+    """Planner poses as a C-contiguous float64 (n, 6) array (one (6,) becomes n = 1)."""
+    a = np.asarray(G)
+    if a.ndim == 1:
+        a = as_g(a, name)[None]
+    if a.dtype.kind not in "fiu" or a.ndim != 2 or a.shape[1] != 6 or not np.all(np.isfinite(a)):
+        raise ValueError(
+            f"{name} must be finite (n, 6) poses (x, y, z, roll, pitch, yaw), got dtype {a.dtype}, shape {a.shape}"
+        )
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
 def as_count(value, name: str) -> int:
     """A non-negative integer (a number of grasps, images or shakes; an index)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not 0 <= value < 2**63:
+        raise ValueError(f"{name} must be a non-negative integer below 2**63, got {value!r}")
     return int(value)
 
 

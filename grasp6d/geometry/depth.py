@@ -63,11 +63,15 @@ class Camera:
             v = getattr(self, name)
             if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
                 raise ValueError(f"camera: {name} must be an integer number of pixels, got {v!r}")
+            if not 0 < v < 2**31:
+                raise ValueError(f"camera: {name} must be a positive number of pixels, got {v}")
             object.__setattr__(self, name, int(v))
         for name in ("distance", "fov", "window", "near", "far"):
             v = getattr(self, name)
             if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
                 raise ValueError(f"camera: {name} must be a number, got {v!r}")
+            if not math.isfinite(v):
+                raise ValueError(f"camera: {name} must be finite, got {v}")
             object.__setattr__(self, name, float(v))
         if self.projection not in PROJECTIONS:
             raise ValueError(f"camera: projection must be one of {PROJECTIONS}, got {self.projection!r}")

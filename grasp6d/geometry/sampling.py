@@ -76,10 +76,14 @@ def sample_qualified_with_stats(
 ) -> tuple[np.ndarray, SampleStats]:
     """Like `sample_qualified`, also returning the per-line diagnostics."""
     n = as_count(n, "n")
-    options = {"step": step, "offset_fraction": offset_fraction, "spacing": spacing, "max_lines": max_lines}
-    given: dict[str, Any] = {k: (int(v) if k == "max_lines" else float(v)) for k, v in options.items() if v is not None}
+    options = {"step": step, "offset_fraction": offset_fraction, "spacing": spacing}
+    given: dict[str, Any] = {k: float(v) for k, v in options.items() if v is not None}
+    if max_lines is not None:
+        given["max_lines"] = as_count(max_lines, "max_lines")
     if closing is not None:
-        given["closing"] = [float(g) for g in closing]
+        given["closing"] = [float(g) for g in np.atleast_1d(closing)]
+        if not given["closing"]:
+            raise ValueError("closing needs at least one command")
     t0 = time.perf_counter()
     poses, line, positions, qualified = _core.sample_qualified(
         core_hand(hand), core_object(obj), n, as_seed(seed), threads=as_threads(threads), **given

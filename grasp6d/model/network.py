@@ -97,6 +97,16 @@ class ModelConfig:
         if not want.same_as(got):
             raise ValueError(f"the model scores grasps of the hand {want.name!r}; {what} is for the hand {got.name!r}")
 
+    def check_camera(self, camera, what: str) -> None:
+        """Refuses `what` (an image to plan on) from another camera than the model's: the network
+        learned depths and poses as that camera sees them."""
+        want = Camera.from_dict(dict(self.camera or {}))
+        got = camera if isinstance(camera, Camera) else Camera.from_dict(dict(camera))
+        if got != want:
+            w, g = want.to_dict(), got.to_dict()
+            diff = ", ".join(f"{k} {g[k]} (the model's: {w[k]})" for k in w if w[k] != g[k])
+            raise ValueError(f"{what} comes from another camera than the model's: {diff}")
+
     def __post_init__(self):
         if self.camera is None:
             self.camera = Camera(width=self.image_width, height=self.image_height).to_dict()

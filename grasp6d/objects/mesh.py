@@ -43,8 +43,12 @@ class Object:
         f = np.asarray(faces)
         if f.size and f.dtype.kind not in "iu":
             raise ValueError(f"faces must be integer indices, got dtype {f.dtype}")
-        if not (np.isfinite(scale) and scale > 0):
-            raise ValueError(f"scale must be a positive number, got {scale}")
+        if (
+            isinstance(scale, (bool, np.bool_))
+            or not isinstance(scale, (int, float, np.integer, np.floating))
+            or not (np.isfinite(scale) and scale > 0)
+        ):
+            raise ValueError(f"scale must be a positive number, got {scale!r}")
         v = np.ascontiguousarray(v.reshape(-1, 3) if v.size == 0 else v) * scale
         f = np.ascontiguousarray(f.reshape(-1, 3) if f.size == 0 else f, dtype=np.int64)
         shape = _core.ObjectShape(v, f)

@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._internal.checks import as_count, as_threads
+
 #: "BFGS": the project's, in the Rust core (`optimisers.optimise_batch`: a backtracking line search
 #: from a capped first step, and a restart from the scaled gradient at a kink), for one start or
 #: many at once;
@@ -85,6 +87,9 @@ class PlanConfig:
             raise ValueError("need step_translation, step_rotation, workspace_margin > 0 and workspace_weight >= 0")
         if not (self.margin_translation >= 0 and self.margin_rotation >= 0):
             raise ValueError("need margin_translation >= 0 and margin_rotation >= 0")
+        for name in ("max_iter", "batch_max_iter"):
+            as_count(getattr(self, name), name)
+        as_threads(self.threads)
 
 
 @dataclass

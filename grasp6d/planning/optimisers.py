@@ -15,17 +15,24 @@ from typing import Any
 import numpy as np
 from scipy.optimize import minimize
 
+from .._internal.checks import as_g_batch, as_rigid_poses
 from ..poses import decode, encode, wrap
 from .config import PlanResult
 
 
+def as_starts(starts, name: str = "starts") -> np.ndarray:
+    """Starts as (n, 6) g: (n, 4, 4) or (4, 4) rigid poses in the camera frame, or (n, 6) or (6,) g."""
+    a = np.asarray(starts)
+    if a.ndim >= 2 and a.shape[-2:] == (4, 4):
+        return encode(as_rigid_poses(a, name))
+    return as_g_batch(a, name)
+
+
 def _start_vector(start) -> np.ndarray:
-    g0 = np.asarray(start, dtype=np.float64)
-    if g0.shape == (4, 4):
-        g0 = encode(g0)
-    if g0.shape != (6,) or not np.all(np.isfinite(g0)):
-        raise ValueError(f"start must be a finite (4, 4) pose or (6,) g, got shape {g0.shape}")
-    return g0
+    G = as_starts(start, "start")
+    if len(G) != 1:
+        raise ValueError(f"start must be one (4, 4) pose or (6,) g, got {len(G)}")
+    return G[0]
 
 
 def _recorder(planner, trajectory: list):
@@ -119,11 +126,7 @@ def optimise_batch(planner, starts, max_iter: int) -> list[PlanResult]:
     improves it by less than ftol (relative), when no step improves it, or at max_iter
     iterations. `seconds` of each result is the batch's time / n."""
     c = planner.config
-    G = np.array(starts, dtype=np.float64)
-    if G.ndim == 3:
-        G = encode(G)
-    if G.ndim != 2 or G.shape[1] != 6 or not np.all(np.isfinite(G)):
-        raise ValueError(f"starts must be finite (n, 4, 4) poses or (n, 6) g, got shape {G.shape}")
+    G = as_starts(starts)
     if not planner.scores_in_core:
         raise ValueError(
             "the project's BFGS runs in the core, on the core's head: this planner scores elsewhere (use a scipy method)"

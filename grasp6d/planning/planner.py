@@ -23,13 +23,14 @@ import torch
 from threadpoolctl import ThreadpoolController
 
 from .. import _core
+from .._internal.checks import as_g, as_g_batch
 from ..geometry import depth as depth_images
 from ..geometry.hand import core_hand
 from ..objects.mesh import core_object
 from ..poses import decode, features_of_rpy
 from .config import PlanConfig, PlanResult
 from .head import pose_head
-from .optimisers import optimise, optimise_batch
+from .optimisers import as_starts, optimise, optimise_batch
 
 
 @functools.cache
@@ -58,13 +59,20 @@ class Planner:
 
     def __init__(self, model, hand, obj, depth, camera, rotation=None, config: PlanConfig | None = None):
         self.model, self.hand, self.obj, self.camera = model, hand, obj, camera
+        shape = core_object(obj)
         model.config.check_hand(hand, "planning")
+        model.config.check_camera(camera, "the planner's image")
         self.config = config or PlanConfig()
         self.config.validate()
         self.encoding = model.config.encoding
         depth = np.asarray(depth, dtype=np.float32)
-        if depth.ndim != 2:
-            raise ValueError(f"depth must be one (H, W) image, got shape {depth.shape}")
+        if depth.shape != camera.shape:
+            raise ValueError(f"depth must be one {camera.shape} image of the camera, got shape {depth.shape}")
+        if not np.all(np.isfinite(depth)):
+            raise ValueError(
+                f"depth has {int((~np.isfinite(depth)).sum())} non-finite pixels (missing readings?); "
+                f"fill them, e.g. with the camera's far plane ({camera.far} m)"
+            )
         self.depth = torch.from_numpy(depth)[None, None]
         R = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
         self.rotation = R  # the object's orientation in the image's world frame
@@ -82,7 +90,7 @@ class Planner:
         self._objective = _core.PlanObjective(
             self._score_head,
             core_hand(hand),
-            core_object(obj),
+            shape,
             self.encoding,
             np.ascontiguousarray(self.camera_in_object),
             self.workspace_radius,
@@ -119,7 +127,7 @@ class Planner:
         )
 
     def _terms(self, G, barrier: bool | None = None):
-        G = np.ascontiguousarray(G, dtype=np.float64).reshape(-1, 6)
+        G = as_g_batch(G)
         return self._objective.evaluate(G, self.settings(barrier), self._score_override(G), threads=self.config.threads)
 
     def _score_override(self, G: np.ndarray):
@@ -130,7 +138,7 @@ class Planner:
     def logit(self, g, with_grad: bool = True, features=None):
         """x1(g) and its gradient (6,) w.r.t. g (the network sees wrapped angles). With `features`,
         through the torch head on them (the paper's way: see bench plan)."""
-        F, J = features_of_rpy(np.asarray(g, dtype=np.float64)[None], self.encoding)
+        F, J = features_of_rpy(as_g(g)[None], self.encoding)
         if features is None:
             s, gF = self._head.scores(F, with_grad)
             return float(s[0]), (None if gF is None else gF[0] @ J[0])
@@ -145,24 +153,25 @@ class Planner:
 
     def pose_object(self, g) -> np.ndarray:
         """The hand pose in the object frame for g."""
-        return self.camera_in_object @ decode(np.asarray(g, dtype=np.float64))
+        return self.camera_in_object @ decode(as_g(g))
 
     def distance(self, g):
         """d(g) and its gradient (6,) w.r.t. g: the core's object-frame twist gradient brought to g
         by the chain rule (`grasp6d.planning` in the core's documentation)."""
-        t = self._terms(g, barrier=True)
+        t = self._terms(as_g(g)[None], barrier=True)
         return float(t[4][0]), t[5][0]
 
     def workspace(self, g):
         """The workspace penalty and its gradient (6,) w.r.t. g: w * max(0, |p| - R)^2 with p the
         palm origin in the object frame and R the object's bounding radius plus the margin."""
-        t = self._terms(g, barrier=False)
+        t = self._terms(as_g(g)[None], barrier=False)
         return float(t[6][0]), t[7][0]
 
     def objective(self, g):
         """(-f(g), -grad f(g)): the function the minimisers see."""
-        F, Gr, S, D = self.objective_batch(np.asarray(g, dtype=np.float64)[None])
-        self._last = (np.array(g, dtype=np.float64), float(S[0]), float(D[0]))
+        g = as_g(g)
+        F, Gr, S, D = self.objective_batch(g[None])
+        self._last = (g, float(S[0]), float(D[0]))
         return float(F[0]), Gr[0]
 
     def score_batch(self, G: np.ndarray):
@@ -174,7 +183,7 @@ class Planner:
 
     def objective_score(self, g) -> float:
         """The score term of the objective at one g: what results report and plans are ranked by."""
-        return float(self.score_batch(np.asarray(g, dtype=np.float64)[None])[0][0])
+        return float(self.score_batch(as_g(g)[None])[0][0])
 
     def objective_batch(self, G: np.ndarray):
         """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), its score (n,), d (n,),
@@ -200,12 +209,14 @@ class Planner:
         """Optimises each start ((n, 4, 4) or (n, 6)); results in the same order. BFGS with
         `config.batched`: one batch (`plan_batch`: batch_max_iter iterations each, the starts in
         parallel); otherwise `plan` for each."""
-        starts = np.asarray(starts, dtype=np.float64)
-        if self.config.method == "BFGS" and self.config.batched and len(starts) > 1:
-            return self.plan_batch(starts)
-        return [self.plan(s) for s in starts]
+        G = as_starts(starts)
+        if self.config.method == "BFGS" and self.config.batched and len(G) > 1:
+            return self.plan_batch(G)
+        return [self.plan(g) for g in G]
 
     def best(self, results: list[PlanResult]) -> PlanResult:
         """The result with the highest predicted score among those clear of the object."""
+        if not results:
+            raise ValueError("no results to choose from")
         clear = [r for r in results if r.distance >= 0] or results
         return max(clear, key=lambda r: r.score)

@@ -134,6 +134,9 @@ impl Camera {
         if !(self.near.is_finite() && self.far.is_finite() && self.near >= 0.0 && self.near < self.far) {
             return bad(format!("need 0 <= near < far (finite, m), got near = {}, far = {}", self.near, self.far));
         }
+        if self.far > f32::MAX as f64 {
+            return bad(format!("far is the background of float32 images: at most {:e} m, got {}", f32::MAX, self.far));
+        }
         if let Projection::Perspective { .. } = self.projection {
             if self.near <= 0.0 {
                 return bad(format!("a perspective camera needs near > 0, got {}", self.near));
@@ -827,6 +830,7 @@ mod tests {
             Camera { projection: Projection::Orthographic { window: -1.0 }, ..Camera::default() },
             Camera { near: 1.0, far: 0.5, ..Camera::default() },
             Camera { near: 0.0, ..Camera::default() },
+            Camera { far: 1e40, ..Camera::default() },
         ];
         for c in bad {
             assert!(c.validate().unwrap_err().to_string().contains("camera"), "{c:?}");

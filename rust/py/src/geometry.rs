@@ -151,7 +151,16 @@ fn hand_intersects<'py>(
     Ok(PyArray1::from_vec(py, r))
 }
 
+/// Checks (n, 4, 4) poses as every pose argument of the core is checked (finite, a rotation block
+/// within tolerance, bottom row [0, 0, 0, 1]): ValueError naming `name` and the first bad pose.
+#[pyfunction]
+#[pyo3(signature = (poses, name="poses"))]
+fn check_poses(poses: PyReadonlyArrayDyn<'_, f64>, name: &str) -> PyResult<()> {
+    poses_in(name, &poses).map(|_| ())
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(check_poses, m)?)?;
     m.add_function(wrap_pyfunction!(sample_qualified, m)?)?;
     m.add_function(wrap_pyfunction!(sampling_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(hand_distance, m)?)?;
