@@ -32,6 +32,9 @@ def test_named_states_and_joint_vector(hand):
     assert np.all(q_closed >= lo - 1e-12) and np.all(q_closed <= hi + 1e-12)
     with pytest.raises(ValueError, match="unknown hand state"):
         hand.state("ajar")
+    np.testing.assert_array_equal(hand.joint_angles(0, scissor=0.1), hand.joint_angles(0, 0.1))  # the former name
+    with pytest.raises(ValueError, match="not both"):
+        hand.joint_angles(0, 0.1, scissor=0.15)
 
 
 def test_open_hand_matches_hand_md(hand):

@@ -180,6 +180,8 @@ class Hand:
         """Joint vector of the unobstructed hand at `command` (scalar, or one per finger), with the
         posture joints (the RobotiQ's scissor, the Barrett's spread) at `posture` (default the
         hand's; `scissor` is its former name)."""
+        if scissor is not None and posture is not None:
+            raise ValueError("give posture or its former name scissor, not both")
         posture = scissor if posture is None else posture
         return self.core.joint_angles(
             finger_commands(command, self.num_fingers), None if posture is None else float(posture)
