@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _core
+
 
 def as_poses(poses, name: str = "poses") -> np.ndarray:
     """Returns `poses` as a C-contiguous float64 (n, 4, 4) array (a single (4, 4) becomes n = 1).
@@ -27,8 +29,6 @@ def as_poses(poses, name: str = "poses") -> np.ndarray:
 def as_rigid_poses(poses, name: str = "poses") -> np.ndarray:
     """`as_poses`, and each a rigid transform (a rotation block within the core's tolerance, bottom
     row [0, 0, 0, 1]), checked by the core's own test."""
-    from .. import _core
-
     a = as_poses(poses, name)
     _core.check_poses(a, name)
     return a
