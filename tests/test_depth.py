@@ -306,6 +306,9 @@ def test_defaults_fit_objects_up_to_035_m():
     for cam in (Camera(), Camera.orthographic()):
         assert cam.fits(0.175) and not cam.fits(0.3)
         assert cam.background == cam.far
+        for bad in (-1.0, float("nan")):
+            with pytest.raises(ValueError, match="radius"):
+                cam.fits(bad)
     # a 0.35 m object is seen whole in any orientation: no object pixel on the image border
     obj = grasp6d.Object.from_trimesh(trimesh.creation.box((0.2, 0.2, 0.2)))  # 0.346 m diagonal
     assert Camera().fits(obj)

@@ -35,6 +35,11 @@ def test_named_states_and_joint_vector(hand):
     np.testing.assert_array_equal(hand.joint_angles(0, scissor=0.1), hand.joint_angles(0, 0.1))  # the former name
     with pytest.raises(ValueError, match="not both"):
         hand.joint_angles(0, 0.1, scissor=0.15)
+    scaled = np.diag([2.0, 2.0, 2.0, 1.0])
+    with pytest.raises(ValueError, match="not a rotation"):
+        hand.boxes(pose=scaled)
+    with pytest.raises(ValueError, match=r"one \(4, 4\) transform"):
+        hand.boxes(pose=np.stack([np.eye(4)] * 2))
 
 
 def test_open_hand_matches_hand_md(hand):

@@ -132,6 +132,8 @@ class Camera:
         """Whether an object (a grasp6d.Object, using its bounding-sphere radius about the centre of
         mass, or a radius in m) is seen whole in every orientation."""
         r = radius.radius if isinstance(radius, Object) else float(radius)
+        if not (math.isfinite(r) and r >= 0):
+            raise ValueError(f"radius must be a finite distance >= 0 m, got {r}")
         return bool(_core.camera_fits(r, self.to_dict()))
 
 

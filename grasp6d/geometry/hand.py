@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _core
+from .._internal.checks import as_rigid_poses
 from .._internal.shipped import HAND_DIR
 
 __all__ = ["DEFAULT_HAND", "HAND_DIR", "Hand", "core_hand", "finger_commands"]
@@ -201,7 +202,9 @@ class Hand:
         q = self.state("open") if q is None else np.ascontiguousarray(q, dtype=np.float64)
         poses, half, links = self.core.boxes(q)
         if pose is not None:
-            poses = np.asarray(pose, dtype=np.float64) @ poses
+            if np.shape(pose) != (4, 4):
+                raise ValueError(f"pose must be one (4, 4) transform, got shape {np.shape(pose)}")
+            poses = as_rigid_poses(pose, "pose")[0] @ poses
         return poses, half, links
 
     def mesh(self, pose=None, q=None, command=None, *, g=None):
