@@ -56,6 +56,11 @@ def as_g_batch(G, name: str = "G") -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
+def is_number(value) -> bool:
+    """A real number: a Python or numpy int or float, not a bool."""
+    return not isinstance(value, (bool, np.bool_)) and isinstance(value, (int, float, np.integer, np.floating))
+
+
 def as_count(value, name: str) -> int:
     """A non-negative integer (a number of grasps, images or shakes; an index)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not 0 <= value < 2**63:

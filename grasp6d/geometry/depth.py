@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import _core
 from .._internal import seeds
-from .._internal.checks import as_count, as_seed, as_threads
+from .._internal.checks import as_count, as_seed, as_threads, is_number
 from ..objects.mesh import Object, core_object
 
 _DEFAULTS = _core.camera_defaults()
@@ -68,7 +68,7 @@ class Camera:
             object.__setattr__(self, name, int(v))
         for name in ("distance", "fov", "window", "near", "far"):
             v = getattr(self, name)
-            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            if not is_number(v):
                 raise ValueError(f"camera: {name} must be a number, got {v!r}")
             if not math.isfinite(v):
                 raise ValueError(f"camera: {name} must be finite, got {v}")

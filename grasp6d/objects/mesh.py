@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import _core
+from .._internal.checks import is_number
 
 # trimesh is imported by the methods that read or build meshes: it takes about two seconds to
 # import, and `import grasp6d` (arrays in, arrays out) never needs it.
@@ -43,11 +44,7 @@ class Object:
         f = np.asarray(faces)
         if f.size and f.dtype.kind not in "iu":
             raise ValueError(f"faces must be integer indices, got dtype {f.dtype}")
-        if (
-            isinstance(scale, (bool, np.bool_))
-            or not isinstance(scale, (int, float, np.integer, np.floating))
-            or not (np.isfinite(scale) and scale > 0)
-        ):
+        if not (is_number(scale) and np.isfinite(scale) and scale > 0):
             raise ValueError(f"scale must be a positive number, got {scale!r}")
         v = np.ascontiguousarray(v.reshape(-1, 3) if v.size == 0 else v) * scale
         f = np.ascontiguousarray(f.reshape(-1, 3) if f.size == 0 else f, dtype=np.int64)

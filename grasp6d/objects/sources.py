@@ -128,7 +128,7 @@ def mesh_file(urdf: Path, filename: str) -> Path:
         name, _, rest = filename[len("package://") :].partition("/")
         for folder in urdf.resolve().parents:
             if folder.name == name:
-                return folder / rest
+                return (folder / rest).resolve()
         raise ValueError(
             f"{urdf}: mesh {filename!r} names package {name!r}, but no folder above the URDF is called that"
         )

@@ -31,7 +31,7 @@ def as_starts(starts, name: str = "starts") -> np.ndarray:
 def _start_vector(start) -> np.ndarray:
     G = as_starts(start, "start")
     if len(G) != 1:
-        raise ValueError(f"start must be one (4, 4) pose or (6,) g, got {len(G)}")
+        raise ValueError(f"start must be one (4, 4) pose or (6,) g, got {len(G)} starts")
     return G[0]
 
 
