@@ -193,6 +193,8 @@ def simulate(
     (`decomposition_defaults()`), computed once per object and kept in memory; with `cache_dir`
     they are also saved there and read back by later runs. `threads`: None for every core.
     """
+    if "record_every" in params:
+        raise ValueError("record_every is an argument of replay (which records), not of simulate")
     the_hand, shape = core_hand(hand), core_object(obj)
     poses = as_poses(poses)
     params = _check_params(dict(params, shakes=as_count(shakes, "shakes")))

@@ -34,3 +34,25 @@ def test_poses_need_no_copy_when_contiguous(hand, box_object):
     P = np.tile(np.eye(4), (3, 1, 1))
     assert as_poses(P) is P
     assert as_poses(np.asfortranarray(P)).flags.c_contiguous
+
+
+def test_a_bad_pose_among_many_is_named_once():
+    poses = np.tile(np.eye(4), (3, 1, 1))
+    poses[2, 0, 3] = np.nan
+    with pytest.raises(ValueError, match=r"pose 2: pose entry \(0, 3\) is not finite") as err:
+        _core.check_poses(poses)
+    assert str(err.value).count("invalid input") == 1
+
+
+def test_constructors_refuse_what_they_cannot_wrap(box_object):
+    with pytest.raises(TypeError, match=r"Hand\.load"):
+        grasp6d.Hand("robotiq_3f")
+    with pytest.raises(TypeError, match=r"Object\.load"):
+        grasp6d.Object(np.zeros((8, 3)))
+    with pytest.raises(ValueError, match="lacks actuation"):
+        grasp6d.Hand.from_record({"name": "mine", "urdf": "<robot/>"})
+
+
+def test_simulate_refuses_record_every(hand, box_object):
+    with pytest.raises(ValueError, match="argument of replay"):
+        grasp6d.simulate(hand, box_object, np.eye(4), record_every=2)

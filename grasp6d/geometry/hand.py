@@ -38,6 +38,11 @@ class Hand:
     """A hand model. Immutable; share one instance across calls (its shapes are built once)."""
 
     def __init__(self, core: _core.Hand):
+        if not isinstance(core, _core.Hand):
+            raise TypeError(
+                f"Hand wraps a _core.Hand, got {type(core).__name__}: use Hand.default(), "
+                "Hand.shipped(name), Hand.load(urdf) or Hand.resolve(...)"
+            )
         self.core = core
 
     @classmethod
@@ -116,6 +121,9 @@ class Hand:
         were)."""
         if not record:
             return cls.default()
+        missing = [k for k in ("urdf", "actuation") if k not in record]
+        if missing:
+            raise ValueError(f"the hand record {record.get('name')!r} lacks {' and '.join(missing)}")
         hand = cls(_core.Hand.from_text(record["urdf"], record["actuation"]))
         if hand.sha256 != record.get("sha256", hand.sha256):
             raise ValueError(f"the recorded hand {record.get('name')!r} does not match its digest")

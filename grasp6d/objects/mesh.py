@@ -29,6 +29,11 @@ class Object:
     """A graspable object. Share one instance: every query reuses its shapes."""
 
     def __init__(self, shape: _core.ObjectShape, name: str = "object", source: str | None = None, scale: float = 1.0):
+        if not isinstance(shape, _core.ObjectShape):
+            raise TypeError(
+                f"Object wraps a _core.ObjectShape, got {type(shape).__name__}: use Object.load(path), "
+                "Object.from_arrays(vertices, faces) or Object.from_trimesh(mesh)"
+            )
         self.shape = shape
         self.name = name
         self.source = source

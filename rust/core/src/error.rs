@@ -17,6 +17,17 @@ pub enum Error {
     Hand(String),
 }
 
+impl Error {
+    /// The same error, of the same kind, with `what` before its message ("pose 3: ...").
+    pub fn within(self, what: impl std::fmt::Display) -> Error {
+        match self {
+            Error::Invalid(m) => Error::Invalid(format!("{what}: {m}")),
+            Error::Mesh(m) => Error::Mesh(format!("{what}: {m}")),
+            Error::Hand(m) => Error::Hand(format!("{what}: {m}")),
+        }
+    }
+}
+
 /// Result with the core's [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 

@@ -52,7 +52,7 @@ pub fn poses_from_rows(m: &[f64]) -> Result<Vec<Pose>> {
     if !m.len().is_multiple_of(16) {
         return Err(Error::Invalid(format!("poses must be (n, 4, 4); got {} values", m.len())));
     }
-    m.chunks_exact(16).enumerate().map(|(i, c)| pose_from_rows(c).map_err(|e| Error::Invalid(format!("pose {i}: {e}")))).collect()
+    m.chunks_exact(16).enumerate().map(|(i, c)| pose_from_rows(c).map_err(|e| e.within(format_args!("pose {i}")))).collect()
 }
 
 /// Writes a pose as a row-major 4x4 transform.
@@ -109,6 +109,15 @@ mod tests {
         rows[0] = 2.0;
         assert!(pose_from_rows(&rows).is_err());
         assert!(pose_from_rows(&[0.0; 15]).is_err());
+    }
+
+    #[test]
+    fn a_bad_pose_of_many_is_named_once() {
+        let mut rows = [pose_to_rows(&Pose::IDENTITY), pose_to_rows(&Pose::IDENTITY)].concat();
+        rows[16 + 3] = f64::NAN;
+        let msg = poses_from_rows(&rows).unwrap_err().to_string();
+        assert!(msg.starts_with("invalid input: pose 1: pose entry (0, 3)"), "{msg}");
+        assert_eq!(msg.matches("invalid input").count(), 1, "{msg}");
     }
 
     #[test]
