@@ -251,6 +251,8 @@ def test_killed_and_resumed_run_ends_with_the_same_weights(data_dir, tmp_path):
     lb = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
     assert [x["train_loss"] for x in la] == [x["train_loss"] for x in lb]
     assert [x["unseen_accuracy"] for x in la] == [x["unseen_accuracy"] for x in lb]
+    # the measured part "train" has a name of its own: the epoch's running train_* figures stay
+    assert {"train_loss", "train_accuracy", "image_train_grasp_train_accuracy"} <= set(la[-1])
 
 
 def test_stop_at_max_steps_then_resume_in_process(data_dir, tmp_path):
