@@ -543,8 +543,8 @@ class _Epochs:
             p, y = m["p"], m["y"]
             if not len(y):
                 continue
-            # the part "train" as image_train_grasp_train, beside (not over) the epoch's own train_* figures
-            key = "_".join(PARTS[part][1:]) if part == "train" else part.replace("/", "_")
+            # the part "train" by its cell's name, beside (not over) the epoch's own train_* figures
+            key = "image_train_grasp_train" if part == "train" else part.replace("/", "_")
             row[f"{key}_accuracy"] = float(((p >= 0.5) == (y == 1)).mean())
             row[f"{key}_loss"] = float(-np.mean(np.log(np.clip(np.where(y == 1, p, 1 - p), 1e-7, 1))))
             row[f"{key}_auc"] = roc_auc(p, y)
