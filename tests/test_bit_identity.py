@@ -4,8 +4,8 @@
 The golden is tests/golden/golden.json, written by `python tests/golden/make_golden.py`. When an
 output changes on purpose (a simulation change relabels grasps, for instance), rerun that script
 and commit the new golden with the change; the failing test names the stage that changed. On a
-platform other than the golden's (another machine or numerical library version) the tests skip,
-saying which: float results may differ there in the last bit."""
+platform other than the golden's (another machine, CPU model or numerical library version) the
+tests skip, saying which: float results may differ there in the last bit."""
 
 from __future__ import annotations
 
@@ -31,12 +31,25 @@ make_golden = _make_golden()
 GOLDEN = json.loads((GOLDEN_DIR / "golden.json").read_text())
 
 
+def _skip_unless_golden_platform(keys_ignored: tuple[str, ...] = ()) -> None:
+    here = {k: v for k, v in make_golden.fingerprint().items() if k not in keys_ignored}
+    there = {k: v for k, v in GOLDEN["platform"].items() if k not in keys_ignored}
+    if here != there:
+        pytest.skip(f"the golden was made on {there}, this is {here}")
+
+
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory):
-    here = make_golden.fingerprint()
-    if here != GOLDEN["platform"]:
-        pytest.skip(f"the golden was made on {GOLDEN['platform']}, this is {here}")
+    """Every stage's hashes, made here. The Rust core's and numpy's stages (dataset, API) hold on
+    any CPU model; torch's (model, planning, training, toy) only on the golden's CPU model."""
+    _skip_unless_golden_platform(keys_ignored=("cpu",))
     return make_golden.compute(tmp_path_factory.mktemp("golden"))
+
+
+@pytest.fixture
+def torch_fresh(fresh):
+    _skip_unless_golden_platform()
+    return fresh
 
 
 def _differences(got, want, path=""):
@@ -93,9 +106,9 @@ def test_the_api_is_bit_identical(fresh, stage):
         "training",
     ],
 )
-def test_model_planning_and_evaluation_are_bit_identical(fresh, part):
-    _check(fresh["model"][part], GOLDEN["model"][part], part)
+def test_model_planning_and_evaluation_are_bit_identical(torch_fresh, part):
+    _check(torch_fresh["model"][part], GOLDEN["model"][part], part)
 
 
-def test_the_toy_network_is_bit_identical(fresh):
-    _check(fresh["toy"], GOLDEN["toy"], "the toy network")
+def test_the_toy_network_is_bit_identical(torch_fresh):
+    _check(torch_fresh["toy"], GOLDEN["toy"], "the toy network")

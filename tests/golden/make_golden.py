@@ -37,14 +37,20 @@ def json_hash(obj) -> str:
 
 
 def fingerprint() -> dict:
-    """What float results depend on beyond the code: the machine and the numerical libraries."""
-    flags = ""
+    """What float results depend on beyond the code: the machine, the CPU model (torch's kernels
+    differ in the last bit between CPU vendors with the same instruction sets) and the numerical
+    libraries."""
+    flags, cpu = "", platform.processor()
     cpuinfo = Path("/proc/cpuinfo")
     if cpuinfo.is_file():
-        words = set(cpuinfo.read_text().split())
+        text = cpuinfo.read_text()
+        words = set(text.split())
         flags = ",".join(f for f in ("avx2", "fma", "avx512f") if f in words)
+        fields = dict(line.split(":", 1) for line in text.split("\n\n")[0].splitlines() if ":" in line)
+        fields = {k.strip(): v.strip() for k, v in fields.items()}
+        cpu = " ".join(fields.get(k, "?") for k in ("vendor_id", "cpu family", "model", "model name"))
     versions = {d: metadata.version(d) for d in ("numpy", "torch", "scipy", "trimesh", "manifold3d")}
-    return {"machine": platform.machine(), "system": platform.system(), "cpu_flags": flags, **versions}
+    return {"machine": platform.machine(), "system": platform.system(), "cpu_flags": flags, "cpu": cpu, **versions}
 
 
 def shard_hashes(root: Path) -> dict:
