@@ -133,7 +133,9 @@ def test_grouped_sampler_shares_images_and_batches_equal_the_expanded_ones(data_
     assert depth.shape[0] <= 64 // 8 + 2 and image.shape == (64,) and pose.shape == (64, 6)
     d_ref, p_ref, y_ref = torch.utils.data.default_collate(ds.__getitems__(order[:64].tolist()))
     assert torch.equal(depth[image], d_ref) and torch.equal(pose, p_ref) and torch.equal(label, y_ref)
-    # one conv pass per image: the same loss and the same gradients as the expanded batch
+    # one conv pass per image: the same loss and the same gradients as the expanded batch (the
+    # gradients, not the weights after the step: Adam's first step is lr * sign(g), which a
+    # rounding difference flips where a component of g is near zero)
     torch.manual_seed(0)
     a = MixinCNN(ModelConfig.from_camera(data.camera, **SMALL_NET))
     b = MixinCNN(ModelConfig.from_camera(data.camera, **SMALL_NET))
@@ -142,7 +144,8 @@ def test_grouped_sampler_shares_images_and_batches_equal_the_expanded_ones(data_
     lb, _ = train_step(b, make_optimizer(b), d_ref, p_ref, y_ref)
     assert la == pytest.approx(lb, rel=1e-5)
     for (n, pa), pb in zip(a.named_parameters(), b.parameters(), strict=True):
-        assert torch.allclose(pa, pb, atol=1e-6), n
+        assert pa.grad is not None and pb.grad is not None and pb.grad.abs().max() > 0, n
+        torch.testing.assert_close(pa.grad, pb.grad, rtol=1e-4, atol=1e-5 * float(pb.grad.abs().max()), msg=n)
 
 
 def test_learning_rate_schedule():
