@@ -38,7 +38,7 @@ def json_hash(obj) -> str:
 
 def fingerprint() -> dict:
     """What float results depend on beyond the code: the machine, the CPU model (torch's kernels
-    differ in the last bit between CPU vendors with the same instruction sets) and the numerical
+    differ in the last bit between CPU models with the same instruction sets) and the numerical
     libraries."""
     flags, cpu = "", platform.processor()
     cpuinfo = Path("/proc/cpuinfo")
