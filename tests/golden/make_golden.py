@@ -46,8 +46,8 @@ def fingerprint() -> dict:
         text = cpuinfo.read_text()
         words = set(text.split())
         flags = ",".join(f for f in ("avx2", "fma", "avx512f") if f in words)
-        fields = dict(line.split(":", 1) for line in text.split("\n\n")[0].splitlines() if ":" in line)
-        fields = {k.strip(): v.strip() for k, v in fields.items()}
+        first_cpu = (line.partition(":") for line in text.split("\n\n")[0].splitlines())
+        fields = {k.strip(): v.strip() for k, _, v in first_cpu}
         cpu = " ".join(fields.get(k, "?") for k in ("vendor_id", "cpu family", "model", "model name"))
     versions = {d: metadata.version(d) for d in ("numpy", "torch", "scipy", "trimesh", "manifold3d")}
     return {"machine": platform.machine(), "system": platform.system(), "cpu_flags": flags, "cpu": cpu, **versions}
