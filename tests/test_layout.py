@@ -21,6 +21,7 @@ STAGES = [
     "poses",
     "objects",
     "geometry",
+    "observation",
     "simulation",
     "dataset",
     "model",

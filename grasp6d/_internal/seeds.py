@@ -78,6 +78,11 @@ STREAMS: dict[str, Stream] = {
     "toy-test": Stream(0x7E57, "salt", "the toy problem's test and ascent matrices"),
     "toy-ascent": Stream(0xA5C, "salt", "the toy problem's ascent starts"),
     "toy-figure": Stream(0xF16, "salt", "the toy problem's figure's starts"),
+    "plane": Stream(0x91A4E, "salt", "a frame's support plane: RANSAC's samples"),
+    "frame-noise": Stream(0xF4A3E, "salt,index", "a synthetic frame's sensor noise and dropouts (index: the frame)"),
+    "frame-scene": Stream(
+        0xF4A3F, "salt,index", "a synthetic frame's stable pose and camera placement (index: the frame)"
+    ),
 }
 
 

@@ -14,6 +14,7 @@ pub mod hand;
 pub mod math;
 pub mod obb;
 pub mod object;
+pub mod observed;
 pub mod parallel;
 pub mod planning;
 pub mod rng;

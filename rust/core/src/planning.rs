@@ -3,7 +3,8 @@
 //! A plan is g = (x, y, z, roll, pitch, yaw), the hand in the image's camera frame, and the
 //! planner maximises f(g) = s(g) - alpha / (eps + d(g)) - workspace(g): s the network's score
 //! through its pose stage ([`PoseHead`], the image's features folded in once), d the signed
-//! hand-object distance ([`crate::distance`]), and a quadratic penalty once the palm leaves the
+//! hand-object distance ([`crate::distance`]; with a support plane, the smaller of it and the
+//! hand's height above the plane, [`crate::observed::plane_distance`]), and a quadratic penalty once the palm leaves the
 //! object's neighbourhood. Every term comes with its exact gradient in g. [`Objective::bfgs`]
 //! minimises -f from one start; starts never share state, so a start's run is the same alone or
 //! among many (run in parallel by the caller).
@@ -13,6 +14,7 @@ use crate::error::{Error, Result};
 use crate::hand::PlacedBox;
 use crate::math::pose_from_matrix;
 use crate::object::ObjectShape;
+use crate::observed::{plane_distance, Plane};
 use rapier3d::glamx::DMat3;
 use std::f64::consts::TAU;
 use std::sync::Arc;
@@ -432,6 +434,9 @@ pub struct Objective {
     pub object: Arc<ObjectShape>,
     /// The open hand's shapes.
     pub boxes: Vec<PlacedBox>,
+    /// A support plane (object frame) the hand must stay above: d is then the smaller of the
+    /// object's distance and the hand's height above it.
+    pub plane: Option<Plane>,
 }
 
 impl Objective {
@@ -464,7 +469,13 @@ impl Objective {
             workspace_radius,
             object,
             boxes,
+            plane: None,
         })
+    }
+
+    /// The same objective with a support plane in the object frame (see [`Objective::plane`]).
+    pub fn with_plane(self, plane: Plane) -> Self {
+        Objective { plane: Some(plane), ..self }
     }
 
     /// The head's score at g, or log sigmoid of it, with its gradient in g.
@@ -516,13 +527,20 @@ impl Objective {
     pub fn distance(&self, g: &G) -> (f64, G) {
         let (r, t) = self.pose(g);
         let rot = DMat3::from_cols_array(&[r[0][0], r[1][0], r[2][0], r[0][1], r[1][1], r[2][1], r[0][2], r[1][2], r[2][2]]);
-        let h = hand_distance(&self.object, &pose_from_matrix(&rot, t), &self.boxes);
-        let gv = [h.gradient[0] as f64, h.gradient[1] as f64, h.gradient[2] as f64];
-        let gw = [h.gradient[3] as f64, h.gradient[4] as f64, h.gradient[5] as f64];
+        let pose = pose_from_matrix(&rot, t);
+        let h = hand_distance(&self.object, &pose, &self.boxes);
+        let (mut d, mut twist) = (h.distance as f64, h.gradient.map(|x| x as f64));
+        if let Some(plane) = &self.plane {
+            let (dp, gp, _) = plane_distance(plane, &pose, &self.boxes);
+            if dp < d {
+                (d, twist) = (dp, gp);
+            }
+        }
+        let (gv, gw) = ([twist[0], twist[1], twist[2]], [twist[3], twist[4], twist[5]]);
         let e = matmul(&self.rotation, &rpy_jacobian(g[4], g[5]));
         let tv = cross(gv, t);
         let (a, b) = (mat_t_vec(&self.rotation, gv), mat_t_vec(&e, [gw[0] + tv[0], gw[1] + tv[1], gw[2] + tv[2]]));
-        (h.distance as f64, [a[0], a[1], a[2], b[0], b[1], b[2]])
+        (d, [a[0], a[1], a[2], b[0], b[1], b[2]])
     }
 
     /// The workspace penalty w max(0, |p| - R)^2 at g, p the palm origin in the object frame,
@@ -836,6 +854,27 @@ mod tests {
                 assert!((fd - t.grad[k]).abs() < 2e-3 * (1.0 + fd.abs()), "g{k}: fd {fd} vs {}", t.grad[k]);
             }
         }
+    }
+
+    #[test]
+    fn a_support_plane_bounds_the_distance_with_an_exact_gradient() {
+        let mut rng = Rng::for_item(7, 0, 0);
+        let free = objective(&mut rng);
+        // the table under the box (its bottom face at z = -0.05 in the object frame)
+        let o = free.clone().with_plane(Plane::new([0.0, 0.0, 1.0], 0.05).unwrap());
+        // beside the box, low: the table is nearer than the box
+        let g = [0.16, 0.01, 0.5, 0.4, 1.2, 0.3];
+        let (d_free, _) = free.distance(&g);
+        let (d, grad) = o.distance(&g);
+        assert!(d < d_free, "the plane is nearer: {d} vs {d_free}");
+        for k in 0..6 {
+            // the hand's pose is f32 in the core: steps of 1e-4 keep its rounding near 2e-4
+            let fd = central(|x| o.distance(x).0, &g, k, 1e-4);
+            assert!((fd - grad[k]).abs() < 2e-3 * (1.0 + fd.abs()), "g{k}: fd {fd} vs {}", grad[k]);
+        }
+        // above the box, far from the table: the plane changes nothing
+        let up = [0.01, -0.02, 0.25, 3.1, 0.2, 1.0];
+        assert_eq!(o.distance(&up), free.distance(&up));
     }
 
     #[test]

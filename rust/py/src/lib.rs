@@ -9,6 +9,7 @@ mod depth;
 mod geometry;
 mod hand;
 mod object;
+mod observed;
 mod planning;
 mod sim;
 
@@ -21,6 +22,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     depth::register(m)?;
     sim::register(m)?;
     planning::register(m)?;
+    observed::register(m)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     Ok(())
 }

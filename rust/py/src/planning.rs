@@ -4,6 +4,7 @@
 use crate::convert::{check_shape, guard, slice, to_py};
 use crate::hand::PyHand;
 use crate::object::PyObjectShape;
+use grasp6d_core::observed::Plane;
 use grasp6d_core::parallel::with_threads;
 use grasp6d_core::planning::{
     features_of_rpy as core_features, Activation, Bfgs, Encoding, Layer, Objective, PoseHead, Settings, Terms, G,
@@ -129,7 +130,8 @@ fn settings_of(t: SettingsTuple) -> PyResult<Settings> {
 
 /// The planner's objective for one image of one object (see `grasp6d.planning.Planner`):
 /// the head's score, the barrier on the open hand's signed distance and the workspace penalty,
-/// with `camera_in_object` the camera frame in the object frame (4, 4).
+/// with `camera_in_object` the camera frame in the object frame (4, 4), and optionally a support
+/// plane (nx, ny, nz, offset) in the object frame that the hand must stay above.
 #[pyclass(name = "PlanObjective", module = "grasp6d._core", frozen)]
 pub struct PyPlanObjective {
     inner: Arc<Objective>,
@@ -138,6 +140,7 @@ pub struct PyPlanObjective {
 #[pymethods]
 impl PyPlanObjective {
     #[new]
+    #[pyo3(signature = (head, hand, obj, encoding, camera_in_object, workspace_radius, plane=None))]
     fn new(
         head: &PyPoseHead,
         hand: &PyHand,
@@ -145,12 +148,16 @@ impl PyPlanObjective {
         encoding: &str,
         camera_in_object: PyReadonlyArrayDyn<'_, f64>,
         workspace_radius: f64,
+        plane: Option<[f64; 4]>,
     ) -> PyResult<Self> {
         check_shape("camera_in_object", camera_in_object.shape(), &[Some(4), Some(4)])?;
         let c: [f64; 16] = slice("camera_in_object", &camera_in_object)?.try_into().expect("a 4x4 array has 16 values");
         let enc = Encoding::parse(encoding).map_err(to_py)?;
-        let o = Objective::new(head.inner.clone(), enc, &c, workspace_radius, obj.inner.clone(), hand.inner.open_boxes().to_vec())
+        let mut o = Objective::new(head.inner.clone(), enc, &c, workspace_radius, obj.inner.clone(), hand.inner.open_boxes().to_vec())
             .map_err(to_py)?;
+        if let Some([nx, ny, nz, offset]) = plane {
+            o = o.with_plane(Plane::new([nx, ny, nz], offset).map_err(to_py)?);
+        }
         Ok(PyPlanObjective { inner: Arc::new(o) })
     }
 

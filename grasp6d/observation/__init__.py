@@ -1,0 +1,4 @@
+"""A depth frame as a robot's camera gives it, and what can be known from it alone: the frame and
+its intrinsics (`frame`), the support plane and the object's pixels (`segment`), the observed
+solid and the model's top-down view of it (`observed`), and synthetic frames of a mesh on a
+table with a sensor's noise (`synthetic`, for studies and tests)."""
