@@ -55,9 +55,13 @@ class Planner:
     """Optimises grasps for one depth image of one object.
 
     `rotation` is the object's orientation in the image (as stored with dataset images; identity
-    for an object rendered as it is), which places the object frame in the camera frame."""
+    for an object rendered as it is), which places the object frame in the camera frame.
+    `plane`: a support plane (nx, ny, nz, offset) in the object frame, n.p + offset >= 0 free, that
+    the barrier keeps the hand above as well (a table under an observed object)."""
 
-    def __init__(self, model, hand, obj, depth, camera, rotation=None, config: PlanConfig | None = None):
+    def __init__(
+        self, model, hand, obj, depth, camera, rotation=None, config: PlanConfig | None = None, plane=None
+    ):
         self.model, self.hand, self.obj, self.camera = model, hand, obj, camera
         shape = core_object(obj)
         model.config.check_hand(hand, "planning")
@@ -94,7 +98,9 @@ class Planner:
             self.encoding,
             np.ascontiguousarray(self.camera_in_object),
             self.workspace_radius,
+            plane=None if plane is None else tuple(float(x) for x in plane),
         )
+        self.plane = None if plane is None else np.asarray(plane, dtype=np.float64)
         self.evaluations = 0
         self._last: tuple[np.ndarray, float, float] | None = None  # (g, score, d) of the latest objective evaluation
 

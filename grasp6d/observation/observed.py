@@ -1,0 +1,109 @@
+"""The object as one frame shows it: the observed solid and the model's top-down view of it.
+
+The observed solid is the space behind the observed surface within the object's silhouette,
+down to the support plane along the camera's rays (built in the Rust core:
+`grasp6d._core.observed_solid`). It is what the planner's barrier keeps the hand out of, and
+the estimate verified planning simulates on; no mesh of the object enters.
+
+Frames: the *object frame* of an observation has its origin at the solid's centre of mass (all a
+frame can know of the true one), z along the plane's normal (up, toward the camera) and x along
+the camera's x projected onto the plane. The model's own camera looks down its -z from above
+(`grasp6d.geometry.depth`), exactly as over a training object in its stored orientation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from .. import _core
+from ..geometry.depth import Camera, render_depth
+from ..objects.mesh import Object
+from .frame import Frame, FrameError
+from .segment import Plane, Segmentation
+
+#: The observed surface is kept at least this far above the plane (m), so the solid has a volume
+#: even where a reading lies on or under the table.
+MIN_HEIGHT = 0.002
+#: The solid is built from at most about this many 2 x 2 pixel blocks (a coarser pixel stride
+#: above it): its triangles grow with the object's size in the image, the barrier's cost with
+#: their logarithm.
+MAX_BLOCKS = 20_000
+
+
+@dataclass
+class Observation:
+    """What one frame shows of the object: the solid (`obj`, in its object frame), where that
+    frame is in the frame's camera frame, the support plane in the object frame, and the
+    segmentation it was built from."""
+
+    obj: Object
+    object_in_camera: np.ndarray  #: (4, 4) the object frame in the camera frame
+    plane: np.ndarray  #: (4,) (nx, ny, nz, offset) of the support plane in the object frame
+    segmentation: Segmentation
+    stride: int  #: the pixel stride the solid was built with
+
+    @property
+    def camera_in_object(self) -> np.ndarray:
+        return np.linalg.inv(self.object_in_camera)
+
+    def model_view(self, camera: Camera) -> np.ndarray:
+        """The model's top-down depth image (H, W) float32 of the observed solid: a raycast of
+        it from `camera` above its centre of mass, looking down the plane's normal."""
+        return render_depth(self.obj, np.eye(3)[None], camera=camera)[0]
+
+
+def plane_frame(plane: Plane) -> np.ndarray:
+    """A rotation (3, 3) whose columns are the plane frame's axes in the camera frame: z the
+    plane's normal (toward the camera), x the camera's x projected onto the plane."""
+    z = np.asarray(plane.normal, dtype=np.float64)
+    x = np.array([1.0, 0.0, 0.0]) - z[0] * z
+    if np.linalg.norm(x) < 1e-6:  # the camera's x along the normal: use its y
+        x = np.array([0.0, 1.0, 0.0]) - z[1] * z
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+def filled(frame: Frame, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The mask with its enclosed holes filled, and the depth with every pixel of it that has no
+    reading given its nearest reading's depth."""
+    mask = ndimage.binary_fill_holes(mask)
+    depth = frame.depth.copy()
+    valid = np.isfinite(depth) & mask
+    if not valid.any():
+        raise FrameError("the object's pixels have no depth readings; check the mask and the frame")
+    missing = mask & ~valid
+    if missing.any():
+        _, (iv, iu) = ndimage.distance_transform_edt(~valid, return_indices=True)
+        depth[missing] = depth[iv[missing], iu[missing]]
+    return mask, depth
+
+
+def observe(frame: Frame, segmentation: Segmentation, min_height: float = MIN_HEIGHT) -> Observation:
+    """The observed solid of the segmented object, in its object frame (see the module)."""
+    mask, depth = filled(frame, segmentation.mask)
+    stride = max(1, math.ceil(math.sqrt(mask.sum() / MAX_BLOCKS)))
+    plane = segmentation.plane
+    try:
+        solid = _core.observed_solid(
+            depth, mask, frame.intrinsics.to_dict(), tuple(plane.normal), float(plane.offset), min_height, stride
+        )
+    except ValueError as e:
+        raise FrameError(f"cannot build the object's solid from the frame: {e}") from e
+    R = plane_frame(plane)
+    origin = -plane.offset * np.asarray(plane.normal)  # the camera's foot on the plane
+    in_plane = (solid["vertices"] - origin) @ R
+    obj = Object.from_arrays(in_plane, solid["faces"], name="observed")
+    centre = obj.input_center  # the solid's centre of mass in the plane frame
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, origin + R @ centre
+    return Observation(
+        obj=obj,
+        object_in_camera=T,
+        plane=np.array([0.0, 0.0, 1.0, centre[2]]),
+        segmentation=segmentation,
+        stride=stride,
+    )
