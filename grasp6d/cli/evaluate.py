@@ -14,10 +14,13 @@ from ..dataset.reader import DatasetFolder
 from ..evaluation import ceiling as ceiling_study
 from ..evaluation import classifier as table_i
 from ..evaluation.ceiling import CEILING_REPEATS, ceiling_text, label_ceiling, majority_text, table_i_against_majority
+from ..evaluation.observed_study import evaluate_observed, observed_text
 from ..evaluation.planner_study import evaluate_planner, table_text
 from ..model.files import default_model_path, load_model, model_path
 from ..model.measure import label_mix
 from ..objects.sources import discover, load_objects
+from ..observation.synthetic import SensorModel
+from ..planning import VERIFY_K
 from .options import add_repeat_options, default_of, fail, parser, repeats_of
 from .plan import add_objective_options, add_verify_options, plan_config
 
@@ -148,12 +151,20 @@ def planner(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--figures", type=Path, help="folder for before/after pictures (Fig. 8)")
     add_objective_options(ap)
+    ap.add_argument(
+        "--observed",
+        action="store_true",
+        help="plan from synthetic depth frames of each object on a table (no mesh), beside the mesh-aware planner",
+    )
+    ap.add_argument("--noiseless", action="store_true", help="with --observed: frames without sensor noise")
     ap.add_argument("--json", type=Path)
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
     try:
         model = load_model(a.model or default_model_path())
         objects, skipped = load_objects(discover(a.objects, a.scale))
+        if a.observed:
+            return _observed_study(a, model, objects, skipped)
         for name, reason in skipped.items():
             print(f"evaluate planner: left out {name}: {reason}", file=sys.stderr)
         config = plan_config(a)
@@ -173,6 +184,30 @@ def planner(argv=None) -> int:
         return fail("evaluate planner", e)
     res["skipped_objects"] = skipped
     print(table_text(res))
+    if a.json:
+        write_json(a.json, res, indent=2)
+    return 0
+
+
+def _observed_study(a: argparse.Namespace, model, objects, skipped: dict) -> int:
+    """`evaluate planner --observed`: the study from frames (`evaluation.observed_study`)."""
+    for name, reason in skipped.items():
+        print(f"evaluate planner: left out {name}: {reason}", file=sys.stderr)
+    sensor = SensorModel.none() if a.noiseless else SensorModel()
+    res = evaluate_observed(
+        model,
+        objects,
+        a.problems,
+        a.seed,
+        a.random_starts,
+        progress=not a.no_progress,
+        config=plan_config(a),
+        verify_k=a.verify or VERIFY_K,
+        verify_shakes=a.verify_shakes,
+        sensor=sensor,
+    )
+    res["skipped_objects"] = skipped
+    print(observed_text(res))
     if a.json:
         write_json(a.json, res, indent=2)
     return 0

@@ -28,10 +28,12 @@ from .segment import Plane, Segmentation
 #: The observed surface is kept at least this far above the plane (m), so the solid has a volume
 #: even where a reading lies on or under the table.
 MIN_HEIGHT = 0.002
+#: The solid's convex parts for simulation, at most (as many as the default decomposition keeps).
+MAX_PARTS = 24
 #: The solid is built from at most about this many 2 x 2 pixel blocks (a coarser pixel stride
 #: above it): its triangles grow with the object's size in the image, the barrier's cost with
 #: their logarithm.
-MAX_BLOCKS = 20_000
+MAX_BLOCKS = 4_000
 
 
 @dataclass
@@ -82,6 +84,31 @@ def filled(frame: Frame, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mask, depth
 
 
+def convex_parts(vertices: np.ndarray, pixels: np.ndarray, stride: int) -> list[np.ndarray]:
+    """The solid's convex parts for simulation, without a decomposition: the solid cut into
+    square tiles of the image, each part the top and bottom vertices of one tile (their hull), the
+    tiles overlapping by one pixel stride so the parts leave no gap. `vertices` (2n, 3) alternate
+    top and bottom, `pixels` (n, 2) are the top vertices' image coordinates (any origin). The
+    tiles are the smallest (growing by a quarter) that give at most `MAX_PARTS` parts."""
+    span = float(np.ptp(pixels, axis=0).max()) + stride
+    tile = max(2.0 * stride, span / 8)
+    while True:
+        lo = np.floor((pixels - pixels.min(axis=0) - stride) / tile).astype(int)
+        hi = np.floor((pixels - pixels.min(axis=0)) / tile).astype(int)
+        corners = np.concatenate([lo, hi, np.c_[lo[:, 0], hi[:, 1]], np.c_[hi[:, 0], lo[:, 1]]])
+        keys = np.unique(corners, axis=0)
+        if len(keys) <= MAX_PARTS or tile > span:
+            break
+        tile *= 1.25
+    parts = []
+    for a, b in keys:
+        inside = ((lo[:, 0] == a) | (hi[:, 0] == a)) & ((lo[:, 1] == b) | (hi[:, 1] == b))
+        if inside.sum() >= 2:
+            idx = np.flatnonzero(inside)
+            parts.append(np.ascontiguousarray(vertices[np.concatenate([2 * idx, 2 * idx + 1])]))
+    return parts
+
+
 def observe(frame: Frame, segmentation: Segmentation, min_height: float = MIN_HEIGHT) -> Observation:
     """The observed solid of the segmented object, in its object frame (see the module)."""
     mask, depth = filled(frame, segmentation.mask)
@@ -98,6 +125,8 @@ def observe(frame: Frame, segmentation: Segmentation, min_height: float = MIN_HE
     in_plane = (solid["vertices"] - origin) @ R
     obj = Object.from_arrays(in_plane, solid["faces"], name="observed")
     centre = obj.input_center  # the solid's centre of mass in the plane frame
+    pixels = solid["vertices"][0::2, :2] / solid["vertices"][0::2, 2:] * [frame.intrinsics.fx, frame.intrinsics.fy]
+    _core.sim_set_convex_parts(obj.shape, convex_parts(in_plane - centre, pixels, stride))
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, origin + R @ centre
     return Observation(

@@ -164,4 +164,3 @@ def plan_from_frame(
             "total": t[3] - t[0],
         },
     )
-
