@@ -6,7 +6,7 @@ Long calls release the GIL; `threads=None` uses every core and never changes res
 """
 
 from collections.abc import Sequence
-from typing import TypedDict, final
+from typing import Any, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -28,6 +28,8 @@ __all__ = [
     "features_of_rpy",
     "hand_distance",
     "hand_intersects",
+    "observed_solid",
+    "plane_distance",
     "project_points",
     "render_depth",
     "sample_qualified",
@@ -268,6 +270,7 @@ class PlanObjective:
         encoding: str,
         camera_in_object: _Arr,
         workspace_radius: float,
+        plane: tuple[float, float, float, float] | None = None,
     ) -> PlanObjective: ...
     def evaluate(
         self, g: _Arr, settings: _Settings, scores: tuple[_Arr, _Arr] | None = None, threads: int | None = None
@@ -293,3 +296,26 @@ class PlanObjective:
 def features_of_rpy(g: _Arr, encoding: str) -> tuple[_Arr, _Arr]: ...
 
 # --- end planning ---
+
+# --- observation ---
+# A depth frame's object as geometry (rust/core/src/observed.rs). `intrinsics`: fx, fy, cx, cy,
+# width, height (grasp6d.observation.frame.Intrinsics.to_dict()); a plane n.p + offset = 0 with
+# unit normal n toward its free side.
+def observed_solid(
+    depth: npt.NDArray[np.float32],
+    mask: npt.NDArray[np.bool_],
+    intrinsics: dict[str, float | int],
+    normal: tuple[float, float, float],
+    offset: float,
+    min_height: float,
+    stride: int = 1,
+) -> dict[str, Any]: ...
+def plane_distance(
+    hand: Hand,
+    poses: _Arr,
+    normal: tuple[float, float, float],
+    offset: float,
+    threads: int | None = None,
+) -> dict[str, _Arr]: ...
+
+# --- end observation ---

@@ -168,7 +168,9 @@ def evaluate_observed(
     kept: list[Problem] = []
     rows: dict[str, list[np.ndarray]] = {name: [] for name in ROWS}
     table: dict[str, list[np.ndarray]] = {name: [] for name in ROWS}
-    found, seconds, failures = [], {"mesh": [], "observed": []}, []
+    found: list[tuple[int, np.ndarray, np.ndarray]] = []
+    seconds: dict[str, list[float]] = {"mesh": [], "observed": []}
+    failures: list[dict] = []
     for j, (pr, sc) in enumerate(tqdm(probs, desc="planning from frames", disable=not progress)):
         obj = objects[pr.object_index]
         vseed = seeds.item_seed(seed, "verify-problems", j)

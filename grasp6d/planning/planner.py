@@ -33,6 +33,14 @@ from .head import pose_head
 from .optimisers import as_starts, optimise, optimise_batch
 
 
+def as_plane(plane) -> tuple[float, float, float, float]:
+    """A support plane (nx, ny, nz, offset) as four floats."""
+    p = np.asarray(plane, dtype=np.float64)
+    if p.shape != (4,):
+        raise ValueError(f"plane must be (nx, ny, nz, offset), got shape {p.shape}")
+    return (float(p[0]), float(p[1]), float(p[2]), float(p[3]))
+
+
 @functools.cache
 def _threadpools() -> ThreadpoolController:
     return ThreadpoolController()
@@ -59,9 +67,7 @@ class Planner:
     `plane`: a support plane (nx, ny, nz, offset) in the object frame, n.p + offset >= 0 free, that
     the barrier keeps the hand above as well (a table under an observed object)."""
 
-    def __init__(
-        self, model, hand, obj, depth, camera, rotation=None, config: PlanConfig | None = None, plane=None
-    ):
+    def __init__(self, model, hand, obj, depth, camera, rotation=None, config: PlanConfig | None = None, plane=None):
         self.model, self.hand, self.obj, self.camera = model, hand, obj, camera
         shape = core_object(obj)
         model.config.check_hand(hand, "planning")
@@ -98,7 +104,7 @@ class Planner:
             self.encoding,
             np.ascontiguousarray(self.camera_in_object),
             self.workspace_radius,
-            plane=None if plane is None else tuple(float(x) for x in plane),
+            plane=None if plane is None else as_plane(plane),
         )
         self.plane = None if plane is None else np.asarray(plane, dtype=np.float64)
         self.evaluations = 0
