@@ -42,6 +42,7 @@ BENCHES = {
     "datagen": ("bench_datagen", "end-to-end generation rates and the dataset's random-read rate"),
     "train": ("bench_train", "training samples/s beside a plain PyTorch loop"),
     "plan": ("bench_plan", "one BFGS run and 64 starts, cached features vs the whole network per step"),
+    "frame": ("bench_frame", "planning from a 640 x 480 frame: each stage, and the observed barrier vs the mesh's"),
     "spacing": ("bench_spacing", "label balance and alike neighbours with and without spaced sampling lines"),
 }
 #: command -> its sub-commands

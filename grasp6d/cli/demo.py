@@ -3,8 +3,10 @@
 With the shipped pretrained model: on each fixture object, render its top-down depth image, plan
 grasps from qualified starts by optimising the learned score (BFGS), simulate the start and the
 planned grasp, print a table (object, start label, planned label, score, time) and write
-before/after pictures. Without a model: sample qualified grasps and draw them beside the depth
-image (the geometry half of the pipeline).
+before/after pictures; then plan from a synthetic depth frame of the bottle on a table, with no
+mesh, as a robot's camera would see it (`frame-bottle.png`; --no-frame skips it). Without a
+model: sample qualified grasps and draw them beside the depth image (the geometry half of the
+pipeline).
 """
 
 from __future__ import annotations
@@ -12,10 +14,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from .._internal.io import write_json
-from ..evaluation.demo import run, run_planning
+from .._internal.shipped import OBJECTS_DIR
+from ..evaluation.demo import run, run_frame, run_planning
 from ..model.files import default_model_path
 from ..objects.sources import fixture_object_paths
 from .options import add_hand_options, default_of, fail, hand_of, parser
+
+#: The object of the frame example: a shipped fixture, whatever --objects names.
+FRAME_OBJECT = OBJECTS_DIR / "bottle.ply"
 
 
 def print_table(rows: list[dict], cols: list[str]) -> None:
@@ -55,6 +61,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--geometry-only", action="store_true", help="skip planning: qualified grasps and depth images only"
     )
+    ap.add_argument("--no-frame", action="store_true", help="skip the example of planning from a depth frame (no mesh)")
     add_hand_options(ap)
     a = ap.parse_args(argv)
     objects = a.objects or fixture_object_paths()
@@ -74,9 +81,17 @@ def main(argv=None) -> int:
     if model is not None and not a.geometry_only:
         try:
             rows = run_planning(a.out, objects, model, a.starts, a.seed, hand=hand)
+            print_table(
+                rows, ["object", "start_label", "planned_label", "start_score", "score", "distance_mm", "seconds"]
+            )
+            if not a.no_frame:
+                f = run_frame(a.out, FRAME_OBJECT, model, a.starts, a.seed)
+                print(
+                    f"from a depth frame (no mesh): {f['object']}, P(robust) {f['probability']:.2f}, "
+                    f"verified {', '.join(f['verified_labels']) or 'none'}, {f['seconds']:.1f} s"
+                )
         except (ValueError, FileNotFoundError) as e:
             return fail("demo", e)
-        print_table(rows, ["object", "start_label", "planned_label", "start_score", "score", "distance_mm", "seconds"])
     else:
         rows = run(a.out, objects, a.grasps, a.pictures, a.seed, hand=hand)
         print_table(rows, ["object", "faces", "qualified", "lines", "qualified_per_line", "sample_seconds"])

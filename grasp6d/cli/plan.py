@@ -1,5 +1,19 @@
-"""`grasp6d plan`: plans a grasp for one object from its (rendered or given) depth image by
-optimising the learned score plus the collision barrier (paper IV.B)."""
+"""`grasp6d plan`: plans a grasp by optimising the learned score plus the collision barrier
+(paper IV.B), from one of two inputs (exactly one):
+
+  --object MESH   an object's mesh: its top-down depth image rendered (or given with --depth and
+                  --camera), the barrier on the mesh, the plan in the object frame.
+  --frame DEPTH   one depth frame of a camera and no mesh, as a robot sees a tabletop: the support
+                  plane and the object are segmented, the object's observed solid built and seen
+                  from the model's camera, the barrier on the solid and the table, and the plan
+                  returned in the camera frame (and the world's with --camera-pose). DEPTH is a
+                  .npy of float metres, or a 16-bit .png (or integer .npy) of sensor units times
+                  --depth-scale; 0 and NaN are holes. It needs the depth stream's --intrinsics:
+                  a JSON file {"fx": .., "fy": .., "cx": .., "cy": ..} (pixels; "width" and
+                  "height", if there, must match the image) or the four numbers FX FY CX CY.
+
+Example: grasp6d plan --frame depth.png --intrinsics 615 615 319.5 239.5 --out plan.json
+"""
 
 from __future__ import annotations
 
@@ -8,17 +22,39 @@ import json
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from .._internal.io import write_json
 from ..geometry.depth import Camera, random_rotations, render_depth
 from ..geometry.sampling import sample_qualified
 from ..model.files import default_model_path, load_model
 from ..objects.mesh import Object
+from ..observation.frame import Intrinsics, load_depth
 from ..planning import METHODS, SCORES, VERIFY_SHAKES, PlanConfig, Planner, verify
+from ..planning.frame import FramePlan, plan_from_frame
 from ..poses import encode
 from ..simulation import robust_after_shakes
-from ..viz.figures import plan_figure
-from .options import fail, parser
+from ..viz.figures import frame_plan_figure, plan_figure
+from .options import default_of, fail, parser
+
+#: Options of one input only: (flag, dest) of --object's, and of --frame's.
+MESH_ONLY = [
+    ("--scale", "scale"),
+    ("--start", "start"),
+    ("--depth", "depth"),
+    ("--camera", "camera"),
+    ("--orientation-seed", "orientation_seed"),
+    ("--simulate", "simulate"),
+    ("--verify-shakes", "verify_shakes"),
+]
+FRAME_ONLY = [
+    ("--intrinsics", "intrinsics"),
+    ("--depth-scale", "depth_scale"),
+    ("--mask", "mask"),
+    ("--camera-pose", "camera_pose"),
+]
+#: --starts with --object when not given (with --frame: plan_from_frame's default).
+MESH_STARTS = 8
 
 
 def add_objective_options(ap: argparse.ArgumentParser) -> None:
@@ -68,32 +104,68 @@ def plan_config(a: argparse.Namespace, **kw) -> PlanConfig:
 
 def build_parser() -> argparse.ArgumentParser:
     ap = parser("plan", __doc__)
-    ap.add_argument(
-        "--object", required=True, type=Path, help="mesh file (the distance barrier needs the object's model)"
-    )
-    ap.add_argument("--scale", type=float, default=1.0)
+    source = ap.add_mutually_exclusive_group(required=True)
+    source.add_argument("--object", type=Path, help="mesh file of the object to grasp")
+    source.add_argument("--frame", type=Path, help="a depth frame (.npy metres or 16-bit .png) to grasp from")
     ap.add_argument("--model", type=Path, help="model file or training run (default: the shipped pretrained model)")
-    ap.add_argument("--start", type=Path, help="JSON with 'pose_object', 'pose_camera' or 'g'")
     ap.add_argument(
-        "--starts", type=int, default=8, help="without --start: plan from N qualified grasps, keep the best predicted"
+        "--starts",
+        type=int,
+        help=f"without --start: plan from N qualified grasps, keep the best predicted (default {MESH_STARTS} "
+        f"with --object, {default_of(plan_from_frame, 'starts')} with --frame)",
     )
-    ap.add_argument("--depth", type=Path, help="a (H, W) depth image .npy (with --camera); default: render it")
-    ap.add_argument("--camera", type=Path, help="camera JSON (Camera.to_dict()) for --depth")
-    ap.add_argument(
+    ap.add_argument("--no-barrier", action="store_true", help="plan on the learned score alone")
+    add_objective_options(ap)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, required=True, help="result JSON")
+    ap.add_argument("--picture", type=Path, help="PNG of the plan (with --object: the hand before and after)")
+    add_verify_options(
+        ap,
+        None,
+        "verified planning: simulate the K best distinct plans and return the best that held (with --frame: "
+        f"on the observed solid; default {default_of(plan_from_frame, 'verify_k')}, 0 for none)",
+    )
+    mesh = ap.add_argument_group("with --object")
+    mesh.add_argument("--scale", type=float, default=1.0, help="scale the mesh by this (default %(default)s)")
+    mesh.add_argument("--start", type=Path, help="JSON with 'pose_object', 'pose_camera' or 'g'")
+    mesh.add_argument("--depth", type=Path, help="a (H, W) depth image .npy (with --camera); default: render it")
+    mesh.add_argument("--camera", type=Path, help="camera JSON (Camera.to_dict()) for --depth")
+    mesh.add_argument(
         "--orientation-seed",
         type=int,
         help="render the object in a random orientation from this seed (default: as in the file)",
     )
-    ap.add_argument("--no-barrier", action="store_true")
-    add_objective_options(ap)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, required=True, help="result JSON")
-    ap.add_argument("--picture", type=Path, help="PNG of the hand before and after, and the score")
-    ap.add_argument(
+    mesh.add_argument(
         "--simulate", action="store_true", help="simulate the planned grasp (label after 1 and after 10 shakes)"
     )
-    add_verify_options(ap, None, "verified planning: simulate the K best distinct plans and return the best that held")
+    add_frame_options(ap.add_argument_group("with --frame"))
     return ap
+
+
+def add_frame_options(group) -> None:
+    """--intrinsics, --depth-scale, --mask and --camera-pose: the frame's camera and what is known of it."""
+    group.add_argument(
+        "--intrinsics",
+        nargs="+",
+        metavar="INTRINSICS",
+        help="the depth stream's pinhole intrinsics in pixels: a JSON file with fx, fy, cx, cy, or the four "
+        "numbers FX FY CX CY",
+    )
+    group.add_argument(
+        "--depth-scale",
+        type=float,
+        default=default_of(load_depth, "depth_scale"),
+        help="metres per unit of a 16-bit PNG or integer .npy (default %(default)s: millimetres; float .npy: "
+        "metres, unscaled)",
+    )
+    group.add_argument(
+        "--mask", type=Path, help="the object's pixels: a PNG or .npy of the frame's size, nonzero = object"
+    )
+    group.add_argument(
+        "--camera-pose",
+        type=Path,
+        help="the camera in the world: a JSON with a 4x4 'camera_pose', or a .npy 4x4; adds pose_world",
+    )
 
 
 def add_verify_options(ap: argparse.ArgumentParser, k: int | None, help_k: str) -> None:
@@ -141,15 +213,40 @@ def make_planner(a: argparse.Namespace) -> Planner:
     return Planner(model, hand, obj, depth, camera, rotation=R, config=config)
 
 
+def mixed_options(ap: argparse.ArgumentParser, a: argparse.Namespace) -> str | None:
+    """What is wrong with options of the other input given (None when nothing is)."""
+    other, needs, used = (
+        (MESH_ONLY, "--object", "--frame") if a.frame is not None else (FRAME_ONLY, "--frame", "--object")
+    )
+    given = [flag for flag, dest in other if getattr(a, dest) != ap.get_default(dest)]
+    if given:
+        return f"options of {needs} only, not of {used}: {', '.join(given)}"
+    if a.frame is not None and a.intrinsics is None:
+        return (
+            "--frame needs the depth stream's --intrinsics: a JSON file with fx, fy, cx, cy (pixels) or the "
+            "four numbers FX FY CX CY"
+        )
+    return None
+
+
 def main(argv=None) -> int:
-    a = build_parser().parse_args(argv)
+    ap = build_parser()
+    a = ap.parse_args(argv)
+    wrong = mixed_options(ap, a)
+    if wrong:
+        return fail("plan", ValueError(wrong))
+    return plan_frame(a) if a.frame is not None else plan_mesh(a)
+
+
+def plan_mesh(a: argparse.Namespace) -> int:
+    """`grasp6d plan --object MESH`: plans on the mesh's depth image, writes and prints the result."""
     try:
         planner = make_planner(a)
         hand = planner.hand
         if a.start is not None:
             results = [planner.plan(start_from_json(a.start, planner))]
         else:
-            starts = sample_qualified(hand, planner.obj, a.starts, seed=a.seed)
+            starts = sample_qualified(hand, planner.obj, MESH_STARTS if a.starts is None else a.starts, seed=a.seed)
             results = planner.plan_many(encode(planner.object_in_camera @ starts))
         checked = verify(planner, results, a.verify, a.verify_shakes, a.seed) if a.verify is not None else None
     except (ValueError, FileNotFoundError) as e:
@@ -182,3 +279,102 @@ def main(argv=None) -> int:
         print(f"picture: {plan_figure(planner, best, a.picture)}")
     print(f"result: {a.out}")
     return 0
+
+
+def frame_intrinsics(values: list[str], shape: tuple[int, int]) -> Intrinsics:
+    """The Intrinsics of --intrinsics (a JSON file, or FX FY CX CY) for an (H, W) image."""
+    H, W = shape
+    if len(values) == 4:
+        try:
+            fx, fy, cx, cy = (float(v) for v in values)
+        except ValueError:
+            raise ValueError(f"--intrinsics FX FY CX CY takes four numbers (pixels), got {' '.join(values)}") from None
+        return Intrinsics(fx, fy, cx, cy, W, H)
+    if len(values) != 1:
+        raise ValueError(f"--intrinsics takes a JSON file or four numbers FX FY CX CY, got {len(values)} values")
+    path = Path(values[0])
+    if not path.is_file():
+        raise FileNotFoundError(f"no intrinsics file at {path} (--intrinsics takes a JSON file or FX FY CX CY)")
+    d = json.loads(path.read_text())
+    keys, optional = {"fx", "fy", "cx", "cy"}, {"width", "height"}
+    if not isinstance(d, dict) or keys - set(d) or set(d) - keys - optional:
+        raise ValueError(f"{path}: intrinsics JSON needs the keys fx, fy, cx, cy (and optionally width, height)")
+    if d.get("width", W) != W or d.get("height", H) != H:
+        raise ValueError(
+            f"{path}: the intrinsics are for {d.get('width')} x {d.get('height')} pixels but the depth frame is "
+            f"{W} x {H}: pass the intrinsics of the depth stream, at its resolution"
+        )
+    return Intrinsics(d["fx"], d["fy"], d["cx"], d["cy"], W, H)
+
+
+def load_mask(path: Path) -> np.ndarray:
+    """The object's pixels (H, W) bool of a PNG or .npy (nonzero = object)."""
+    path = Path(path)
+    if path.suffix.lower() == ".npy":
+        m = np.load(path, allow_pickle=False)
+    elif path.suffix.lower() == ".png":
+        with Image.open(path) as im:
+            m = np.array(im if im.mode in ("1", "L", "I", "F") or im.mode.startswith("I;16") else im.convert("L"))
+    else:
+        raise ValueError(f"{path}: a mask must be a .png or .npy (nonzero = object)")
+    if m.ndim != 2 or m.dtype.kind not in "biuf":
+        raise ValueError(f"{path}: a mask must be one (H, W) image of numbers, got dtype {m.dtype}, shape {m.shape}")
+    return m != 0
+
+
+def load_camera_pose(path: Path) -> np.ndarray:
+    """The camera's pose in the world (4, 4) of a JSON with 'camera_pose' or a .npy."""
+    path = Path(path)
+    if path.suffix.lower() == ".npy":
+        return np.load(path, allow_pickle=False)
+    d = json.loads(path.read_text())
+    if not isinstance(d, dict) or "camera_pose" not in d:
+        raise ValueError(f"{path}: a camera pose JSON needs 'camera_pose', the camera's 4x4 pose in the world")
+    return np.asarray(d["camera_pose"], dtype=np.float64)
+
+
+def plan_frame(a: argparse.Namespace) -> int:
+    """`grasp6d plan --frame DEPTH`: plans from the depth frame alone, writes and prints the result."""
+    try:
+        depth = load_depth(a.frame, a.depth_scale)
+        intrinsics = frame_intrinsics(a.intrinsics, depth.shape)
+        mask = None if a.mask is None else load_mask(a.mask)
+        camera_pose = None if a.camera_pose is None else load_camera_pose(a.camera_pose)
+        model = load_model(a.model or default_model_path())
+        fp = plan_from_frame(
+            depth,
+            intrinsics,
+            model,
+            mask=mask,
+            camera_pose=camera_pose,
+            starts=default_of(plan_from_frame, "starts") if a.starts is None else a.starts,
+            verify_k=default_of(plan_from_frame, "verify_k") if a.verify is None else a.verify,
+            seed=a.seed,
+            config=plan_config(a, barrier=not a.no_barrier),
+        )
+    except (ValueError, OSError) as e:
+        return fail("plan", e)
+    write_json(a.out, {**fp.to_dict(), "intrinsics": intrinsics.to_dict()}, indent=1)
+    print_frame_plan(fp)
+    if a.picture:
+        print(f"picture: {frame_plan_figure(fp, a.picture)}")
+    print(f"result: {a.out}")
+    return 0
+
+
+def print_frame_plan(fp: FramePlan) -> None:
+    """The frame plan's summary: P(robust), where the hand is, the timings, the verification."""
+    seg = fp.observation.segmentation
+    x, y, z = 1000 * fp.pose_camera[:3, 3]
+    print(
+        f"planned from the frame (the object's {seg.pixels:,} pixels): P(robust) {fp.probability:.3f}, "
+        f"the hand at ({x:.1f}, {y:.1f}, {z:.1f}) mm in the camera frame"
+    )
+    if fp.pose_world is not None:
+        x, y, z = 1000 * fp.pose_world[:3, 3]
+        print(f"  and at ({x:.1f}, {y:.1f}, {z:.1f}) mm in the world")
+    print("seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in fp.seconds.items()))
+    if fp.verified is not None:
+        v = fp.verified
+        held = "held" if v.held else "none held; kept the one that lasted longest"
+        print(f"verified on the observed solid: {len(v.tried)} plans simulated ({', '.join(v.labels)}): {held}")

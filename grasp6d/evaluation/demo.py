@@ -2,8 +2,9 @@
 
 With a model: on each object, render its top-down depth image, plan grasps from qualified starts
 by optimising the learned score (BFGS), simulate the start and the planned grasp, and draw them
-(`run_planning`). Without one: sample qualified grasps and draw them beside the depth image, the
-geometry half of the pipeline (`run`).
+(`run_planning`); then plan from a synthetic depth frame of one object on a table, with no mesh,
+as a robot would (`run_frame`). Without one: sample qualified grasps and draw them beside the
+depth image, the geometry half of the pipeline (`run`).
 """
 
 from __future__ import annotations
@@ -13,15 +14,21 @@ from pathlib import Path
 
 import numpy as np
 
+from .._internal.io import write_json
 from ..geometry.depth import Camera, render_depth
 from ..geometry.hand import Hand
 from ..geometry.sampling import sample_qualified_with_stats
 from ..model.files import load_model
 from ..objects.mesh import Object
+from ..observation import synthetic
 from ..planning import Planner
+from ..planning.frame import plan_from_frame
 from ..poses import encode
 from ..simulation import robust_after_shakes
-from ..viz.figures import grasps_figure, plan_figure
+from ..viz.figures import frame_plan_figure, grasps_figure, plan_figure
+
+#: Verified planning's plans in the demo's frame example: a few, to keep the demo quick.
+FRAME_VERIFY_K = 4
 
 
 def pick_diverse(poses: np.ndarray, k: int) -> np.ndarray:
@@ -114,3 +121,23 @@ def run_planning(
         row["picture"] = str(plan_figure(planner, best, out / f"{obj.name}-plan.png"))
         rows.append(row)
     return rows
+
+
+def run_frame(out: Path, path: Path, model_path, starts: int = 8, seed: int = 0) -> dict:
+    """Plans from synthetic frame 0 of the object at `path` resting on a table (no mesh enters the
+    planning), writing `<out>/frame-<object>.png` and `.json`; returns its summary."""
+    obj = Object.load(path)
+    sf = synthetic.table_frame(obj, seed, 0)
+    frame = sf.frame
+    fp = plan_from_frame(
+        frame.depth, frame.intrinsics, load_model(model_path), starts=starts, verify_k=FRAME_VERIFY_K, seed=seed
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / f"frame-{obj.name}.json", fp.to_dict(), indent=1)
+    return {
+        "object": obj.name,
+        "probability": round(fp.probability, 3),
+        "verified_labels": [] if fp.verified is None else list(fp.verified.labels),
+        "seconds": round(fp.seconds["total"], 2),
+        "picture": str(frame_plan_figure(fp, out / f"frame-{obj.name}.png")),
+    }

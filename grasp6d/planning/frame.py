@@ -45,6 +45,7 @@ class FramePlan:
     command: dict  #: the hand's command at the plan: close to `close`, fingers spread to `posture`
     result: PlanResult  #: the optimisation (its poses in the observation's frames)
     verified: VerifiedPlan | None  #: verified planning's simulations on the observed solid
+    frame: Frame  #: the frame it was planned from
     observation: Observation
     planner: Planner
     seconds: dict  #: segmentation, solid, planning and verification
@@ -154,6 +155,7 @@ def plan_from_frame(
         command={"close": hand.command_max, "posture": default_params(hand).get("scissor", 0.0)},
         result=result,
         verified=checked,
+        frame=frame,
         observation=obs,
         planner=planner,
         seconds={

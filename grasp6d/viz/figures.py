@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from PIL import Image, ImageDraw
 
 from ..geometry.depth import project
 
@@ -211,4 +212,91 @@ def plan_figure(planner, result, path) -> Path:
     ax.set_xlabel("iteration")
     ax.legend()
     ax.set_title(f"{planner.config.method}: {result.iterations} iterations, {1000 * result.seconds:.0f} ms", fontsize=9)
+    return save_figure(fig, path)
+
+
+def project_frame(intrinsics, points) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel coordinates (n, 2) of camera-frame points (n, 3) through a frame's pinhole
+    intrinsics (u = fx x / z + cx, v = fy y / z + cy), and which points lie in front of it."""
+    p = np.asarray(points, dtype=np.float64)
+    front = p[:, 2] > 1e-6
+    z = np.where(front, p[:, 2], 1.0)
+    uv = np.column_stack([intrinsics.fx * p[:, 0] / z + intrinsics.cx, intrinsics.fy * p[:, 1] / z + intrinsics.cy])
+    return uv, front
+
+
+def silhouette(mesh, intrinsics) -> np.ndarray:
+    """(H, W) bool: the pixels a camera-frame trimesh covers in a frame (its triangles in front of
+    the camera filled; the exact outline, not a convex hull, so open fingers stay apart)."""
+    uv, front = project_frame(intrinsics, mesh.vertices)
+    im = Image.new("1", (intrinsics.width, intrinsics.height), 0)
+    draw = ImageDraw.Draw(im)
+    for face in mesh.faces:
+        if front[face].all():
+            draw.polygon([tuple(x) for x in uv[face]], fill=1, outline=1)
+    return np.array(im, dtype=bool)
+
+
+def draw_frame_plan(ax, frame_plan) -> None:
+    """The frame's depth (metres; NaN holes white) with the segmented object's outline (orange)
+    and the planned hand's silhouette (translucent red) projected into it."""
+    plt = pyplot()
+    depth, intrinsics = frame_plan.frame.depth, frame_plan.frame.intrinsics
+    depth = np.ma.masked_where(~np.isfinite(depth) | (depth <= 0), depth)
+    K = intrinsics
+    im = ax.imshow(depth, cmap=plt.get_cmap("viridis_r").with_extremes(bad="white"), interpolation="nearest")
+    cb = ax.figure.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="depth (m)")
+    cb.formatter.set_useOffset(False)
+    cb.update_ticks()
+    ax.contour(
+        frame_plan.observation.segmentation.mask.astype(np.float32), levels=[0.5], colors="orange", linewidths=1.0
+    )
+    hand = silhouette(frame_plan.planner.hand.mesh(pose=frame_plan.pose_camera), K)
+    overlay = np.zeros((*hand.shape, 4))
+    overlay[hand] = (1.0, 0.0, 0.0, 0.45)
+    ax.imshow(overlay, interpolation="nearest")
+    if hand.any():
+        ax.contour(hand.astype(np.float32), levels=[0.5], colors="red", linewidths=0.8)
+    ax.set_xlim(-0.5, K.width - 0.5)
+    ax.set_ylim(K.height - 0.5, -0.5)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    x, y, z = 1000 * frame_plan.pose_camera[:3, 3]
+    ax.set_title(
+        f"frame: object (orange), planned hand (red)\nP(robust) {frame_plan.probability:.2f}, "
+        f"hand at ({x:.0f}, {y:.0f}, {z:.0f}) mm in the camera frame",
+        fontsize=9,
+    )
+
+
+def frame_plan_figure(frame_plan, path) -> Path:
+    """Writes a PNG of a grasp planned from one frame (`frame_plan`: a
+    grasp6d.planning.frame.FramePlan): the
+    frame with the object's outline and the hand's silhouette, the model's top-down view of the
+    observed solid with the hand's outline, and the hand on the observed solid in 3-D."""
+    plt = pyplot()
+    fig = plt.figure(figsize=(16, 4.6), dpi=100)
+    draw_frame_plan(fig.add_subplot(1, 3, 1), frame_plan)
+    planner, result = frame_plan.planner, frame_plan.result
+    # the observation's object frame is the world of the model's camera (no rotation between them)
+    draw_grasp_on_depth(
+        fig.add_subplot(1, 3, 2),
+        planner.depth[0, 0].numpy(),
+        planner.camera,
+        planner.hand,
+        result.pose_object,
+        planner.camera.background,
+        f"the model's view of the observed solid: planned hand\nscore {result.score:.2f}, "
+        f"d = {1000 * result.distance:.1f} mm",
+        color="red",
+    )
+    v = frame_plan.verified
+    labels = "not verified" if v is None else f"verified: {', '.join(v.labels)}; kept plan {v.chosen + 1}"
+    draw_grasp(
+        fig.add_subplot(1, 3, 3, projection="3d"),
+        planner.hand,
+        frame_plan.observation.obj,
+        result.pose_object,
+        title=f"the hand on the observed solid\n{labels}",
+    )
     return save_figure(fig, path)
