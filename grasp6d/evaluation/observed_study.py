@@ -5,7 +5,8 @@ camera 0.5 to 0.9 m away tilted up to 30 degrees, with the Kinect's noise
 protocol (one shake, ten shakes).
 
 Rows: the mesh-aware planner of today's study (the true mesh, its top-down image in the resting
-orientation, no table), and from the frame alone: BFGS from the problem's start with the
+orientation, no table), the same with the true table as a second obstacle, and from the frame
+alone: BFGS from the problem's start with the
 observed barrier (solid and plane), the same without a barrier, and verified planning on the
 observed solid. Also: how often a plan's open hand enters the table, and the precision and
 recall of verification (a plan "held on the estimate" against "held on the true object").
@@ -37,7 +38,16 @@ from .planner_study import Problem, _robust_fractions, is_qualified, perturb, ro
 
 #: Scenes drawn per problem wanted, at most.
 SCENE_TRIES = 20
-ROWS = ("start", "mesh_bfgs", "mesh_verified", "observed_bfgs", "observed_no_barrier", "observed_verified")
+ROWS = (
+    "start",
+    "mesh_bfgs",
+    "mesh_verified",
+    "mesh_table_bfgs",
+    "mesh_table_verified",
+    "observed_bfgs",
+    "observed_no_barrier",
+    "observed_verified",
+)
 
 
 @dataclass
@@ -85,15 +95,27 @@ def table_problems(hand, objects, n: int, seed: int, sensor, candidates: int = 3
 
 
 def _mesh_aware(model, hand, obj, sc: Scene, pr: Problem, config, random_starts, verify_k, verify_shakes, vseed):
-    """Today's planner on the true mesh, its image in the scene's resting orientation."""
+    """Today's planner on the true mesh, its image in the scene's resting orientation: without
+    the table (today's study), and with the true table as a second obstacle (what separates the
+    table's cost from the frame's). Returns the four plans and the seconds of today's."""
     camera = Camera.from_dict(model.config.camera)
-    R = sc.object_in_table[:3, :3]
-    pl = Planner(model, hand, obj, render_depth(obj, R[None], camera=camera)[0], camera, rotation=R, config=config)
-    t0 = time.perf_counter()
-    r = pl.plan(encode(pl.object_in_camera @ pr.start))
-    many = pl.plan_many(encode(pl.object_in_camera @ sample_qualified(hand, obj, random_starts, seed=vseed)))
-    checked = verify(pl, [r, *many], k=verify_k, shakes=verify_shakes, seed=vseed)
-    return r.pose_object, checked.result.pose_object, time.perf_counter() - t0
+    T = sc.object_in_table
+    image = render_depth(obj, T[:3, :3][None], camera=camera)[0]
+    plans, seconds = [], 0.0
+    for plane in (None, np.array([*T[2, :3], T[2, 3]])):  # the table z = 0 in the object frame
+        pl = Planner(model, hand, obj, image, camera, rotation=T[:3, :3], config=config, plane=plane)
+        t0 = time.perf_counter()
+        r = pl.plan(encode(pl.object_in_camera @ pr.start))
+        S = (
+            sample_qualified(hand, obj, random_starts, seed=vseed)
+            if plane is None
+            else clear_starts(pl, random_starts, vseed)
+        )
+        many = pl.plan_many(encode(pl.object_in_camera @ S))
+        checked = verify(pl, [r, *many], k=verify_k, shakes=verify_shakes, seed=vseed)
+        seconds = seconds or time.perf_counter() - t0
+        plans += [r.pose_object, checked.result.pose_object]
+    return plans, seconds
 
 
 def _observed(model, obj, sc: Scene, pr: Problem, config, random_starts, verify_k, verify_shakes, vseed):
@@ -181,14 +203,14 @@ def evaluate_observed(
         except FrameError as e:
             failures.append({"problem": j, "reason": str(e)})
             continue
-        mesh_bfgs, mesh_verified, s_mesh = _mesh_aware(
+        mesh_plans, s_mesh = _mesh_aware(
             model, hand, obj, sc, pr, config, random_starts, verify_k, verify_shakes, vseed
         )
         kept.append(pr)
         found.append((pr.object_index, tried, held))
         seconds["mesh"].append(s_mesh)
         seconds["observed"].append(s_obs)
-        for name, P in zip(ROWS, (pr.start, mesh_bfgs, mesh_verified, *observed), strict=True):
+        for name, P in zip(ROWS, (pr.start, *mesh_plans, *observed), strict=True):
             rows[name].append(P)
             table[name].append(sc.object_in_table @ P)
     res: dict = {
@@ -216,6 +238,8 @@ LABELS = {
     "start": "start poses",
     "mesh_bfgs": "mesh-aware BFGS",
     "mesh_verified": "mesh-aware verified",
+    "mesh_table_bfgs": "mesh and table BFGS",
+    "mesh_table_verified": "mesh and table verified",
     "observed_bfgs": "observed BFGS",
     "observed_no_barrier": "observed BFGS, no barrier",
     "observed_verified": "observed verified",
