@@ -10,6 +10,7 @@ import pytest
 import trimesh
 
 from grasp6d import _core
+from grasp6d.evaluation.observed_study import ROWS, evaluate_observed, observed_text
 from grasp6d.geometry.depth import Camera, render_depth
 from grasp6d.geometry.hand import Hand, core_hand
 from grasp6d.geometry.queries import hand_distance
@@ -142,3 +143,15 @@ def test_a_plan_from_a_frame_keeps_out_of_the_table_and_the_object(model):
     assert hand_distance(fp.planner.hand, obj, in_object[None])[0][0] > -1e-3
     again = plan_from_frame(sf.frame.depth, sf.frame.intrinsics, model, starts=6, verify_k=2)
     np.testing.assert_array_equal(again.pose_camera, fp.pose_camera)
+
+
+def test_the_observed_study_reports_every_row_and_no_observed_plan_enters_the_table(model):
+    objects = [fixture_object("box"), fixture_object("cylinder")]
+    res = evaluate_observed(model, objects, problems=2, random_starts=4, verify_k=2, verify_shakes=2, progress=False)
+    assert res["problems"] >= 1
+    for name in ROWS:
+        assert 0.0 <= res[name]["robust_1"] <= 1.0 and 0.0 <= res[name]["robust_10"] <= res[name]["robust_1"]
+    for name in ("mesh_table_bfgs", "mesh_table_verified", "observed_bfgs", "observed_verified"):
+        assert res[name]["enters_table"] == 0.0, name
+    assert res["verification"]["plans"] >= res["problems"]
+    assert "observed verified" in observed_text(res)
