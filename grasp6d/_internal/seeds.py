@@ -83,6 +83,11 @@ STREAMS: dict[str, Stream] = {
     "frame-scene": Stream(
         0xF4A3F, "salt,index", "a synthetic frame's stable pose and camera placement (index: the frame)"
     ),
+    "frame-effects": Stream(
+        0xF4A40,
+        "salt,index",
+        "the frame-effects study: an object's grasps, their shakes and balance (index: the object)",
+    ),
 }
 
 

@@ -33,6 +33,7 @@ EVALUATIONS = {
     "classifier": ("evaluate:classifier", "the paper's Table I: accuracy on seen and unseen objects"),
     "planner": ("evaluate:planner", "the paper's planning study: robust after 1 and 10 shakes"),
     "ceiling": ("evaluate:ceiling", "the label ceiling: how often a dataset's labels flip when re-simulated"),
+    "frames": ("evaluate:frames", "what planning from a depth frame costs the classifier, one effect at a time"),
 }
 #: benchmark -> (module of benchmarks/, help)
 BENCHES = {

@@ -1,10 +1,12 @@
-"""`grasp6d evaluate classifier`, `grasp6d evaluate planner` and `grasp6d evaluate ceiling`: the
-paper's Table I and its planning study, beside its numbers, and the ceiling of the labels."""
+"""`grasp6d evaluate classifier`, `grasp6d evaluate planner`, `grasp6d evaluate ceiling` and
+`grasp6d evaluate frames`: the paper's Table I and its planning study, beside its numbers, the
+ceiling of the labels, and what planning from a depth frame costs the classifier."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import torch
@@ -13,6 +15,7 @@ from .._internal.io import write_json
 from ..dataset.reader import DatasetFolder
 from ..evaluation import ceiling as ceiling_study
 from ..evaluation import classifier as table_i
+from ..evaluation import frames as frame_study
 from ..evaluation.ceiling import CEILING_REPEATS, ceiling_text, label_ceiling, majority_text, table_i_against_majority
 from ..evaluation.observed_study import evaluate_observed, observed_text
 from ..evaluation.planner_study import evaluate_planner, table_text
@@ -249,4 +252,68 @@ def ceiling(argv=None) -> int:
     print(text)
     if a.json:
         write_json(a.json, res, indent=None)
+    return 0
+
+
+def frames(argv=None) -> int:
+    ap = parser("evaluate frames", frame_study.__doc__)
+    ev = frame_study.evaluate_frame_effects
+    ap.add_argument("--model", type=Path, help="model file or run (default: the shipped model)")
+    ap.add_argument("--objects", required=True, help="object source (see grasp6d generate --objects)")
+    ap.add_argument("--scale", type=float, help="object scale (as grasp6d generate --scale)")
+    ap.add_argument(
+        "--frames",
+        type=int,
+        default=default_of(ev, "frames_per_object"),
+        help="frames per object (default %(default)s)",
+    )
+    ap.add_argument(
+        "--grasps",
+        type=int,
+        default=default_of(ev, "grasps_per_object"),
+        help="grasps simulated per object, shared out between its frames (default %(default)s)",
+    )
+    ap.add_argument(
+        "--tilt",
+        type=float,
+        nargs=2,
+        default=default_of(ev, "tilt_deg"),
+        metavar=("LOW", "HIGH"),
+        help="the camera's tilt from straight down, degrees (default %(default)s)",
+    )
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, help="threads of torch and the core (default: all cores)")
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--no-progress", action="store_true")
+    a = ap.parse_args(argv)
+    if a.threads:
+        torch.set_num_threads(a.threads)
+    t0 = time.perf_counter()
+    try:
+        if a.frames < 1 or a.grasps < 1:
+            raise ValueError("--frames and --grasps must be >= 1")
+        path = model_path(a.model) if a.model else default_model_path()
+        model = load_model(path)
+        objects, skipped = load_objects(discover(a.objects, a.scale))
+        for name, reason in skipped.items():
+            print(f"evaluate frames: left out {name}: {reason}", file=sys.stderr)
+        res = ev(
+            model,
+            objects,
+            a.frames,
+            a.grasps,
+            a.seed,
+            progress=not a.no_progress,
+            tilt_deg=tuple(a.tilt),
+            threads=a.threads,
+        )
+    except (ValueError, FileNotFoundError) as e:
+        return fail("evaluate frames", e)
+    res["model"] = f"{path.resolve().parent.name}/{path.name}"
+    res["objects_source"] = a.objects
+    res["skipped_objects"] = skipped
+    res["seconds"] = time.perf_counter() - t0
+    print(frame_study.table_text(res))
+    if a.json:
+        write_json(a.json, res, indent=1)
     return 0

@@ -20,9 +20,9 @@ import numpy as np
 from scipy import ndimage
 
 from .. import _core
-from ..geometry.depth import Camera, render_depth
+from ..geometry.depth import Camera, camera_pose, render_depth
 from ..objects.mesh import Object
-from .frame import Frame, FrameError
+from .frame import Frame, FrameError, Intrinsics
 from .segment import Plane, Segmentation
 
 #: The observed surface is kept at least this far above the plane (m), so the solid has a volume
@@ -36,6 +36,13 @@ MAX_PARTS = 24
 MAX_BLOCKS = 4_000
 
 
+#: What a model view shows where the frame's camera saw nothing (`Observation.model_view`).
+OCCLUDED = ("solid", "background")
+#: A model view's surface point counts as seen by the frame within this depth of its reading (m):
+#: the solid's pixel grid and the sensor's noise, a few millimetres at a metre.
+SEEN_TOLERANCE = 0.008
+
+
 @dataclass
 class Observation:
     """What one frame shows of the object: the solid (`obj`, in its object frame), where that
@@ -47,15 +54,45 @@ class Observation:
     plane: np.ndarray  #: (4,) (nx, ny, nz, offset) of the support plane in the object frame
     segmentation: Segmentation
     stride: int  #: the pixel stride the solid was built with
+    depth: np.ndarray  #: (H, W) the frame's depths, the object's missing pixels filled
+    intrinsics: Intrinsics
 
     @property
     def camera_in_object(self) -> np.ndarray:
         return np.linalg.inv(self.object_in_camera)
 
-    def model_view(self, camera: Camera) -> np.ndarray:
+    def model_view(self, camera: Camera, occluded: str = "solid") -> np.ndarray:
         """The model's top-down depth image (H, W) float32 of the observed solid: a raycast of
-        it from `camera` above its centre of mass, looking down the plane's normal."""
-        return render_depth(self.obj, np.eye(3)[None], camera=camera)[0]
+        it from `camera` above its centre of mass, looking down the plane's normal. `occluded`:
+        what the pixels show whose surface the frame's camera did not see: "solid" (the solid's
+        walls behind the object, the shadow in its view) or "background" (holes: the camera's
+        far plane, as a training image's background)."""
+        if occluded not in OCCLUDED:
+            raise ValueError(f"occluded must be one of {OCCLUDED}, got {occluded!r}")
+        image = render_depth(self.obj, np.eye(3)[None], camera=camera)[0]
+        if occluded == "background":
+            image[~self.seen(image, camera)] = camera.background
+        return image
+
+    def seen(self, image: np.ndarray, camera: Camera) -> np.ndarray:
+        """(H, W) bool: the pixels of a model view whose surface point the frame's camera saw
+        (within `SEEN_TOLERANCE` of the frame's depth there); background pixels are False."""
+        hit = image < camera.background
+        v, u = np.nonzero(hit)
+        z = image[v, u].astype(np.float64)
+        k = np.linalg.inv(camera.intrinsics)
+        points = (k @ np.stack([u, v, np.ones_like(u)]).astype(np.float64) * z).T  # model camera frame
+        to_frame = self.object_in_camera @ camera_pose(camera)
+        p = points @ to_frame[:3, :3].T + to_frame[:3, 3]
+        K = self.intrinsics
+        pu = np.round(K.fx * p[:, 0] / p[:, 2] + K.cx).astype(int)
+        pv = np.round(K.fy * p[:, 1] / p[:, 2] + K.cy).astype(int)
+        inside = (pu >= 0) & (pu < K.width) & (pv >= 0) & (pv < K.height)
+        ok = np.zeros(len(p), bool)
+        ok[inside] = np.abs(self.depth[pv[inside], pu[inside]] - p[inside, 2]) < SEEN_TOLERANCE
+        out = np.zeros(image.shape, bool)
+        out[v, u] = ok
+        return out
 
 
 def plane_frame(plane: Plane) -> np.ndarray:
@@ -70,17 +107,19 @@ def plane_frame(plane: Plane) -> np.ndarray:
 
 
 def filled(frame: Frame, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The mask with its enclosed holes filled, and the depth with every pixel of it that has no
-    reading given its nearest reading's depth."""
-    mask = ndimage.binary_fill_holes(mask)
+    """The mask with the missing readings it encloses added (dropouts inside the object, not the
+    table seen through a hole such as a torus's), and the depth with every pixel of it that has
+    no reading given its nearest reading's depth."""
     depth = frame.depth.copy()
-    valid = np.isfinite(depth) & mask
+    missing = ~np.isfinite(depth)
+    mask = mask | (ndimage.binary_fill_holes(mask) & missing)
+    valid = mask & ~missing
     if not valid.any():
         raise FrameError("the object's pixels have no depth readings; check the mask and the frame")
-    missing = mask & ~valid
-    if missing.any():
+    holes = mask & missing
+    if holes.any():
         _, (iv, iu) = ndimage.distance_transform_edt(~valid, return_indices=True)
-        depth[missing] = depth[iv[missing], iu[missing]]
+        depth[holes] = depth[iv[holes], iu[holes]]
     return mask, depth
 
 
@@ -135,4 +174,6 @@ def observe(frame: Frame, segmentation: Segmentation, min_height: float = MIN_HE
         plane=np.array([0.0, 0.0, 1.0, centre[2]]),
         segmentation=segmentation,
         stride=stride,
+        depth=depth,
+        intrinsics=frame.intrinsics,
     )
