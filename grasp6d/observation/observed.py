@@ -13,6 +13,7 @@ the camera's x projected onto the plane. The model's own camera looks down its -
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -36,6 +37,8 @@ MAX_PARTS = 24
 MAX_BLOCKS = 4_000
 
 
+#: Pixels across the straight-down view in which the centre of mass is estimated.
+CENTRE_PIXELS = 160
 #: What a model view shows where the frame's camera saw nothing (`Observation.model_view`).
 OCCLUDED = ("solid", "background")
 #: A model view's surface point counts as seen by the frame within this depth of its reading (m):
@@ -56,6 +59,18 @@ class Observation:
     stride: int  #: the pixel stride the solid was built with
     depth: np.ndarray  #: (H, W) the frame's depths, the object's missing pixels filled
     intrinsics: Intrinsics
+    #: the object's estimated centre of mass in the object frame (`estimate_centre`), which the
+    #: model's camera looks down on; the origin (the solid's own centre of mass) lies behind and
+    #: below the true one, since the solid holds the object's shadow
+    centre: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def view_pose(self) -> np.ndarray:
+        """The object's pose (4, 4) in the world of the model's camera: shifted so that the
+        camera is above the estimated centre of mass."""
+        T = np.eye(4)
+        T[:3, 3] = -self.centre
+        return T
 
     @property
     def camera_in_object(self) -> np.ndarray:
@@ -69,10 +84,33 @@ class Observation:
         far plane, as a training image's background)."""
         if occluded not in OCCLUDED:
             raise ValueError(f"occluded must be one of {OCCLUDED}, got {occluded!r}")
-        image = render_depth(self.obj, np.eye(3)[None], camera=camera)[0]
+        image = render_depth(self.obj, self.view_pose[None], camera=camera)[0]
         if occluded == "background":
             image[~self.seen(image, camera)] = camera.background
         return image
+
+    def estimate_centre(self) -> np.ndarray:
+        """The centre of mass of the columns under the surface the frame saw, seen straight down
+        (object frame): the seen top surface filled down to the plane, without the shadow that
+        the solid adds behind the object. An orthographic view of `CENTRE_PIXELS` pixels across
+        the solid, so that every pixel's column has the same cross-section."""
+        r = float(np.abs(self.obj.bounds).max())
+        camera = Camera.orthographic(
+            width=CENTRE_PIXELS, height=CENTRE_PIXELS, window=2.2 * r, distance=r + 0.1, far=2 * r + 0.2
+        )
+        image = self.model_view(camera, occluded="background")
+        v, u = np.nonzero(image < camera.background)
+        if not len(v):
+            return np.zeros(3)
+        s, c = camera.focal_length, (CENTRE_PIXELS - 1) / 2
+        # orthographic: x = (u - c) / s right, y = -(v - c) / s up the image, height = distance - depth
+        top = camera.distance - image[v, u].astype(np.float64) + self.centre[2]
+        x, y = (u - c) / s + self.centre[0], -(v - c) / s + self.centre[1]
+        floor = -self.plane[3]
+        w = np.maximum(top - floor, 0.0)  # column heights: the volumes, up to one pixel's area
+        if w.sum() <= 0:
+            return np.zeros(3)
+        return np.array([w @ x, w @ y, w @ ((top + floor) / 2)]) / w.sum()
 
     def seen(self, image: np.ndarray, camera: Camera) -> np.ndarray:
         """(H, W) bool: the pixels of a model view whose surface point the frame's camera saw
@@ -80,9 +118,11 @@ class Observation:
         hit = image < camera.background
         v, u = np.nonzero(hit)
         z = image[v, u].astype(np.float64)
-        k = np.linalg.inv(camera.intrinsics)
-        points = (k @ np.stack([u, v, np.ones_like(u)]).astype(np.float64) * z).T  # model camera frame
-        to_frame = self.object_in_camera @ camera_pose(camera)
+        points = (np.linalg.inv(camera.intrinsics) @ np.stack([u, v, np.ones_like(u)]).astype(np.float64)).T
+        if camera.projection == "perspective":  # (u, v, 1) ~ K (x, y, z); orthographic: K (x, y, 1)
+            points *= z[:, None]
+        points[:, 2] = z  # the model camera frame
+        to_frame = self.object_in_camera @ np.linalg.inv(self.view_pose) @ camera_pose(camera)
         p = points @ to_frame[:3, :3].T + to_frame[:3, 3]
         K = self.intrinsics
         pu = np.round(K.fx * p[:, 0] / p[:, 2] + K.cx).astype(int)
@@ -168,7 +208,7 @@ def observe(frame: Frame, segmentation: Segmentation, min_height: float = MIN_HE
     _core.sim_set_convex_parts(obj.shape, convex_parts(in_plane - centre, pixels, stride))
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, origin + R @ centre
-    return Observation(
+    obs = Observation(
         obj=obj,
         object_in_camera=T,
         plane=np.array([0.0, 0.0, 1.0, centre[2]]),
@@ -177,3 +217,4 @@ def observe(frame: Frame, segmentation: Segmentation, min_height: float = MIN_HE
         depth=depth,
         intrinsics=frame.intrinsics,
     )
+    return dataclasses.replace(obs, centre=obs.estimate_centre())

@@ -63,7 +63,8 @@ class Planner:
     """Optimises grasps for one depth image of one object.
 
     `rotation` is the object's orientation in the image (as stored with dataset images; identity
-    for an object rendered as it is), which places the object frame in the camera frame.
+    for an object rendered as it is), which places the object frame in the camera frame; a (4, 4)
+    pose also shifts it (an observed object, whose camera is above its estimated centre of mass).
     `plane`: a support plane (nx, ny, nz, offset) in the object frame, n.p + offset >= 0 free, that
     the barrier keeps the hand above as well (a table under an observed object)."""
 
@@ -85,9 +86,16 @@ class Planner:
             )
         self.depth = torch.from_numpy(depth)[None, None]
         R = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
-        self.rotation = R  # the object's orientation in the image's world frame
+        #: the object's pose (4, 4) in the image's world frame (its orientation, and a shift where
+        #: the camera is not above the object frame's origin)
+        self.object_pose = np.eye(4)
+        if R.shape == (4, 4):
+            self.object_pose = R
+        else:
+            self.object_pose[:3, :3] = R
+        self.rotation = self.object_pose[:3, :3]  # the object's orientation in the image's world frame
         #: the object frame in the camera frame, and its inverse
-        self.object_in_camera = depth_images.object_in_camera(R[None], camera)[0]
+        self.object_in_camera = depth_images.object_in_camera(self.object_pose[None], camera)[0]
         self.camera_in_object = np.linalg.inv(self.object_in_camera)
         self.model.eval()
         with torch.no_grad():

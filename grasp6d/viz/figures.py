@@ -179,8 +179,7 @@ def plan_figure(planner, result, path) -> Path:
     object, and the score along the optimisation (`planner`: a grasp6d.planning.Planner)."""
     plt = pyplot()
     fig = plt.figure(figsize=(16, 4), dpi=100)
-    world = np.eye(4)
-    world[:3, :3] = planner.rotation
+    world = planner.object_pose
     ax = fig.add_subplot(1, 4, 1)
     depth, bg = planner.depth[0, 0].numpy(), planner.camera.background
     start = planner.pose_object(result.start)
@@ -278,13 +277,12 @@ def frame_plan_figure(frame_plan, path) -> Path:
     fig = plt.figure(figsize=(16, 4.6), dpi=100)
     draw_frame_plan(fig.add_subplot(1, 3, 1), frame_plan)
     planner, result = frame_plan.planner, frame_plan.result
-    # the observation's object frame is the world of the model's camera (no rotation between them)
     draw_grasp_on_depth(
         fig.add_subplot(1, 3, 2),
         planner.depth[0, 0].numpy(),
         planner.camera,
         planner.hand,
-        result.pose_object,
+        planner.object_pose @ result.pose_object,
         planner.camera.background,
         f"the model's view of the observed solid: planned hand\nscore {result.score:.2f}, "
         f"d = {1000 * result.distance:.1f} mm",
