@@ -54,7 +54,7 @@ CONDITIONS = ("paper", "occlusion", "centre", "segmentation", "noise")
 ADDS = {
     "paper": "the training protocol: the true mesh, complete, from above, on its centre of mass",
     "occlusion": "the tilt's occlusion: the observed solid (true mask and plane, no noise), on the true centre",
-    "centre": "the estimated centre: the solid on its own centre of mass and in its own frame",
+    "centre": "the estimated centre: the solid seen from above its estimated centre of mass, in its own frame",
     "segmentation": "the found plane and mask (segment) instead of the true ones",
     "noise": "the sensor's noise: the full pipeline of plan_from_frame",
 }
@@ -104,7 +104,6 @@ def frame_views(
     rest = np.eye(4)
     rest[:3, :3] = plane_frame(plane).T @ C[:3, :3]  # the resting orientation, z up, the observations' yaw
     on_true = object_in_camera(rest[None], camera)[0]
-    top = object_in_camera(np.eye(3)[None], camera)[0]
     truth = observation(clean.frame, seed, clean.true_mask, plane)
     placed = rest @ np.linalg.inv(C) @ truth.object_in_camera  # the solid in the true object frame, resting
     images = {
@@ -119,9 +118,11 @@ def frame_views(
     }
     com, centroid = {}, {}
     for c, obs in estimated.items():
-        images[c] = render_depth(obs.obj, np.eye(3)[None], camera, threads)[0]  # Observation.model_view
-        where[c] = top @ np.linalg.inv(obs.object_in_camera) @ C
-        com[c] = table_R @ (obs.object_in_camera[:3, 3] - C[:3, 3])
+        # Observation.model_view: the solid seen from above its estimated centre of mass
+        images[c] = render_depth(obs.obj, obs.view_pose[None], camera, threads)[0]
+        where[c] = object_in_camera(obs.view_pose[None], camera)[0] @ np.linalg.inv(obs.object_in_camera) @ C
+        centre = obs.object_in_camera[:3, :3] @ obs.centre + obs.object_in_camera[:3, 3]
+        com[c] = table_R @ (centre - C[:3, 3])
         centroid[c] = table_R @ (obs.segmentation.centroid - C[:3, 3])
     tilt = float(np.degrees(np.arccos(np.clip(-clean.table_in_camera[2, 2], -1.0, 1.0))))
     return FrameViews(images, where, com, centroid, tilt)
