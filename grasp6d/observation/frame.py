@@ -18,14 +18,10 @@ from PIL import Image
 
 from .._internal.checks import as_rigid_poses, is_number
 
-# fewest valid pixels a frame needs, as a fraction of all and as a count: fewer is a sensor out of
-# its range, a lens cap or a wrong depth_scale that turned every reading into a hole
-MIN_VALID_FRACTION = 0.01
-MIN_VALID_PIXELS = 500
-# a median depth beyond this (m) is no tabletop scene a depth camera sees: millimetres read as metres
-MAX_MEDIAN_DEPTH = 20.0
-# a median depth under this (m) is nearer than any depth camera focuses: metres scaled twice
-MIN_MEDIAN_DEPTH = 0.05
+MIN_VALID_FRACTION = 0.01  # fewer valid pixels than this share: the sensor is out of range or blocked
+MIN_VALID_PIXELS = 500  # nor fewer than this many, whatever the image size
+MAX_MEDIAN_DEPTH = 20.0  # m: a median depth beyond any depth camera's range is millimetres read as metres
+MIN_MEDIAN_DEPTH = 0.05  # m: a median depth nearer than any depth camera sees is metres scaled twice
 # PIL modes of a 16-bit (or 32-bit integer) greyscale PNG
 _DEPTH_PNG_MODES = ("I;16", "I;16B", "I;16L", "I;16N", "I")
 
