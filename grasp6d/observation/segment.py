@@ -288,7 +288,8 @@ def _check_split(mask: np.ndarray, frame: Frame, plane: Plane) -> None:
     Objects in contact along a face, which make one convex footprint, pass (nothing in one view
     tells them from one object), and so do pieces of footprint with a gap between them (bridged at
     most by a thread of GAP_CELLS): the image joins them, so the camera cannot see what lies in the
-    gap (a tube passing under another)."""
+    gap (a tube passing under another). Two objects one behind the other, the nearer hiding where
+    they meet, often leave such a gap and pass too: a mask is the way to segment those."""
     points = _points_of(frame, mask)
     spacing = float(np.median(points[:, 2])) / min(frame.intrinsics.fx, frame.intrinsics.fy)
     big = _footprint_parts(points, plane.normal, max(FOOTPRINT_CELL, spacing))
@@ -325,7 +326,7 @@ def _footprint_parts(points: np.ndarray, normal: np.ndarray, cell: float) -> np.
     grid = ndimage.binary_fill_holes(seen)
     dist = ndimage.distance_transform_edt(grid)
     piece = ndimage.label(dist > GAP_CELLS, structure=_EIGHT)[0]  # joined through more than a thread
-    for t in np.arange(dist.max() - 0.5, 1.0, -0.5):  # every half cell, downward
+    for t in np.arange(SPLIT_LEVEL * dist.max(), 1.0, -0.5):  # every half cell down, from the highest that can split
         parts, k = ndimage.label(dist > t, structure=_EIGHT)
         if k < 2:
             continue

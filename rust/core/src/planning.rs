@@ -867,10 +867,10 @@ mod tests {
         let (d_free, _) = free.distance(&g);
         let (d, grad) = o.distance(&g);
         assert!(d < d_free, "the plane is nearer: {d} vs {d_free}");
-        for k in 0..6 {
+        for (k, gk) in grad.iter().enumerate() {
             // the hand's pose is f32 in the core: steps of 1e-4 keep its rounding near 2e-4
             let fd = central(|x| o.distance(x).0, &g, k, 1e-4);
-            assert!((fd - grad[k]).abs() < 2e-3 * (1.0 + fd.abs()), "g{k}: fd {fd} vs {}", grad[k]);
+            assert!((fd - gk).abs() < 2e-3 * (1.0 + fd.abs()), "g{k}: fd {fd} vs {gk}");
         }
         // above the box, far from the table: the plane changes nothing
         let up = [0.01, -0.02, 0.25, 3.1, 0.2, 1.0];
