@@ -166,10 +166,10 @@ def planner(argv=None) -> int:
     try:
         model = load_model(a.model or default_model_path())
         objects, skipped = load_objects(discover(a.objects, a.scale))
-        if a.observed:
-            return _observed_study(a, model, objects, skipped)
         for name, reason in skipped.items():
             print(f"evaluate planner: left out {name}: {reason}", file=sys.stderr)
+        if a.observed:
+            return _observed_study(a, model, objects, skipped)
         config = plan_config(a)
         res = evaluate_planner(
             model,
@@ -194,8 +194,6 @@ def planner(argv=None) -> int:
 
 def _observed_study(a: argparse.Namespace, model, objects, skipped: dict) -> int:
     """`evaluate planner --observed`: the study from frames (`evaluation.observed_study`)."""
-    for name, reason in skipped.items():
-        print(f"evaluate planner: left out {name}: {reason}", file=sys.stderr)
     sensor = SensorModel.none() if a.noiseless else SensorModel()
     res = evaluate_observed(
         model,
