@@ -288,6 +288,7 @@ class Repeats:
     shakes: int = 10
 
     def validate(self) -> Repeats:
+        """Refuses a count or shakes below 1 and negative moves; returns the repeats."""
         if self.count < 1 or self.shakes < 1 or not (self.translation >= 0 and self.rotation_deg >= 0):
             raise ValueError(f"repeats need count >= 1, shakes >= 1 and non-negative moves, got {self}")
         return self

@@ -70,6 +70,7 @@ class GenerateConfig:
             self.hand = None
 
     def the_hand(self) -> Hand:
+        """The dataset's hand (the default RobotiQ 3-finger when `hand` is None)."""
         return Hand.from_record(self.hand)
 
     def to_dict(self) -> dict:
@@ -88,9 +89,11 @@ class GenerateConfig:
         return d
 
     def hash(self) -> str:
+        """The configuration's hash, which names the dataset and its shards."""
         return config_hash(self.to_dict())
 
     def validate(self) -> None:
+        """Refuses negative counts, an unknown compression, and unknown simulation or sampling options."""
         for name in ("grasps_per_object", "images_per_object", "shakes"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 0:

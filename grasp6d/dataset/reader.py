@@ -111,6 +111,7 @@ class DatasetFolder:
         return self._cache[key]
 
     def labels(self, i: int) -> np.ndarray:
+        """Object i's grasp labels (n,), codes of `label_names`."""
         return self.array(i, "grasps/label")
 
     def label_code(self, name: str) -> int:
@@ -118,9 +119,11 @@ class DatasetFolder:
         return self.label_names.index(name)
 
     def poses(self, i: int) -> np.ndarray:
+        """Object i's grasp poses (n, 4, 4), the hand in the object frame."""
         return self.array(i, "grasps/poses")
 
     def rotations(self, i: int) -> np.ndarray:
+        """Object i's image orientations (images, 3, 3), one per depth image."""
         return self.array(i, "images/rotations")
 
     def depth(self, i: int, j: int) -> np.ndarray:
@@ -179,6 +182,7 @@ class DatasetFolder:
         }
 
     def close(self) -> None:
+        """Closes the open shard files (they reopen when next read)."""
         for f in self._files.values():
             f.close()
         self._files = {}

@@ -62,6 +62,7 @@ def path_config_hash(config: dict) -> str:
 
 
 def shard_name(unit: int, name: str) -> str:
+    """The shard file of a work unit: its index and the object's name made safe for a file name."""
     safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)[:60]
     return f"{unit:06d}-{safe}.h5"
 

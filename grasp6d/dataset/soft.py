@@ -35,6 +35,7 @@ def soft_settings(data: DatasetFolder, repeats: Repeats, seed: int) -> dict:
 
 
 def soft_label_file(data: DatasetFolder, i: int) -> Path:
+    """The file of object i's soft labels, beside the shards."""
     return data.root / SOFT_DIR / (data.key(i) + ".npy")
 
 

@@ -52,6 +52,7 @@ class Splits:
     grasp_train_loose: dict[int, list[int]] = field(default_factory=dict)
 
     def to_json(self) -> str:
+        """The splits as JSON (a run's splits.json)."""
         d = asdict(self)
         if not d["grasp_train_loose"]:  # the paper's splits are written as they were before the field
             del d["grasp_train_loose"]
@@ -59,6 +60,7 @@ class Splits:
 
     @classmethod
     def from_json(cls, text: str) -> Splits:
+        """The splits of `to_json`'s text."""
         d = json.loads(text)
         for k in ("image_train", "image_test", "grasp_train", "grasp_test", "grasp_unseen", "grasp_train_loose"):
             d[k] = {int(a): b for a, b in d.get(k, {}).items()}

@@ -37,6 +37,9 @@ from .paper import PLANNING
 
 @dataclass
 class Problem:
+    """One planning problem: a robust grasp of an object, the perturbed qualified start made from
+    it, and the object's orientation in the image."""
+
     object_index: int
     robust_pose: np.ndarray  #: (4, 4) the robust grasp it was made from (object frame)
     start: np.ndarray  #: (4, 4) the perturbed, qualified start (object frame)

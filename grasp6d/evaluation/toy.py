@@ -40,6 +40,8 @@ from .paper import TOY_ERROR_BELOW
 
 @dataclass
 class ToyConfig:
+    """The toy problem (paper Fig. 7): the random matrices of blobs and the network and training that learn them."""
+
     size: int = 20
     blobs: tuple[int, int] = (2, 5)  #: number of blobs, inclusive range
     side: tuple[int, int] = (3, 8)  #: blob side lengths (cells), inclusive range
@@ -54,6 +56,7 @@ class ToyConfig:
     seed: int = 0
 
     def validate(self) -> None:
+        """Refuses an odd or tiny size, empty blob ranges, an unknown activation and non-positive counts."""
         if self.size < 4 or self.size % 2:
             raise ValueError(f"size must be an even number >= 4, got {self.size}")
         if not (1 <= self.blobs[0] <= self.blobs[1]) or not (1 <= self.side[0] <= self.side[1] <= self.size):

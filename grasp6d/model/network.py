@@ -89,6 +89,7 @@ class ModelConfig:
     hand: dict | None = None
 
     def the_hand(self) -> Hand:
+        """The hand the model was trained for (`Hand.from_record` of `hand`)."""
         return Hand.from_record(self.hand)
 
     def check_hand(self, hand, what: str) -> None:
@@ -146,6 +147,9 @@ class ModelConfig:
         return self.conv_channels[-1] * h * w
 
     def validate(self) -> None:
+        """Refuses an unknown encoding or activation, mismatched layers, missing or non-positive
+        normalisation, an image size other than the camera's, or an image too small for the
+        convolutions."""
         if self.encoding not in ENCODINGS:
             raise ValueError(f"unknown pose encoding {self.encoding!r}; known: {sorted(ENCODINGS)}")
         if self.activation not in ACTIVATIONS:
@@ -168,10 +172,12 @@ class ModelConfig:
         _ = self.feature_dim  # raises if the image is too small
 
     def to_dict(self) -> dict:
+        """Every field as a JSON-ready dict (what a model file stores)."""
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> ModelConfig:
+        """The validated configuration of a `to_dict` dict; unknown keys are refused."""
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = set(d) - names
         if unknown:
@@ -232,6 +238,7 @@ class MixinCNN(nn.Module):
         return self
 
     def normalise_depth(self, depth: torch.Tensor) -> torch.Tensor:
+        """Depth (B, 1, H, W) or (B, H, W) metres, checked against the image size and normalised."""
         c = self.config
         if depth.dim() == 3:
             depth = depth[:, None]
@@ -243,6 +250,7 @@ class MixinCNN(nn.Module):
         return (depth - c.depth_offset) / c.depth_scale
 
     def normalise_pose(self, pose: torch.Tensor) -> torch.Tensor:
+        """Encoded poses (..., pose_dim), checked and normalised by the training data's offset and scale."""
         if pose.shape[-1] != self.config.pose_dim:
             raise ValueError(
                 f"{self.config.encoding!r} poses have {self.config.pose_dim} values, got shape {tuple(pose.shape)}"
@@ -272,6 +280,7 @@ class MixinCNN(nn.Module):
         return self.fc(torch.cat([features, self.normalise_pose(pose.to(features.dtype))], dim=1))
 
     def forward(self, depth: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
+        """Logits (B, 2) (0 failed, 1 robust) of depth images (B, 1, H, W) and encoded poses (B, d)."""
         return self.head(self.features(depth), pose)
 
     def score(self, features: torch.Tensor, pose: torch.Tensor, output: str = "x1") -> torch.Tensor:

@@ -82,6 +82,7 @@ class ObjectRef:
         return obj
 
     def to_dict(self) -> dict:
+        """The reference as a JSON-ready dict (a dataset's manifest records it)."""
         return asdict(self)
 
     def portable_location(self, source: str | Path) -> str:

@@ -75,10 +75,12 @@ class Intrinsics:
         return cls(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), width, height)
 
     def to_dict(self) -> dict:
+        """The six fields as a dict (JSON, and the core's `intrinsics`)."""
         return {k: getattr(self, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}
 
     @classmethod
     def from_dict(cls, d: dict) -> Intrinsics:
+        """The intrinsics of a dict with exactly the keys of `to_dict`."""
         names = {"fx", "fy", "cx", "cy", "width", "height"}
         if set(d) - names or names - set(d):
             raise ValueError(f"intrinsics dict: need exactly the keys {sorted(names)}, got {sorted(d)}")

@@ -66,10 +66,12 @@ class Plane:
         return np.asarray(points, dtype=np.float64) @ self.normal + self.offset
 
     def to_dict(self) -> dict:
+        """The plane as a JSON-ready dict: `normal` (3 floats) and `offset`."""
         return {"normal": [float(x) for x in self.normal], "offset": self.offset}
 
     @classmethod
     def from_dict(cls, d: dict) -> Plane:
+        """The plane of a dict with exactly the keys of `to_dict`."""
         if set(d) != {"normal", "offset"}:
             raise ValueError(f"plane dict: need exactly the keys ['normal', 'offset'], got {sorted(d)}")
         return cls(np.asarray(d["normal"], dtype=np.float64), d["offset"])

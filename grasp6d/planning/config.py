@@ -72,6 +72,7 @@ class PlanConfig:
         return np.diag([self.step_translation] * 3 + [self.step_rotation] * 3)
 
     def validate(self) -> None:
+        """Refuses an unknown method or score and out-of-range settings, naming them."""
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
         if self.score not in SCORES:
@@ -111,6 +112,7 @@ class PlanResult:
     trajectory: list = field(default_factory=list)  #: (g, score, d) per iteration
 
     def to_dict(self) -> dict:
+        """The result as a JSON-ready dict (arrays as lists, the trajectory as records)."""
         d = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items() if k != "trajectory"}
         d["trajectory"] = [{"g": g.tolist(), "score": s, "distance": dd} for g, s, dd in self.trajectory]
         return d

@@ -51,6 +51,7 @@ class FramePlan:
     seconds: dict  #: segmentation, solid, planning and verification
 
     def to_dict(self) -> dict:
+        """The plan as a JSON-ready dict (what `grasp6d plan --frame --out` writes)."""
         out = {
             "pose_camera": self.pose_camera.tolist(),
             "pose_world": None if self.pose_world is None else self.pose_world.tolist(),

@@ -39,6 +39,8 @@ class VerifiedPlan:
     seconds: float  #: wall time of the verification (the simulations)
 
     def to_dict(self) -> dict:
+        """The verification as a JSON-ready summary: held, how many plans were tried, their labels and
+        shakes survived, the chosen index and the time (not the plans themselves)."""
         return {
             "held": self.held,
             "tried": len(self.tried),

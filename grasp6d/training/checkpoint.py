@@ -21,6 +21,8 @@ def save_checkpoint(path: Path, state: dict) -> None:
 
 
 def load_checkpoint(path: Path) -> dict:
+    """A checkpoint's state (weights only, on the CPU); a file that cannot be read raises
+    RuntimeError saying to remove it."""
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:
@@ -30,6 +32,7 @@ def load_checkpoint(path: Path) -> dict:
 
 
 def rng_state(device: torch.device) -> dict:
+    """The random state of torch and, on a GPU, of its device (what an exact resume restores)."""
     s = {"torch": torch.get_rng_state()}
     if device.type == "cuda":
         s["cuda"] = torch.cuda.get_rng_state(device)
@@ -37,6 +40,7 @@ def rng_state(device: torch.device) -> dict:
 
 
 def set_rng_state(s: dict, device: torch.device) -> None:
+    """Restores a state of `rng_state`."""
     torch.set_rng_state(s["torch"])
     if device.type == "cuda" and "cuda" in s:
         torch.cuda.set_rng_state(s["cuda"], device)

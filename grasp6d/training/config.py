@@ -85,6 +85,7 @@ class TrainConfig:
     )
 
     def validate(self) -> None:
+        """Refuses out-of-range settings and unknown choices, naming them."""
         for name in ("epochs", "batch", "grasps_per_image"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
@@ -111,7 +112,9 @@ class TrainConfig:
         return {f.name: f.default for f in dataclasses.fields(cls)}
 
     def to_dict(self) -> dict:
+        """Every field as a JSON-ready dict (the run's train_config.json)."""
         return dataclasses.asdict(self)
 
     def result_dict(self) -> dict:
+        """The fields that determine the weights (RESULT_FIELDS), which a resume must keep."""
         return {k: getattr(self, k) for k in self.RESULT_FIELDS}

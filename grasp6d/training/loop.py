@@ -125,6 +125,8 @@ def predict(model, loader, device) -> tuple[np.ndarray, np.ndarray]:
 
 
 class Interrupted(Exception):
+    """A run stopped early, by a signal or by max_steps, after writing its checkpoint."""
+
     pass
 
 

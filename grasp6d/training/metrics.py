@@ -39,9 +39,11 @@ class Tensorboard:
         self.w = SummaryWriter(str(logdir), purge_step=purge_step)
 
     def scalar(self, tag: str, value: float, step: int) -> None:
+        """Logs one scalar (nothing without TensorBoard)."""
         if self.w is not None:
             self.w.add_scalar(tag, value, step)
 
     def close(self) -> None:
+        """Flushes and closes the writer (nothing without TensorBoard)."""
         if self.w is not None:
             self.w.close()
