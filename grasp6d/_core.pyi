@@ -15,9 +15,13 @@ __all__ = [
     "SIM_FINGER_STOP_NAMES",
     "SIM_INVALID_NAMES",
     "SIM_LABEL_NAMES",
+    "BfgsRuns",
+    "BfgsSettings",
     "Hand",
     "ObjectShape",
+    "ObjectiveTerms",
     "PlanObjective",
+    "PlanSettings",
     "PoseHead",
     "__version__",
     "_panic_for_tests",
@@ -51,8 +55,6 @@ def _panic_for_tests() -> None: ...
 # --- hand ---
 @final
 class Hand:
-    @staticmethod
-    def robotiq() -> Hand: ...
     @staticmethod
     def shipped(name: str) -> Hand: ...
     @staticmethod
@@ -240,10 +242,8 @@ def sim_is_cached(obj: ObjectShape, decomposition: dict[str, float | int] | None
 
 # --- planning ---
 # The planner's objective and its BFGS (rust/core/src/planning.rs). A plan g (n, 6) is
-# (x, y, z, roll, pitch, yaw) of the hand in the camera frame. `settings`: (alpha, eps, barrier,
-# workspace_weight, log_prob, margin_translation, margin_rotation); `bfgs`: (max_iter, gtol,
-# ftol, max_step_translation, max_step_rotation, step_translation, step_rotation).
-_Settings = tuple[float, float, bool, float, bool, float, float]
+# (x, y, z, roll, pitch, yaw) of the hand in the camera frame. Settings and results cross as
+# named classes (PlanSettings, BfgsSettings, ObjectiveTerms, BfgsRuns).
 _Arr = npt.NDArray[np.float64]
 
 @final
@@ -273,25 +273,110 @@ class PlanObjective:
         plane: tuple[float, float, float, float] | None = None,
     ) -> PlanObjective: ...
     def evaluate(
-        self, g: _Arr, settings: _Settings, scores: tuple[_Arr, _Arr] | None = None, threads: int | None = None
-    ) -> tuple[_Arr, _Arr, _Arr, _Arr, _Arr, _Arr, _Arr, _Arr]: ...
-    def bfgs(
         self,
         g: _Arr,
-        settings: _Settings,
-        bfgs: tuple[int, float, float, float, float, float, float],
+        settings: PlanSettings,
+        scores: _Arr | None = None,
+        score_grads: _Arr | None = None,
         threads: int | None = None,
-    ) -> tuple[
-        _Arr,
-        _Arr,
-        _Arr,
-        _Arr,
-        npt.NDArray[np.int64],
-        npt.NDArray[np.int64],
-        npt.NDArray[np.bool_],
-        npt.NDArray[np.int64],
-        _Arr,
-    ]: ...
+    ) -> ObjectiveTerms: ...
+    def bfgs(self, g: _Arr, settings: PlanSettings, bfgs: BfgsSettings, threads: int | None = None) -> BfgsRuns: ...
+
+@final
+class PlanSettings:
+    def __new__(
+        cls,
+        *,
+        alpha: float,
+        eps: float,
+        barrier: bool,
+        workspace_weight: float,
+        log_prob: bool,
+        margin_translation: float,
+        margin_rotation: float,
+    ) -> PlanSettings: ...
+    @property
+    def alpha(self) -> float: ...
+    @property
+    def eps(self) -> float: ...
+    @property
+    def barrier(self) -> bool: ...
+    @property
+    def workspace_weight(self) -> float: ...
+    @property
+    def log_prob(self) -> bool: ...
+    @property
+    def margin_translation(self) -> float: ...
+    @property
+    def margin_rotation(self) -> float: ...
+
+@final
+class BfgsSettings:
+    def __new__(
+        cls,
+        *,
+        max_iter: int,
+        gtol: float,
+        ftol: float,
+        max_step_translation: float,
+        max_step_rotation: float,
+        step_translation: float,
+        step_rotation: float,
+    ) -> BfgsSettings: ...
+    @property
+    def max_iter(self) -> int: ...
+    @property
+    def gtol(self) -> float: ...
+    @property
+    def ftol(self) -> float: ...
+    @property
+    def max_step_translation(self) -> float: ...
+    @property
+    def max_step_rotation(self) -> float: ...
+    @property
+    def step_translation(self) -> float: ...
+    @property
+    def step_rotation(self) -> float: ...
+
+@final
+class ObjectiveTerms:
+    @property
+    def value(self) -> _Arr: ...
+    @property
+    def grad(self) -> _Arr: ...
+    @property
+    def score(self) -> _Arr: ...
+    @property
+    def score_grad(self) -> _Arr: ...
+    @property
+    def distance(self) -> _Arr: ...
+    @property
+    def distance_grad(self) -> _Arr: ...
+    @property
+    def workspace(self) -> _Arr: ...
+    @property
+    def workspace_grad(self) -> _Arr: ...
+
+@final
+class BfgsRuns:
+    @property
+    def g(self) -> _Arr: ...
+    @property
+    def value(self) -> _Arr: ...
+    @property
+    def score(self) -> _Arr: ...
+    @property
+    def distance(self) -> _Arr: ...
+    @property
+    def iterations(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def evaluations(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def success(self) -> npt.NDArray[np.bool_]: ...
+    @property
+    def trajectory_lengths(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def trajectories(self) -> _Arr: ...
 
 def features_of_rpy(g: _Arr, encoding: str) -> tuple[_Arr, _Arr]: ...
 

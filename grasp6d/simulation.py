@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -151,9 +152,27 @@ def _cache_parts(shape: _core.ObjectShape, decomposition: dict | None, cache_dir
 BOOL_PARAMS = ("simplified_friction",)
 
 
-def _check_params(params: dict) -> dict:
+#: Former names of simulation parameters, accepted with a DeprecationWarning.
+RENAMED_PARAMS = {"scissor": "posture"}
+
+
+def current_names(params: dict) -> dict:
+    """`params` with each former name (`RENAMED_PARAMS`) replaced by its name now, with a warning."""
     out = {}
     for k, v in params.items():
+        if k in RENAMED_PARAMS:
+            new = RENAMED_PARAMS[k]
+            warnings.warn(f"simulation parameter {k} is now called {new}", DeprecationWarning, stacklevel=3)
+            if new in params:
+                raise ValueError(f"give {new} or its former name {k}, not both")
+            k = new
+        out[k] = v
+    return out
+
+
+def _check_params(params: dict) -> dict:
+    out = {}
+    for k, v in current_names(params).items():
         is_bool = isinstance(v, (bool, np.bool_))
         if k in BOOL_PARAMS and not is_bool:
             raise ValueError(f"simulation parameter {k} must be True or False, got {v!r}")

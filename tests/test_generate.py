@@ -13,7 +13,10 @@ import pytest
 import trimesh
 
 import grasp6d
+from grasp6d._internal.shipped import DATA_DIR
 from grasp6d.dataset import PARTS, DatasetFolder, GenerateConfig, generate, make_splits, sample_pose
+from grasp6d.dataset.schema import config_hash, digest
+from grasp6d.objects.sources import portable_source
 from grasp6d.training import PairDataset
 
 SMALL = {"grasps_per_object": 16, "images_per_object": 4, "shakes": 2, "seed": 7}
@@ -79,6 +82,22 @@ def test_rerun_is_a_no_op_and_other_configs_are_refused(small_dataset):
     assert_same(before, shard_contents(small_dataset))
     with pytest.raises(ValueError, match="another configuration"):
         generate(GenerateConfig(objects="procedural:3", **{**SMALL, "seed": 8}), small_dataset, progress=False)
+
+
+def test_a_renamed_parameter_keeps_the_datasets_name():
+    """`posture` was `scissor`: the former name still works (with a warning), means the same, and
+    a dataset's name (its configuration's digest) did not change with the rename."""
+    with pytest.warns(DeprecationWarning, match="posture"):
+        old = GenerateConfig(objects="procedural:3", **SMALL, simulation={"scissor": 0.1})
+    new = GenerateConfig(objects="procedural:3", **SMALL, simulation={"posture": 0.1})
+    assert old.to_dict() == new.to_dict() and old.hash() == new.hash()
+    assert "scissor" not in new.to_dict()["simulation"]
+    # the digest takes the parameter under its name when the format was made
+    d = new.to_dict()
+    d["simulation"] = {("scissor" if k == "posture" else k): v for k, v in d["simulation"].items()}
+    assert new.hash() == digest({**d, "objects": portable_source(d["objects"])})
+    shipped = json.loads((DATA_DIR / "manifest.json").read_text())
+    assert config_hash(shipped["config"]) == shipped["config_hash"]
 
 
 def test_simulation_settings_are_recorded_and_checked(small_dataset, tmp_path):

@@ -32,7 +32,8 @@ def test_named_states_and_joint_vector(hand):
     assert np.all(q_closed >= lo - 1e-12) and np.all(q_closed <= hi + 1e-12)
     with pytest.raises(ValueError, match="unknown hand state"):
         hand.state("ajar")
-    np.testing.assert_array_equal(hand.joint_angles(0, scissor=0.1), hand.joint_angles(0, 0.1))  # the former name
+    with pytest.warns(DeprecationWarning, match="posture"):  # the former name
+        np.testing.assert_array_equal(hand.joint_angles(0, scissor=0.1), hand.joint_angles(0, 0.1))
     with pytest.raises(ValueError, match="not both"):
         hand.joint_angles(0, 0.1, scissor=0.15)
     scaled = np.diag([2.0, 2.0, 2.0, 1.0])
@@ -61,7 +62,7 @@ def test_open_hand_matches_hand_md(hand):
 
 
 def test_hand_mesh_for_pictures(hand):
-    m_open, m_closed = hand.mesh(), hand.mesh(g=255)
+    m_open, m_closed = hand.mesh(), hand.mesh(command=255)
     assert len(m_open.faces) == len(m_closed.faces) == 12 * 10
     # closing brings the fingertips toward the approach axis
     assert np.abs(m_closed.vertices[:, 0]).max() <= np.abs(m_open.vertices[:, 0]).max() + 1e-9

@@ -26,7 +26,7 @@ def planner():
 
 def start_g(planner, seed=0):
     P = grasp6d.sample_qualified(planner.hand, planner.obj, 20, seed=seed)
-    return [encode(planner.C @ p) for p in P[::4]]
+    return [encode(planner.object_in_camera @ p) for p in P[::4]]
 
 
 def central(f, g, eps):
@@ -165,10 +165,16 @@ def test_a_score_from_outside_enters_the_same_objective(planner):
     """The bench's whole-network planner hands its score to the core's objective: given the core
     head's own score, the objective is the same to the bit."""
     G = np.array(start_g(planner, seed=10))
-    own = planner._objective.evaluate(G, planner.settings())
-    given = planner._objective.evaluate(G, planner.settings(), (own[2], own[3]))
-    for a, b in zip(own, given, strict=True):
-        np.testing.assert_array_equal(a, b)
+    obj, settings = planner._objective, planner.settings()
+    own = obj.evaluate(G, settings)
+    given = obj.evaluate(G, settings, own.score, own.score_grad)
+    for name in ("value", "grad", "score", "score_grad", "distance", "distance_grad", "workspace", "workspace_grad"):
+        np.testing.assert_array_equal(getattr(own, name), getattr(given, name), err_msg=name)
+    with pytest.raises(ValueError, match="together"):
+        obj.evaluate(G, settings, own.score)
+
+
+BFGS_FIELDS = ("max_iter", "gtol", "ftol", "max_step_translation", "max_step_rotation", "step_translation", "step_rotation")
 
 
 def test_the_core_refuses_a_bad_head_and_bad_settings(planner):
@@ -182,14 +188,18 @@ def test_the_core_refuses_a_bad_head_and_bad_settings(planner):
     with pytest.raises(ValueError, match="finite"):
         grasp6d._core.PoseHead(*ok, [("linear", np.full((1, 3), np.nan), np.zeros(1))])
     g = np.array(start_g(planner)[:1])
-    bad = list(planner.settings())
-    bad[1] = 0.0  # eps
+    s = planner.settings()
+    fields = {k: getattr(s, k) for k in ("alpha", "eps", "barrier", "workspace_weight", "log_prob")}
+    fields |= {"margin_translation": s.margin_translation, "margin_rotation": s.margin_rotation}
     with pytest.raises(ValueError, match="settings"):
-        planner._objective.evaluate(g, tuple(bad))
+        grasp6d._core.PlanSettings(**(fields | {"eps": 0.0}))
     with pytest.raises(ValueError, match="shape"):
-        planner._objective.evaluate(np.zeros((1, 5)), planner.settings())
+        planner._objective.evaluate(np.zeros((1, 5)), s)
     with pytest.raises(ValueError, match="BFGS settings"):
-        planner._objective.bfgs(g, planner.settings(), (10, 1e-4, 1e-7, 0.0, 0.2, 1e-5, 1e-3))
+        grasp6d._core.BfgsSettings(
+            **{k: getattr(planner.config.bfgs_settings(10), k) for k in BFGS_FIELDS} | {"max_step_translation": 0.0}
+        )
+    assert planner.run_bfgs(g, 3).g.shape == (1, 6)
 
 
 def test_bad_starts_and_settings_are_refused(planner):

@@ -64,7 +64,7 @@ def test_far_away_hand_is_never_qualified(hand, box_object):
     far[:, :3, 3] = np.random.default_rng(0).normal(size=(20, 3))
     far[:, :3, 3] *= 1.0 / np.linalg.norm(far[:, :3, 3], axis=1, keepdims=True)  # 1 m away
     for g in (None, 128, 255):
-        assert not grasp6d.hand_intersects(hand, box_object, far, g=g).any()
+        assert not grasp6d.hand_intersects(hand, box_object, far, command=g).any()
 
 
 def test_seeds_and_threads(hand, torus_object):

@@ -62,7 +62,7 @@ def test_planning_from_a_failed_start_raises_the_score_and_ends_clear(model):
     camera = Camera.from_dict(model.config.camera)
     pl = Planner(model, hand, obj, render_depth(obj, np.eye(3)[None], camera=camera)[0], camera)
     for start in failed:
-        r = pl.plan(encode(pl.C @ start))
+        r = pl.plan(encode(pl.object_in_camera @ start))
         assert r.score > r.start_score, (r.start_score, r.score)
         assert r.distance >= -1e-4, r.distance
 
@@ -83,7 +83,7 @@ def test_planned_grasps_are_robust_more_often_than_their_starts(model):
         obj = objects[pr.object_index]
         depth = render_depth(obj, pr.rotation[None], camera=camera)[0]
         pl = Planner(model, hand, obj, depth, camera, rotation=pr.rotation)
-        r = pl.plan(encode(pl.C @ pr.start))
+        r = pl.plan(encode(pl.object_in_camera @ pr.start))
         assert r.distance >= -1e-4  # the barrier keeps the plan clear of the object
         sim = robust_after_shakes(hand, obj, np.stack([pr.start, r.pose_object]), seed=0)["robust_all"]
         starts += int(sim[0])
@@ -131,7 +131,7 @@ def test_verified_planning_returns_a_plan_that_held_in_its_own_simulation(model,
     hand, obj = grasp6d.Hand.default(), grasp6d.objects.fixture_object("cylinder")
     camera = Camera.from_dict(model.config.camera)
     pl = Planner(model, hand, obj, render_depth(obj, np.eye(3)[None], camera=camera)[0], camera)
-    results = pl.plan_many(encode(pl.C @ grasp6d.sample_qualified(hand, obj, 12, seed=5)))
+    results = pl.plan_many(encode(pl.object_in_camera @ grasp6d.sample_qualified(hand, obj, 12, seed=5)))
     tried = distinct_best(results, 4)
     assert 1 <= len(tried) <= 4 and [r.score for r in tried] == sorted((r.score for r in tried), reverse=True)
     for i, a in enumerate(tried):  # distinct: no two palms within 1 cm with the same orientation

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .. import _core
@@ -85,3 +87,13 @@ def as_threads(threads) -> int | None:
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise ValueError(f"threads must be None or a positive integer, got {threads!r}")
     return int(threads)
+
+
+def renamed(value, former, name: str, former_name: str):
+    """`value`, or the argument given under its former name (with a DeprecationWarning)."""
+    if former is None:
+        return value
+    if value is not None:
+        raise ValueError(f"give {name} or its former name {former_name}, not both")
+    warnings.warn(f"{former_name}= is now called {name}=", DeprecationWarning, stacklevel=3)
+    return former

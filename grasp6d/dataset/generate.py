@@ -30,7 +30,7 @@ from ..geometry.depth import Camera, random_rotations, render_depth
 from ..geometry.hand import Hand
 from ..geometry.sampling import sample_qualified_with_stats, sampling_defaults
 from ..objects.sources import ObjectRef, discover_parts, portable_source, portable_text
-from ..simulation import check_overrides, default_params, simulate
+from ..simulation import check_overrides, current_names, default_params, simulate
 from .schema import (
     MANIFEST,
     NONDETERMINISTIC,
@@ -66,6 +66,7 @@ class GenerateConfig:
     hand: dict | None = None
 
     def __post_init__(self):
+        self.simulation = current_names(self.simulation)
         if self.hand is not None and Hand.from_record(self.hand).is_default:
             self.hand = None
 

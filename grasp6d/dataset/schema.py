@@ -46,18 +46,27 @@ def digest(record) -> str:
     return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:16]
 
 
+#: Simulation parameters renamed since the format was defined, by their names then: a dataset's
+#: name is a digest of its content, so renaming a parameter must not rename the datasets.
+HASHED_SIMULATION_NAMES = {"posture": "scissor"}
+
+
 def config_hash(config: dict) -> str:
     """The name of a dataset's content: a digest of its full configuration, the object source
-    with its folders by name (`portable_source`), never by path."""
+    with its folders by name (`portable_source`), never by path, and each simulation parameter by
+    its name when the format was made (`HASHED_SIMULATION_NAMES`)."""
     if "objects" in config:
         config = {**config, "objects": portable_source(config["objects"])}
-    return digest(config)
+    return path_config_hash(config)
 
 
 def path_config_hash(config: dict) -> str:
     """The name grasp6d 0.1.0 gave a dataset: the digest with the source's paths as given (the
     same as `config_hash` for procedural and fixture sources). `generate` renames such a dataset
     when it resumes it."""
+    if isinstance(config.get("simulation"), dict):
+        sim = {HASHED_SIMULATION_NAMES.get(k, k): v for k, v in config["simulation"].items()}
+        config = {**config, "simulation": sim}
     return digest(config)
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _core
-from .._internal.checks import as_rigid_poses
+from .._internal.checks import as_rigid_poses, renamed
 from .._internal.shipped import HAND_DIR
 
 __all__ = ["DEFAULT_HAND", "HAND_DIR", "Hand", "core_hand", "finger_commands"]
@@ -48,7 +48,7 @@ class Hand:
     @classmethod
     def default(cls) -> Hand:
         """The RobotiQ 3-finger adaptive gripper of the paper."""
-        return cls(_core.Hand.robotiq())
+        return cls(_core.Hand.shipped(_core.Hand.shipped_names()[0]))
 
     @staticmethod
     def names() -> list[str]:
@@ -188,10 +188,8 @@ class Hand:
     def joint_angles(self, command=0.0, posture: float | None = None, *, scissor: float | None = None) -> np.ndarray:
         """Joint vector of the unobstructed hand at `command` (scalar, or one per finger), with the
         posture joints (the RobotiQ's scissor, the Barrett's spread) at `posture` (default the
-        hand's; `scissor` is its former name)."""
-        if scissor is not None and posture is not None:
-            raise ValueError("give posture or its former name scissor, not both")
-        posture = scissor if posture is None else posture
+        hand's; `scissor` is its deprecated former name)."""
+        posture = renamed(posture, scissor, "posture", "scissor")
         return self.core.joint_angles(
             finger_commands(command, self.num_fingers), None if posture is None else float(posture)
         )
@@ -217,11 +215,11 @@ class Hand:
 
     def mesh(self, pose=None, q=None, command=None, *, g=None):
         """The hand's collision shapes as one trimesh.Trimesh (for pictures), at joint angles `q`
-        or finger `command` (default open; `g` is its former name), placed at `pose` (default
-        identity). Palm grey, fingers blue."""
+        or finger `command` (default open; `g` is its deprecated former name), placed at `pose`
+        (default identity). Palm grey, fingers blue."""
         import trimesh  # cost: see the module's imports
 
-        command = g if command is None else command
+        command = renamed(command, g, "command", "g")
         if q is None:
             q = self.joint_angles(0.0 if command is None else command)
         poses, half, links = self.boxes(q, pose)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _core
-from .._internal.checks import as_poses, as_threads
+from .._internal.checks import as_poses, as_threads, renamed
 from ..objects.mesh import core_object
 from .hand import core_hand, finger_commands
 
@@ -28,9 +28,9 @@ def hand_distance(hand, obj, poses, q=None, threads=None, return_points: bool = 
 
 def hand_intersects(hand, obj, poses, command=None, threads=None, *, g=None) -> np.ndarray:
     """(n,) bool: whether the hand (open, or unobstructed at finger `command`, scalar or one per
-    finger; `g` is its former name) intersects the object at each pose (n,4,4)."""
+    finger; `g` is its deprecated former name) intersects the object at each pose (n,4,4)."""
     P = as_poses(poses)
-    command = g if command is None else command
+    command = renamed(command, g, "command", "g")
     core = core_hand(hand)
     fingers = None if command is None else finger_commands(command, len(core.finger_names))
     return _core.hand_intersects(core, core_object(obj), P, g=fingers, threads=as_threads(threads))

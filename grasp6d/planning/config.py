@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import _core
 from .._internal.checks import as_count, as_threads
 
 #: "BFGS": the project's, in the Rust core (`optimisers.optimise_batch`: a backtracking line search
@@ -70,6 +71,18 @@ class PlanConfig:
     def inverse_hessian0(self) -> np.ndarray:
         """BFGS's initial inverse Hessian (6, 6): step_translation and step_rotation on the diagonal."""
         return np.diag([self.step_translation] * 3 + [self.step_rotation] * 3)
+
+    def bfgs_settings(self, max_iter: int) -> _core.BfgsSettings:
+        """The project's BFGS settings as the core takes them, with `max_iter` iterations at most."""
+        return _core.BfgsSettings(
+            max_iter=max_iter,
+            gtol=self.gtol,
+            ftol=self.ftol,
+            max_step_translation=self.max_step_translation,
+            max_step_rotation=self.max_step_rotation,
+            step_translation=self.step_translation,
+            step_rotation=self.step_rotation,
+        )
 
     def validate(self) -> None:
         """Refuses an unknown method or score and out-of-range settings, naming them."""

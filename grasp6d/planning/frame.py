@@ -153,7 +153,7 @@ def plan_from_frame(
         pose_camera=pose_camera,
         pose_world=None if frame.camera_pose is None else frame.camera_pose @ pose_camera,
         probability=probability(planner, result.g),
-        command={"close": hand.command_max, "posture": default_params(hand).get("scissor", 0.0)},
+        command={"close": hand.command_max, "posture": default_params(hand)["posture"]},
         result=result,
         verified=checked,
         frame=frame,

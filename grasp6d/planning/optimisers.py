@@ -2,8 +2,8 @@
 starts in parallel), and, one start at a time, scipy's BFGS or L-BFGS-B or the paper's gradient
 ascent.
 
-They take a `Planner` (its `objective`, `objective_batch`, `objective_score`, `distance`,
-`pose_object`, `settings`, `config` and `evaluations`; the core's objective for BFGS) and return
+They take a `Planner` (its `objective`, `objective_score`, `distance`, `pose_object`,
+`last_evaluation`, `config` and `evaluations`, and `run_bfgs` for the core's BFGS) and return
 `PlanResult`s.
 """
 
@@ -39,7 +39,7 @@ def _recorder(planner, trajectory: list):
     """A callback that appends (g, score, d) of each iterate, reusing the latest evaluation's."""
 
     def record(g):
-        last = planner._last
+        last = planner.last_evaluation
         if last is not None and np.array_equal(last[0], g):  # the optimiser's latest evaluation
             trajectory.append((wrap(g), last[1], last[2]))
         else:
@@ -127,37 +127,31 @@ def optimise_batch(planner, starts, max_iter: int) -> list[PlanResult]:
     iterations. `seconds` of each result is the batch's time / n."""
     c = planner.config
     G = as_starts(starts)
-    if not planner.scores_in_core:
-        raise ValueError(
-            "the project's BFGS runs in the core, on the core's head: this planner scores elsewhere (use a scipy method)"
-        )
     n = len(G)
     t0 = time.perf_counter()
-    bfgs = (max_iter, c.gtol, c.ftol, c.max_step_translation, c.max_step_rotation, c.step_translation, c.step_rotation)
-    Gf, F, S, D, iters, evals, success, lengths, traj = planner._objective.bfgs(
-        np.ascontiguousarray(G), planner.settings(), bfgs, threads=c.threads
-    )
-    planner.evaluations = int(evals.sum())
+    runs = planner.run_bfgs(G, max_iter)
+    planner.evaluations = int(runs.evaluations.sum())
     seconds = (time.perf_counter() - t0) / max(n, 1)
+    lengths = runs.trajectory_lengths
     first = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(int)
     results = []
     for i in range(n):
-        rows = traj[first[i] : first[i] + lengths[i]]
-        g = wrap(Gf[i])
+        rows = runs.trajectories[first[i] : first[i] + lengths[i]]
+        g = wrap(runs.g[i])
         results.append(
             PlanResult(
                 start=wrap(G[i]),
                 g=g,
                 pose_camera=decode(g),
                 pose_object=planner.pose_object(g),
-                score=float(S[i]),
+                score=float(runs.score[i]),
                 start_score=float(rows[0, 6]),
-                distance=float(D[i]) if c.barrier else planner.distance(g)[0],
-                objective=float(-F[i]),
-                iterations=int(iters[i]),
-                evaluations=int(evals[i]),
+                distance=float(runs.distance[i]) if c.barrier else planner.distance(g)[0],
+                objective=float(-runs.value[i]),
+                iterations=int(runs.iterations[i]),
+                evaluations=int(runs.evaluations[i]),
                 seconds=seconds,
-                success=bool(success[i]),
+                success=bool(runs.success[i]),
                 trajectory=[(r[:6].copy(), float(r[6]), float(r[7])) for r in rows],
             )
         )

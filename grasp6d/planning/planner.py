@@ -116,7 +116,8 @@ class Planner:
         )
         self.plane = None if plane is None else np.asarray(plane, dtype=np.float64)
         self.evaluations = 0
-        self._last: tuple[np.ndarray, float, float] | None = None  # (g, score, d) of the latest objective evaluation
+        #: (g, score, d) of the latest `objective` evaluation (the optimisers' callbacks reuse it)
+        self.last_evaluation: tuple[np.ndarray, float, float] | None = None
 
     #: whether the objective's score is the core's head (a subclass that scores elsewhere, through
     #: `_score_override`, cannot use the core's BFGS)
@@ -127,28 +128,35 @@ class Planner:
         """The x1 head of `logit`: the objective's own when it optimises x1, else built on first use."""
         return self._score_head if self.config.score == "x1" else pose_head(self.model, self.features)
 
-    @property
-    def C(self) -> np.ndarray:
-        """The former name of `object_in_camera`."""
-        return self.object_in_camera
-
     # --- pieces of the objective ----------------------------------------------------------------
-    def settings(self, barrier: bool | None = None) -> tuple:
-        """The configuration as the core's objective takes it (`_core.PlanObjective.evaluate`)."""
+    def settings(self, barrier: bool | None = None) -> _core.PlanSettings:
+        """The configuration as the core's objective takes it (`barrier` overrides the config's)."""
         c = self.config
-        return (
-            c.alpha,
-            c.eps,
-            c.barrier if barrier is None else barrier,
-            c.workspace_weight,
-            c.score == "log_prob",
-            c.margin_translation,
-            c.margin_rotation,
+        return _core.PlanSettings(
+            alpha=c.alpha,
+            eps=c.eps,
+            barrier=c.barrier if barrier is None else barrier,
+            workspace_weight=c.workspace_weight,
+            log_prob=c.score == "log_prob",
+            margin_translation=c.margin_translation,
+            margin_rotation=c.margin_rotation,
         )
 
-    def _terms(self, G, barrier: bool | None = None):
+    def terms(self, G, barrier: bool | None = None) -> _core.ObjectiveTerms:
+        """Every term of the objective and its gradient for a batch G (n, 6), in the core."""
         G = as_g_batch(G)
-        return self._objective.evaluate(G, self.settings(barrier), self._score_override(G), threads=self.config.threads)
+        given = self._score_override(G)
+        scores, grads = (None, None) if given is None else given
+        return self._objective.evaluate(G, self.settings(barrier), scores, grads, threads=self.config.threads)
+
+    def run_bfgs(self, G: np.ndarray, max_iter: int) -> _core.BfgsRuns:
+        """The core's BFGS from each start G (n, 6), the starts in parallel (`optimisers.optimise_batch`)."""
+        if not self.scores_in_core:
+            raise ValueError(
+                "the project's BFGS runs in the core, on the core's head: this planner scores elsewhere (use a scipy method)"
+            )
+        bfgs = self.config.bfgs_settings(max_iter)
+        return self._objective.bfgs(np.ascontiguousarray(G), self.settings(), bfgs, threads=self.config.threads)
 
     def _score_override(self, G: np.ndarray):
         """None: the objective scores with the core's head. A subclass may return a score (n,)
@@ -178,28 +186,28 @@ class Planner:
     def distance(self, g):
         """d(g) and its gradient (6,) w.r.t. g: the core's object-frame twist gradient brought to g
         by the chain rule (`grasp6d.planning` in the core's documentation)."""
-        t = self._terms(as_g(g)[None], barrier=True)
-        return float(t[4][0]), t[5][0]
+        t = self.terms(as_g(g)[None], barrier=True)
+        return float(t.distance[0]), t.distance_grad[0]
 
     def workspace(self, g):
         """The workspace penalty and its gradient (6,) w.r.t. g: w * max(0, |p| - R)^2 with p the
         palm origin in the object frame and R the object's bounding radius plus the margin."""
-        t = self._terms(as_g(g)[None], barrier=False)
-        return float(t[6][0]), t[7][0]
+        t = self.terms(as_g(g)[None], barrier=False)
+        return float(t.workspace[0]), t.workspace_grad[0]
 
     def objective(self, g):
         """(-f(g), -grad f(g)): the function the minimisers see."""
         g = as_g(g)
         F, Gr, S, D = self.objective_batch(g[None])
-        self._last = (g, float(S[0]), float(D[0]))
+        self.last_evaluation = (g, float(S[0]), float(D[0]))
         return float(F[0]), Gr[0]
 
     def score_batch(self, G: np.ndarray):
         """The objective's score (n,) and its gradient (n, 6) for a batch G: the configured score
         (`PlanConfig.score`), or with a margin (`PlanConfig.margin_translation`,
         `margin_rotation`) its mean over each pose and its 12 neighbours."""
-        t = self._terms(G, barrier=False)
-        return t[2], t[3]
+        t = self.terms(G, barrier=False)
+        return t.score, t.score_grad
 
     def objective_score(self, g) -> float:
         """The score term of the objective at one g: what results report and plans are ranked by."""
@@ -208,9 +216,9 @@ class Planner:
     def objective_batch(self, G: np.ndarray):
         """The objective for a batch G (n, 6): (-f (n,), -grad f (n, 6), its score (n,), d (n,),
         NaN without the barrier), the poses in parallel in the core."""
-        t = self._terms(G)
-        self.evaluations += len(t[0])
-        return t[0], t[1], t[2], t[4]
+        t = self.terms(G)
+        self.evaluations += len(t.value)
+        return t.value, t.grad, t.score, t.distance
 
     # --- optimisation ---------------------------------------------------------------------------
     @one_blas_thread

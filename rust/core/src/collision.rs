@@ -75,7 +75,7 @@ mod tests {
 
     #[test]
     fn hand_far_away_is_free() {
-        let h = HandModel::robotiq();
+        let h = HandModel::default();
         let (v, f) = ObjectShape::box_mesh([0.05, 0.05, 0.05]);
         let o = ObjectShape::new(&v, &f).unwrap();
         let far = Pose::from_translation(Vector::new(1.0, 0.0, 0.0));

@@ -287,7 +287,7 @@ mod tests {
 
     #[test]
     fn gradient_matches_finite_differences() {
-        let h = HandModel::robotiq();
+        let h = HandModel::default();
         let o = cube(0.06);
         let pose = Pose::from_parts(Vector::new(0.02, -0.03, -0.2), Rotation::from_scaled_axis(Vector::new(0.3, -0.2, 0.1)));
         let r = hand_distance(&o, &pose, h.open_boxes());
@@ -313,7 +313,7 @@ mod tests {
         // every box of the open hand against every triangle of a 9k-triangle torus, at 50
         // random poses around it that touch nothing: the pruned search returns the exact minimum
         let obj = crate::obb::tests::torus(0.05, 0.015, 96, 48);
-        let boxes = HandModel::robotiq().open_boxes().to_vec();
+        let boxes = HandModel::default().open_boxes().to_vec();
         let mut rng = crate::rng::Rng::for_item(2, 0, 0);
         let mut checked = 0;
         while checked < 50 {

@@ -298,7 +298,7 @@ mod tests {
 
     #[test]
     fn plane_distance_is_the_lowest_vertex_and_its_gradient_is_exact() {
-        let h = HandModel::robotiq();
+        let h = HandModel::default();
         let boxes = h.open_boxes();
         let plane = Plane::new([0.0, 0.6f64.sqrt(), 0.4f64.sqrt()], 0.3).unwrap();
         let pose = Pose::from_parts(Vector::new(0.02, -0.03, 0.1), Rotation::from_scaled_axis(Vector::new(0.3, -0.2, 0.1)));

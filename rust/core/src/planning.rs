@@ -823,7 +823,7 @@ mod tests {
         let obj = Arc::new(ObjectShape::new(&v, &f).unwrap());
         // the camera 0.5 m above the object, looking down: x flipped, z flipped
         let c = [1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.5, 0.0, 0.0, 0.0, 1.0];
-        Objective::new(head, Encoding::Quat, &c, 0.3, obj, HandModel::robotiq().open_boxes().to_vec()).unwrap()
+        Objective::new(head, Encoding::Quat, &c, 0.3, obj, HandModel::default().open_boxes().to_vec()).unwrap()
     }
 
     fn settings() -> Settings {

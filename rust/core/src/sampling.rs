@@ -203,7 +203,7 @@ mod tests {
 
     #[test]
     fn every_pose_is_qualified_and_runs_reproduce() {
-        let h = HandModel::robotiq();
+        let h = HandModel::default();
         let o = cube(0.05);
         let p = SamplingParams::default();
         let a = sample_qualified(&h, &o, 200, 3, &p).unwrap();
@@ -224,7 +224,7 @@ mod tests {
 
     #[test]
     fn spacing_keeps_positions_that_far_apart_on_each_line() {
-        let h = HandModel::robotiq();
+        let h = HandModel::default();
         let o = cube(0.05);
         let every = sample_qualified(&h, &o, 300, 5, &SamplingParams::default()).unwrap();
         let spaced = SamplingParams { spacing: 0.02, ..Default::default() };
@@ -248,7 +248,7 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_refused() {
-        let h = HandModel::robotiq();
+        let h = HandModel::default();
         let o = cube(0.05);
         let p = SamplingParams { step: 0.0, ..Default::default() };
         assert!(sample_qualified(&h, &o, 1, 0, &p).is_err());

@@ -39,12 +39,6 @@ pub fn commands(h: &HandModel, g: &[f64]) -> PyResult<Vec<f64>> {
 
 #[pymethods]
 impl PyHand {
-    /// The shipped RobotiQ 3-finger hand.
-    #[staticmethod]
-    fn robotiq() -> Self {
-        PyHand { inner: Arc::new(HandModel::robotiq()) }
-    }
-
     /// A shipped hand by name.
     #[staticmethod]
     fn shipped(name: &str) -> PyResult<Self> {
@@ -81,7 +75,7 @@ impl PyHand {
         self.inner.actuation_text.clone()
     }
 
-    /// Name of the posture held during a grasp (e.g. "scissor"; empty if none) and its default.
+    /// Name of the posture held during a grasp (e.g. the RobotiQ's "scissor"; empty if none) and its default.
     #[getter]
     fn posture(&self) -> (String, f64) {
         (self.inner.posture_name.clone(), self.inner.posture_default)

@@ -7,9 +7,9 @@ use crate::object::PyObjectShape;
 use grasp6d_core::observed::Plane;
 use grasp6d_core::parallel::with_threads;
 use grasp6d_core::planning::{
-    features_of_rpy as core_features, Activation, Bfgs, Encoding, Layer, Objective, PoseHead, Settings, Terms, G,
+    features_of_rpy as core_features, Activation, Bfgs, Encoding, Layer, Objective, PoseHead, Run, Settings, Terms, G,
 };
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -19,6 +19,7 @@ use std::sync::Arc;
 type Arr<'py, T, D> = Bound<'py, numpy::PyArray<T, D>>;
 type A1<'py> = Arr<'py, f64, numpy::Ix1>;
 type A2<'py> = Arr<'py, f64, numpy::Ix2>;
+type A3<'py> = Arr<'py, f64, numpy::Ix3>;
 
 /// Batches smaller than this are evaluated on the calling thread (a pool's wake-up costs more).
 const SMALL_BATCH: usize = 4;
@@ -118,14 +119,113 @@ impl PyPoseHead {
     }
 }
 
-/// (alpha, eps, barrier, workspace_weight, log_prob, margin_translation, margin_rotation)
-type SettingsTuple = (f64, f64, bool, f64, bool, f64, f64);
+/// The objective's settings (`grasp6d.planning.PlanConfig` says what each means).
+#[pyclass(name = "PlanSettings", module = "grasp6d._core", frozen, get_all)]
+#[derive(Clone)]
+pub struct PyPlanSettings {
+    alpha: f64,
+    eps: f64,
+    barrier: bool,
+    workspace_weight: f64,
+    log_prob: bool,
+    margin_translation: f64,
+    margin_rotation: f64,
+}
 
-fn settings_of(t: SettingsTuple) -> PyResult<Settings> {
-    let (alpha, eps, barrier, workspace_weight, log_prob, margin_translation, margin_rotation) = t;
-    let s = Settings { alpha, eps, barrier, workspace_weight, log_prob, margin_translation, margin_rotation };
-    s.check().map_err(to_py)?;
-    Ok(s)
+#[pymethods]
+impl PyPlanSettings {
+    #[new]
+    #[pyo3(signature = (*, alpha, eps, barrier, workspace_weight, log_prob, margin_translation, margin_rotation))]
+    fn new(
+        alpha: f64,
+        eps: f64,
+        barrier: bool,
+        workspace_weight: f64,
+        log_prob: bool,
+        margin_translation: f64,
+        margin_rotation: f64,
+    ) -> PyResult<Self> {
+        let s = PyPlanSettings { alpha, eps, barrier, workspace_weight, log_prob, margin_translation, margin_rotation };
+        s.core().check().map_err(to_py)?;
+        Ok(s)
+    }
+}
+
+impl PyPlanSettings {
+    fn core(&self) -> Settings {
+        let PyPlanSettings { alpha, eps, barrier, workspace_weight, log_prob, margin_translation, margin_rotation } = *self;
+        Settings { alpha, eps, barrier, workspace_weight, log_prob, margin_translation, margin_rotation }
+    }
+}
+
+/// The project's BFGS settings (`grasp6d.planning.PlanConfig` says what each means).
+#[pyclass(name = "BfgsSettings", module = "grasp6d._core", frozen, get_all)]
+#[derive(Clone)]
+pub struct PyBfgsSettings {
+    max_iter: usize,
+    gtol: f64,
+    ftol: f64,
+    max_step_translation: f64,
+    max_step_rotation: f64,
+    step_translation: f64,
+    step_rotation: f64,
+}
+
+#[pymethods]
+impl PyBfgsSettings {
+    #[new]
+    #[pyo3(signature = (*, max_iter, gtol, ftol, max_step_translation, max_step_rotation, step_translation, step_rotation))]
+    fn new(
+        max_iter: usize,
+        gtol: f64,
+        ftol: f64,
+        max_step_translation: f64,
+        max_step_rotation: f64,
+        step_translation: f64,
+        step_rotation: f64,
+    ) -> PyResult<Self> {
+        let b = PyBfgsSettings { max_iter, gtol, ftol, max_step_translation, max_step_rotation, step_translation, step_rotation };
+        b.core().check().map_err(to_py)?;
+        Ok(b)
+    }
+}
+
+impl PyBfgsSettings {
+    fn core(&self) -> Bfgs {
+        let PyBfgsSettings { max_iter, gtol, ftol, max_step_translation, max_step_rotation, step_translation, step_rotation } = *self;
+        Bfgs { max_iter, gtol, ftol, max_step_translation, max_step_rotation, step_translation, step_rotation }
+    }
+}
+
+/// The objective's terms at n plans: -f and its gradient (the function the minimisers see), the
+/// score, the distance (NaN without the barrier) and the workspace penalty, each (n,) with its
+/// gradient (n, 6) in g.
+#[pyclass(name = "ObjectiveTerms", module = "grasp6d._core", frozen, get_all)]
+pub struct PyObjectiveTerms {
+    value: Py<PyArray1<f64>>,
+    grad: Py<PyArray2<f64>>,
+    score: Py<PyArray1<f64>>,
+    score_grad: Py<PyArray2<f64>>,
+    distance: Py<PyArray1<f64>>,
+    distance_grad: Py<PyArray2<f64>>,
+    workspace: Py<PyArray1<f64>>,
+    workspace_grad: Py<PyArray2<f64>>,
+}
+
+/// The project's BFGS from n starts: the final plans g (n, 6), -f, score and distance (n,),
+/// iterations, evaluations and success (n,), and each start's trajectory one after another
+/// (`trajectory_lengths` (n,) rows each) as rows (m, 8) of wrapped g, score and distance.
+#[pyclass(name = "BfgsRuns", module = "grasp6d._core", frozen, get_all)]
+pub struct PyBfgsRuns {
+    g: Py<PyArray2<f64>>,
+    value: Py<PyArray1<f64>>,
+    score: Py<PyArray1<f64>>,
+    distance: Py<PyArray1<f64>>,
+    iterations: Py<PyArray1<i64>>,
+    evaluations: Py<PyArray1<i64>>,
+    success: Py<PyArray1<bool>>,
+    trajectory_lengths: Py<PyArray1<i64>>,
+    trajectories: Py<PyArray2<f64>>,
 }
 
 /// The planner's objective for one image of one object (see `grasp6d.planning.Planner`):
@@ -161,27 +261,27 @@ impl PyPlanObjective {
         Ok(PyPlanObjective { inner: Arc::new(o) })
     }
 
-    /// The objective at each g (n, 6): (-f (n,), -grad f (n, 6), score (n,), its gradient,
-    /// distance (n,) (NaN without the barrier), its gradient, workspace penalty (n,), its
-    /// gradient). `settings`: (alpha, eps, barrier, workspace_weight, log_prob,
-    /// margin_translation, margin_rotation). `scores`: a score (n,) and its gradient (n, 6)
-    /// computed elsewhere, in place of the head's.
-    #[pyo3(signature = (g, settings, scores=None, threads=None))]
-    #[allow(clippy::type_complexity)]
+    /// The objective's terms at each g (n, 6). `scores` and `score_grads`: a score (n,) and its
+    /// gradient (n, 6) computed elsewhere, in place of the head's (both or neither).
+    #[pyo3(signature = (g, settings, scores=None, score_grads=None, threads=None))]
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
         g: PyReadonlyArrayDyn<'py, f64>,
-        settings: SettingsTuple,
-        scores: Option<(PyReadonlyArrayDyn<'py, f64>, PyReadonlyArrayDyn<'py, f64>)>,
+        settings: &PyPlanSettings,
+        scores: Option<PyReadonlyArrayDyn<'py, f64>>,
+        score_grads: Option<PyReadonlyArrayDyn<'py, f64>>,
         threads: Option<usize>,
-    ) -> PyResult<(A1<'py>, A2<'py>, A1<'py>, A2<'py>, A1<'py>, A2<'py>, A1<'py>, A2<'py>)> {
+    ) -> PyResult<PyObjectiveTerms> {
         let g = plans_in("g", &g)?;
-        let st = settings_of(settings)?;
+        let st = settings.core();
         let n = g.len();
-        let given: Option<Vec<(f64, G)>> = match &scores {
-            None => None,
-            Some((s, gs)) => {
+        let given: Option<Vec<(f64, G)>> = match (&scores, &score_grads) {
+            (None, None) => None,
+            (None, Some(_)) | (Some(_), None) => {
+                return Err(PyValueError::new_err("give scores and score_grads together, or neither"));
+            }
+            (Some(s), Some(gs)) => {
                 check_shape("scores", s.shape(), &[Some(n)])?;
                 let gs = plans_in("score gradients", gs)?;
                 if gs.len() != n {
@@ -201,51 +301,33 @@ impl PyPlanObjective {
                 }
             })
         })?;
-        let col = |f: fn(&Terms) -> f64| PyArray1::from_vec(py, t.iter().map(f).collect());
-        let six = |f: fn(&Terms) -> G| rows(py, t.iter().flat_map(f).collect(), 6);
-        Ok((
-            col(|x| x.value),
-            six(|x| x.grad)?,
-            col(|x| x.score),
-            six(|x| x.score_grad)?,
-            col(|x| x.distance),
-            six(|x| x.distance_grad)?,
-            col(|x| x.workspace),
-            six(|x| x.workspace_grad)?,
-        ))
+        let col = |f: fn(&Terms) -> f64| PyArray1::from_vec(py, t.iter().map(f).collect()).unbind();
+        let six = |f: fn(&Terms) -> G| rows(py, t.iter().flat_map(f).collect(), 6).map(Bound::unbind);
+        Ok(PyObjectiveTerms {
+            value: col(|x| x.value),
+            grad: six(|x| x.grad)?,
+            score: col(|x| x.score),
+            score_grad: six(|x| x.score_grad)?,
+            distance: col(|x| x.distance),
+            distance_grad: six(|x| x.distance_grad)?,
+            workspace: col(|x| x.workspace),
+            workspace_grad: six(|x| x.workspace_grad)?,
+        })
     }
 
     /// The project's BFGS from each start g (n, 6), the starts in parallel on `threads` (None:
-    /// all cores). `settings` as for `evaluate`; `bfgs`: (max_iter, gtol, ftol,
-    /// max_step_translation, max_step_rotation, step_translation, step_rotation). Returns final
-    /// g (n, 6), -f (n,), score (n,), distance (n,), iterations (n,), evaluations (n,), success
-    /// (n,), trajectory lengths (n,), and the trajectories one after another (m, 8): wrapped g,
-    /// score, distance.
+    /// all cores).
     #[pyo3(signature = (g, settings, bfgs, threads=None))]
-    #[allow(clippy::type_complexity)]
     fn bfgs<'py>(
         &self,
         py: Python<'py>,
         g: PyReadonlyArrayDyn<'py, f64>,
-        settings: SettingsTuple,
-        bfgs: (usize, f64, f64, f64, f64, f64, f64),
+        settings: &PyPlanSettings,
+        bfgs: &PyBfgsSettings,
         threads: Option<usize>,
-    ) -> PyResult<(
-        A2<'py>,
-        A1<'py>,
-        A1<'py>,
-        A1<'py>,
-        Arr<'py, i64, numpy::Ix1>,
-        Arr<'py, i64, numpy::Ix1>,
-        Arr<'py, bool, numpy::Ix1>,
-        Arr<'py, i64, numpy::Ix1>,
-        A2<'py>,
-    )> {
+    ) -> PyResult<PyBfgsRuns> {
         let g = plans_in("g", &g)?;
-        let st = settings_of(settings)?;
-        let (max_iter, gtol, ftol, max_step_translation, max_step_rotation, step_translation, step_rotation) = bfgs;
-        let b = Bfgs { max_iter, gtol, ftol, max_step_translation, max_step_rotation, step_translation, step_rotation };
-        b.check().map_err(to_py)?;
+        let (st, b) = (settings.core(), bfgs.core());
         let o = self.inner.clone();
         let one = |x: &G| o.bfgs(x, &st, &b);
         let runs = py.detach(|| {
@@ -257,32 +339,28 @@ impl PyPlanObjective {
                 }
             })
         })?;
-        let int = |f: fn(&grasp6d_core::planning::Run) -> usize| PyArray1::from_vec(py, runs.iter().map(|r| f(r) as i64).collect());
+        let int = |f: fn(&Run) -> usize| PyArray1::from_vec(py, runs.iter().map(|r| f(r) as i64).collect()).unbind();
+        let real = |f: fn(&Run) -> f64| PyArray1::from_vec(py, runs.iter().map(f).collect()).unbind();
         let traj: Vec<f64> =
             runs.iter().flat_map(|r| r.trajectory.iter().flat_map(|(x, s, d)| x.iter().copied().chain([*s, *d]))).collect();
-        Ok((
-            rows(py, runs.iter().flat_map(|r| r.g).collect(), 6)?,
-            PyArray1::from_vec(py, runs.iter().map(|r| r.value).collect()),
-            PyArray1::from_vec(py, runs.iter().map(|r| r.score).collect()),
-            PyArray1::from_vec(py, runs.iter().map(|r| r.distance).collect()),
-            int(|r| r.iterations),
-            int(|r| r.evaluations),
-            PyArray1::from_vec(py, runs.iter().map(|r| r.success).collect()),
-            int(|r| r.trajectory.len()),
-            rows(py, traj, 8)?,
-        ))
+        Ok(PyBfgsRuns {
+            g: rows(py, runs.iter().flat_map(|r| r.g).collect(), 6)?.unbind(),
+            value: real(|r| r.value),
+            score: real(|r| r.score),
+            distance: real(|r| r.distance),
+            iterations: int(|r| r.iterations),
+            evaluations: int(|r| r.evaluations),
+            success: PyArray1::from_vec(py, runs.iter().map(|r| r.success).collect()).unbind(),
+            trajectory_lengths: int(|r| r.trajectory.len()),
+            trajectories: rows(py, traj, 8)?.unbind(),
+        })
     }
 }
 
 /// The network's pose features F (n, d) of plans g (n, 6) in `encoding` ("rpy", "quat", "6d")
 /// and their Jacobians dF/dg (n, d, 6).
 #[pyfunction]
-#[allow(clippy::type_complexity)]
-fn features_of_rpy<'py>(
-    py: Python<'py>,
-    g: PyReadonlyArrayDyn<'py, f64>,
-    encoding: &str,
-) -> PyResult<(A2<'py>, Arr<'py, f64, numpy::Ix3>)> {
+fn features_of_rpy<'py>(py: Python<'py>, g: PyReadonlyArrayDyn<'py, f64>, encoding: &str) -> PyResult<(A2<'py>, A3<'py>)> {
     let g = plans_in("g", &g)?;
     let enc = Encoding::parse(encoding).map_err(to_py)?;
     let d = enc.dim();
@@ -296,6 +374,10 @@ fn features_of_rpy<'py>(
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPoseHead>()?;
     m.add_class::<PyPlanObjective>()?;
+    m.add_class::<PyPlanSettings>()?;
+    m.add_class::<PyBfgsSettings>()?;
+    m.add_class::<PyObjectiveTerms>()?;
+    m.add_class::<PyBfgsRuns>()?;
     m.add_function(wrap_pyfunction!(features_of_rpy, m)?)?;
     Ok(())
 }

@@ -34,7 +34,7 @@ macro_rules! sim_fields {
         $m!(saturation_error_deg, f64);
         $m!(saturation_time, f32);
         $m!(closing_speed, f64);
-        $m!(scissor, f64);
+        $m!(posture, f64);
         $m!(closing_time, f32);
         $m!(settle_time, f32);
         $m!(rest_speed, f32);

@@ -242,12 +242,14 @@ fn posture(urdf: &Urdf, file: &HandFile, fingers: &[Finger]) -> Result<Vec<(usiz
     Ok(out)
 }
 
-impl HandModel {
-    /// The shipped RobotiQ 3-finger hand (the paper's).
-    pub fn robotiq() -> Self {
-        Self::shipped("robotiq_3f").expect("the shipped hand description is valid")
+/// The default hand: the shipped RobotiQ 3-finger of the paper (`SHIPPED`'s first).
+impl Default for HandModel {
+    fn default() -> Self {
+        Self::shipped(SHIPPED[0].0).expect("the shipped hand description is valid")
     }
+}
 
+impl HandModel {
     /// A shipped hand by name (`SHIPPED`).
     pub fn shipped(name: &str) -> Result<Self> {
         let Some((_, urdf, act)) = SHIPPED.iter().find(|(n, _, _)| *n == name) else {
@@ -444,7 +446,7 @@ mod tests {
 
     #[test]
     fn coupling_table_of_hand_md() {
-        let h = HandModel::robotiq();
+        let h = HandModel::default();
         let table: &[(f64, [f64; 3])] = &[
             (0.0, [0.0, 0.0, 0.0]),
             (50.0, [25.0, 0.0, -25.0]),
@@ -465,7 +467,7 @@ mod tests {
 
     #[test]
     fn open_hand_geometry_matches_hand_md() {
-        let h = HandModel::robotiq();
+        let h = HandModel::default();
         let q = h.joint_angles(&[0.0; 3], 0.0);
         let poses = h.link_poses(&q);
         for f in &h.fingers {
@@ -496,7 +498,7 @@ mod tests {
 
     #[test]
     fn closing_curls_fingers_toward_the_axis() {
-        let h = HandModel::robotiq();
+        let h = HandModel::default();
         let open = h.link_poses(&h.joint_angles(&[0.0; 3], 0.0));
         let half = h.link_poses(&h.joint_angles(&[110.0; 3], 0.0));
         for f in &h.fingers {

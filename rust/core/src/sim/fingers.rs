@@ -372,7 +372,7 @@ mod tests {
     use super::*;
 
     fn finger() -> FingerController {
-        FingerController::new(Coupling::of(&HandModel::robotiq(), 0), 1)
+        FingerController::new(Coupling::of(&HandModel::default(), 0), 1)
     }
 
     const RULES: ControlRules = ControlRules { speed: 1.0, block_torque_fraction: 0.02, saturation_time: 0.03 };
@@ -403,7 +403,7 @@ mod tests {
     #[test]
     fn resistance_is_judged_over_the_window() {
         // one step of 1 over a window of 10: a mean of 0.1 blocks, a mean of 0.01 does not
-        let mut f = FingerController::new(Coupling::of(&HandModel::robotiq(), 0), 10);
+        let mut f = FingerController::new(Coupling::of(&HandModel::default(), 0), 10);
         let quiet = FingerSense { contact: vec![true, false, false], resistance: vec![0.0; 3], saturated: vec![false; 3] };
         for _ in 0..9 {
             f.tick(1.0, &RULES, &quiet);

@@ -70,7 +70,7 @@ pub struct SimParams {
     /// The hand's posture value (rad), fixed during the simulation: the RobotiQ's scissor angle
     /// of fingers 1 and 2 (default 0, its basic mode), the Barrett's spread; each posture joint
     /// is held at its factor times this. Default: the hand file's.
-    pub scissor: f64,
+    pub posture: f64,
     // --- protocol ---
     /// Closing phase length (s): the command reaches its maximum after command_max /
     /// closing_speed (1 s), then the fingers hold. Default 1.25 s.
@@ -149,7 +149,7 @@ impl SimParams {
             saturation_error_deg: 2.0,
             saturation_time: 0.025,
             closing_speed: p.closing_speed_g_per_s,
-            scissor: hand.posture_default,
+            posture: hand.posture_default,
             closing_time: 1.25,
             settle_time: 0.1,
             rest_speed: 0.01,
@@ -233,12 +233,12 @@ impl SimParams {
         if !pos(self.closing_speed) {
             return bad("closing_speed", self.closing_speed, "> 0");
         }
-        if !self.scissor.is_finite() {
-            return bad("scissor", self.scissor, "finite");
+        if !self.posture.is_finite() {
+            return bad("posture", self.posture, "finite");
         }
-        if let Some((j, v)) = hand.posture_outside(self.scissor) {
+        if let Some((j, v)) = hand.posture_outside(self.posture) {
             let want = format!("such that joint {} (at {v}) stays within its limits [{}, {}]", j.name, j.lower, j.upper);
-            return bad("scissor", self.scissor, &want);
+            return bad("posture", self.posture, &want);
         }
         Ok(())
     }

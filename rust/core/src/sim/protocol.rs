@@ -399,7 +399,7 @@ impl<'a> Simulator<'a> {
         let p = &self.params;
         let joints: Vec<usize> = self.hand.fingers.iter().map(|f| f.joints.len()).collect();
         let mut out = GraspOutcome::at_start(grasp.inverse(), self.rig.num_links, &joints);
-        let open = self.hand.boxes(&self.hand.joint_angles(&vec![0.0; joints.len()], p.scissor));
+        let open = self.hand.boxes(&self.hand.joint_angles(&vec![0.0; joints.len()], p.posture));
         if hand_intersects(&self.object.shape, grasp, &open) {
             out.label = Label::Invalid;
             out.invalid_kind = InvalidKind::OpenIntersects;

@@ -118,7 +118,7 @@ fn free_closing(hand: &HandModel, p: &SimParams, seconds: f32) -> Vec<([f64; 3],
 fn unobstructed_closing_reproduces_the_coupling_table() {
     // Tolerance: 1 deg at any time while closing at full speed (the motors trail a moving
     // command by a fraction of a step), 0.2 deg once the command has stopped.
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let p = SimParams::for_hand(&hand);
     let series = free_closing(&hand, &p, 1.3);
     let mut worst = [0.0f64; 3];
@@ -162,7 +162,7 @@ fn unobstructed_closing_reproduces_the_coupling_table() {
 
 #[test]
 fn fingers_wrap_a_cylinder() {
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let p = SimParams::for_hand(&hand);
     let (cyl, pose) = cylinder_wrap();
     assert!(qualified(&hand, &cyl, &pose.inverse()));
@@ -201,7 +201,7 @@ fn fingers_wrap_a_cylinder() {
 fn fingertip_brushing_a_box_edge_is_never_robust() {
     // A 6 cm cube turned 45 deg about y, its lowest edge just below the height the thumb's tip
     // reaches while closing (0.176 m at g = 60): only the thumb's tip brushes the edge.
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let p = SimParams::for_hand(&hand);
     let cube = cuboid([0.06, 0.06, 0.06]);
     let mut labels = Vec::new();
@@ -222,7 +222,7 @@ fn fingertip_brushing_a_box_edge_is_never_robust() {
 fn hard_off_centre_hit_knocks_the_object_away() {
     // A light 2 cm cube in front of the thumb's proximal, off the approach axis: the closing
     // thumb hits it and throws it out between fingers 1 and 2.
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let p = SimParams::for_hand(&hand);
     let cube = cuboid([0.02, 0.02, 0.02]);
     let pose = Pose::from_translation(Vector::new(0.04, 0.0, 0.09));
@@ -242,7 +242,7 @@ fn larger_shakes_turn_a_marginal_grasp_loose() {
     // gentle shakes, loose under strong ones. For each of 3 seeds (3 sets of shake directions,
     // scaled by the amplitude) the label never goes back from loose to robust as the amplitude
     // grows, and the shakes survived, averaged over the seeds, never grow.
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let cyl = cylinder(0.025, 0.14, 32);
     let grasp = Pose::from_parts(Vector::new(0.0, 0.0, 0.09), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2)).inverse();
     let amplitudes = [0.0025f32, 0.005, 0.01, 0.02, 0.04, 0.08, 0.16];
@@ -277,7 +277,7 @@ fn larger_shakes_turn_a_marginal_grasp_loose() {
 fn random_qualified_grasps_do_not_blow_up() {
     // 500 qualified grasps (100 per object); no NaN, no runaway, no deep penetration among the
     // valid ones, and every invalid one says why.
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let p = SimParams::for_hand(&hand);
     let mut counts = [0usize; 4];
     let (mut pen, mut speed) = (0.0f32, 0.0f32);
@@ -319,7 +319,7 @@ fn random_qualified_grasps_do_not_blow_up() {
 
 #[test]
 fn same_seed_same_results_on_one_and_two_threads() {
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let p = SimParams::for_hand(&hand);
     let o = cylinder(0.03, 0.10, 24);
     let s = sample_qualified(&hand, &o, 24, 2, &SamplingParams::default()).unwrap();
@@ -354,7 +354,7 @@ fn same_seed_same_results_on_one_and_two_threads() {
 
 #[test]
 fn bad_parameters_and_open_intersection_are_refused() {
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let o = cuboid([0.05, 0.05, 0.05]);
     let d = DecompositionParams::default();
     let mut p = SimParams::for_hand(&hand);
@@ -378,7 +378,7 @@ fn hull_distance_matches_the_built_hull() {
     // are GJK, each to its own tolerance)
     use rapier3d::parry::query::PointQuery;
     use rapier3d::parry::shape::ConvexPolyhedron;
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let corners: Vec<Vector> =
         hand.open_boxes().iter().flat_map(|b| world::cuboid_corners(b.cuboid.half_extents).map(|c| b.pose * c)).collect();
     let hull = ConvexPolyhedron::from_convex_hull(&corners).unwrap();
@@ -405,7 +405,7 @@ fn blocking_does_not_depend_on_the_step() {
     // The cylinder wrap: the command at which each proximal blocks, and the label, at 1/120 s
     // (the defaults) and at three finer steps: the rule reads forces over a window in seconds,
     // so the block happens at the same command (within 2 % of the closing) at every step.
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let p = SimParams::for_hand(&hand);
     let (cyl, pose) = cylinder_wrap();
     let mut g1 = Vec::new();
@@ -432,7 +432,7 @@ fn a_finger_registers_a_free_light_object_within_millimetres() {
     // The light 2 cm cube in front of the thumb's proximal (the off-centre hit): whatever the
     // step, the thumb senses the contact before the cube has moved 3 mm, and the cube never
     // sinks into it.
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let p = SimParams::for_hand(&hand);
     let obj = SimObject::new(cuboid([0.02, 0.02, 0.02]), &DecompositionParams::default()).unwrap();
     let start = Pose::from_translation(Vector::new(0.04, 0.0, 0.09));
@@ -463,7 +463,7 @@ fn light_and_heavy_objects_do_not_sink_into_the_fingers() {
     // The cylinder wrap with the object 10 g and 2 kg, grip 15 and 60 N, at the defaults: the
     // contacts' stiffness is in N/m whatever the mass, so no phalanx ends closing more than
     // 1 mm inside the object.
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let p = SimParams::for_hand(&hand);
     let (cyl, pose) = cylinder_wrap();
     for mass in [0.01, 2.0] {
@@ -479,7 +479,7 @@ fn light_and_heavy_objects_do_not_sink_into_the_fingers() {
 fn clear_cut_grasps_keep_their_labels_as_the_step_is_refined() {
     // A centred cylinder (robust), an edge brushed by a fingertip (never robust) and a hand
     // whose closing misses the object (failed): the same label at 1/240 s and 1/960 s.
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let p = SimParams { shakes: 3, ..SimParams::for_hand(&hand) };
     let (cyl, wrap) = cylinder_wrap();
     let cube = cuboid([0.06, 0.06, 0.06]);
@@ -503,7 +503,7 @@ fn grasps_the_solver_leaves_unresolved_are_refined_until_no_phalanx_sinks() {
     // leave a phalanx millimetres inside at the end of closing. Every grasp that is not invalid
     // ends closing within the tolerance; those that needed it were refined, and a refined
     // outcome is exactly what the doubled substeps give directly.
-    let hand = HandModel::robotiq();
+    let hand = HandModel::default();
     let p = SimParams::for_hand(&hand);
     let rod = cylinder(0.01, 0.12, 24);
     let s = sample_qualified(&hand, &rod, 40, 3, &SamplingParams::default()).unwrap();

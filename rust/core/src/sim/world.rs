@@ -11,8 +11,8 @@
 //! Fingers. Each phalanx is a dynamic body with the URDF mass and inertia, held to its parent
 //! by an impulse revolute joint with the URDF limits and a position motor. (Reduced-coordinate
 //! multibody chains were tried: exact joints, but about 3 times slower per step here and no
-//! better converged.) Links that the URDF attaches rigidly to the palm at the simulated scissor
-//! angle (the fingers' link_0) are merged into the palm. Hand colliders do not collide with each
+//! better converged.) Links that the URDF attaches rigidly to the palm at the simulated posture
+//! (the RobotiQ's link_0) are merged into the palm. Hand colliders do not collide with each
 //! other (the thumb interleaves fingers 1 and 2 when closing empty), only with the object.
 //!
 //! Motors. Joint k of a finger has a torque limit `tau_k = grip_force * lever_k`, lever_k the
@@ -151,8 +151,8 @@ impl HandRig {
     /// Builds the rig for `hand` with the motor and contact settings of `p`.
     pub fn new(hand: &HandModel, p: &SimParams) -> Result<Self> {
         p.validate(hand)?;
-        // the open hand at the simulated scissor angle
-        let q0 = hand.joint_angles(&vec![0.0; hand.fingers.len()], p.scissor);
+        // the open hand at the simulated posture
+        let q0 = hand.joint_angles(&vec![0.0; hand.fingers.len()], p.posture);
         let poses = hand.link_poses(&q0);
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
