@@ -1,8 +1,8 @@
-"""grasp6d: learning 6-DOF grasps for a three-finger underactuated hand from one depth image.
+"""grasp6d: learning 6-DOF grasps for an underactuated hand from one depth image.
 
 A re-implementation of Zhou & Hauser, "6DOF Grasp Planning by Optimizing a Deep Learning Scoring
 Function", with a Rust core (rapier, parry). The subpackages follow the data flow: objects ->
-geometry (the hand, qualified sampling, distance, depth images) -> simulation -> dataset ->
+geometry (any hand from its URDF, qualified sampling, distance, depth images) -> simulation -> dataset ->
 model -> training -> planning -> evaluation; viz draws, cli parses the command line. The names
 below are the public API of the first stages (arrays in, arrays out; no torch needed), and
 `plan_from_frame`, a grasp from one depth frame, imported when first used (it needs torch).

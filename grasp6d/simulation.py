@@ -1,6 +1,6 @@
-"""Grasp labels by physics (paper III.A): a free-floating underactuated RobotiQ 3-finger hand
-closes on a free-floating object in zero gravity (rapier, in the Rust core), then shakes it 10
-times. Each grasp ends *robust* (held through every shake), *loose* (the object's centre of mass
+"""Grasp labels by physics (paper III.A): a free-floating underactuated hand (by default the
+RobotiQ 3-finger of the paper) closes on a free-floating object in zero gravity (rapier, in the
+Rust core), then shakes it 10 times. Each grasp ends *robust* (held through every shake), *loose* (the object's centre of mass
 left the hand during a shake), *failed* (knocked away or not caught by the closing) or *invalid*
 (the simulation blew up, or the open hand already intersects the object), with its reason.
 

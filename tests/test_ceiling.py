@@ -65,11 +65,11 @@ def test_majority_figures_of_hand_made_predictions():
 
 
 def test_the_command_scores_a_model_against_majority_labels(tmp_path):
-    from grasp6d._internal.shipped import MODEL_DIR
+    from grasp6d._internal.shipped import model_dir
     from grasp6d.cli import main
 
     out = tmp_path / "m.json"
-    args = ["evaluate", "ceiling", "--data", str(DATA_DIR), "--model", str(MODEL_DIR), "--grasps", "8"]
+    args = ["evaluate", "ceiling", "--data", str(DATA_DIR), "--model", str(model_dir("robotiq_3f")), "--grasps", "8"]
     assert main([*args, "--repeats", "2", "--json", str(out), "--no-progress"]) == 0
     d = json.loads(out.read_text())
     assert d["mode"].startswith("all objects unseen")  # the fixture data is not the model's training data

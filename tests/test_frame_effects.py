@@ -87,5 +87,5 @@ def test_the_command_writes_its_json(tmp_path, capsys):
     assert evaluate_cli.frames([*argv, "--seed", "0", "--threads", "1", "--no-progress"]) == 0
     res = json.loads(out.read_text())
     assert list(res["conditions"]) == list(fe.CONDITIONS)
-    assert res["model"] == "model/model.safetensors" and res["objects"] == 1
+    assert res["model"] == "model_robotiq_3f/model.safetensors" and res["objects"] == 1
     assert "frame effects" in capsys.readouterr().out

@@ -1,11 +1,11 @@
-"""The hand description: the coupling table, named states, and the geometry facts of docs/hand.md."""
+"""The hand description: the coupling table, named states, and the geometry facts of docs/robotiq_3f.md."""
 
 import numpy as np
 import pytest
 
 import grasp6d
 
-TABLE = [  # g, theta1, theta2, theta3 (deg), the unobstructed closing of docs/hand.md
+TABLE = [  # g, theta1, theta2, theta3 (deg), the unobstructed closing of docs/robotiq_3f.md
     (0, 0, 0, 0),
     (60, 30, 0, -30),
     (110, 55, 0, -55),

@@ -131,7 +131,7 @@ def test_the_tests_import_only_what_the_test_extra_declares():
 
 def test_fixtures_ship_inside_the_package():
     fixtures = PACKAGE / "fixtures"
-    for rel in ["hand/robotiq_3f.urdf", "hand/robotiq_3f.hand.json", "model/model.safetensors", "model/model.md"]:
+    for rel in ["hand/robotiq_3f.urdf", "hand/robotiq_3f.hand.json", "model_robotiq_3f/model.safetensors", "model_robotiq_3f/model.md"]:
         assert (fixtures / rel).is_file(), f"{rel} is not in the installed package"
     assert len(list((fixtures / "objects").glob("*.ply"))) >= 5
     assert (fixtures / "data" / "manifest.json").is_file()

@@ -71,7 +71,7 @@ def test_the_pattern_catches_what_it_should():
     ):
         assert findings(bad), bad
     for good in (
-        "docs/hand.md",
+        "docs/robotiq_3f.md",
         "fixtures:objects/bottle.ply",
         "~/.venvs/grasp6d",
         "/target/",

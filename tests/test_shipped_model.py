@@ -1,4 +1,4 @@
-"""The shipped pretrained model (fixtures/model): it loads without executing code, is the paper's
+"""The shipped pretrained model (fixtures/model_robotiq_3f): it loads without executing code, is the paper's
 network, reproduces the figures its card states on the fixture data (objects it never saw), and
 planning with it turns failed starts into robust grasps more often than not."""
 
@@ -11,7 +11,8 @@ import pytest
 
 import grasp6d
 from grasp6d import Camera
-from grasp6d._internal.shipped import DATA_DIR, MODEL_DIR, OBJECTS_DIR
+from grasp6d._internal.shipped import DATA_DIR, OBJECTS_DIR, model_dir
+from grasp6d.geometry.hand import DEFAULT_HAND
 from grasp6d.model import default_model_path, load_model
 
 
@@ -35,7 +36,7 @@ def test_it_reproduces_its_card_on_the_fixture_data(model):
     from grasp6d.evaluation.model_card import fixture_check
 
     stated = model.info["fixture_check"]
-    card = (MODEL_DIR / "model.md").read_text()
+    card = (model_dir(DEFAULT_HAND) / "model.md").read_text()
     assert f"{100 * stated['accuracy']:.1f} %" in card and f"{stated['roc_auc']:.3f}" in card
     got = fixture_check(model, DATA_DIR)
     assert got["config_hash"] == stated["config_hash"] and got["pairs"] == stated["pairs"]

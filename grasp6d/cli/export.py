@@ -17,7 +17,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--evaluation", type=Path, required=True, help="JSON of `grasp6d evaluate classifier --model RUN --data DATA`"
     )
-    ap.add_argument("--out", type=Path, required=True, help="destination folder (e.g. fixtures/model)")
+    ap.add_argument("--out", type=Path, required=True, help="destination folder (e.g. fixtures/model_robotiq_3f)")
     ap.add_argument("--name", default="model")
     ap.add_argument(
         "--check-data",

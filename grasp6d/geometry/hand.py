@@ -1,7 +1,7 @@
 """A hand: its description (a URDF and an actuation file, docs/hands.md), named states, collision
 boxes, and a mesh for pictures.
 
-The hand frame (docs/hand.md): +z the approach direction. Each finger has one command in
+The hand frame (docs/hands.md): +z the approach direction. Each finger has one command in
 [0, command_max] (0 open); the unobstructed joint positions at a command are the finger's
 coupling curves, and its rule says how contacts change them. Three hands ship (`Hand.names()`),
 the RobotiQ 3-finger of the paper first; their files are also embedded in the extension.

@@ -13,7 +13,7 @@ from safetensors import safe_open
 from safetensors.torch import load_file, save_file
 
 from .._internal.io import write_atomic
-from .._internal.shipped import MODEL_DIR
+from .._internal.shipped import model_dir
 from ..geometry.hand import DEFAULT_HAND
 from .network import MixinCNN, ModelConfig
 
@@ -22,9 +22,9 @@ MODEL_FILE = "model.safetensors"
 
 
 def default_model_path(hand: str = DEFAULT_HAND) -> Path:
-    """The shipped pretrained model of the hand called `hand` (the paper's: fixtures/model/, its
-    card model.md; another shipped hand's: fixtures/model_<hand>/)."""
-    p = (MODEL_DIR if hand == DEFAULT_HAND else MODEL_DIR.with_name(f"model_{hand}")) / MODEL_FILE
+    """The shipped pretrained model of the hand called `hand`: fixtures/model_<hand>/, with its
+    card model.md."""
+    p = model_dir(hand) / MODEL_FILE
     if not p.is_file():
         raise FileNotFoundError(
             f"no pretrained model for the hand {hand!r} at {p}; pass --model RUN (train one with `grasp6d train`)"

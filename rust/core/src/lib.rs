@@ -1,6 +1,7 @@
 //! grasp6d-core: the pure-Rust core of grasp6d. It knows nothing of Python.
 //!
-//! Data flow: [`hand`] (the RobotiQ 3-finger hand) and [`object`] (validated meshes, shapes built
+//! Data flow: [`hand`] (any hand from a URDF and an actuation file; the RobotiQ 3-finger of the paper is
+//! the default) and [`object`] (validated meshes, shapes built
 //! once) feed the geometry queries [`sampling`] (qualified grasps), [`distance`] (hand-object
 //! signed distance and its gradient) and [`depth`] (top-down depth images), the physics in
 //! [`sim`] (grasp labels), and [`planning`] (the planner's objective, with the learned network's

@@ -1,5 +1,5 @@
 //! Depth-image bindings: rendering, the camera pose and point projection. Every function takes the
-//! camera as one dict (`grasp6d.images.Camera.to_dict()`); the conventions are documented once, in
+//! camera as one dict (`grasp6d.geometry.depth.Camera.to_dict()`); the conventions are documented once, in
 //! grasp6d-core's `depth` module.
 
 use crate::convert::{check_shape, guard, slice};
@@ -13,7 +13,7 @@ use pyo3::types::PyDict;
 
 type Arr<'py, T, D> = Bound<'py, numpy::PyArray<T, D>>;
 
-/// The camera as `grasp6d.images.Camera.to_dict()` gives it (a dict with width, height,
+/// The camera as `grasp6d.geometry.depth.Camera.to_dict()` gives it (a dict with width, height,
 /// distance, projection, fov, window, near, far), validated by the core.
 #[derive(FromPyObject)]
 #[pyo3(from_item_all)]

@@ -33,7 +33,7 @@ pub struct CurveFile {
 pub enum Rule {
     /// The RobotiQ 3-finger's (Klamp't's emulator): three revolute joints; a blocked proximal
     /// lets the medial curl at `medial_rate_deg_per_g` with the distal kept parallel, a blocked
-    /// medial lets the distal curl with gain `distal_gain_deg` (docs/hand.md).
+    /// medial lets the distal curl with gain `distal_gain_deg` (docs/robotiq_3f.md).
     LockAndCurl { medial_rate_deg_per_g: f64, distal_gain_deg: f64 },
     /// A breakaway clutch (Barrett's TorqueSwitch, the 2F-85's adaptive fingers): when phalanx k
     /// is blocked, joints 0..=k stop where they are and each joint j > k moves on from there at

@@ -1,7 +1,7 @@
 //! A hand: its description (a URDF and an actuation file, docs/hands.md), forward kinematics,
 //! and the collision boxes at a configuration.
 //!
-//! Hand frame (docs/hand.md): +z the approach direction; the actuation file places it in the palm
+//! Hand frame (docs/hands.md): +z the approach direction; the actuation file places it in the palm
 //! link. Each finger has one actuator command g in [0, command_max]; the joint positions an
 //! unobstructed finger reaches at g are its coupling curves, and its rule says how contacts
 //! change them (`sim::fingers`).
@@ -485,7 +485,7 @@ mod tests {
             // inner side (+y of the link frames) faces the hand axis.
             assert!((poses[f.links[0]].rotation * Vector::Y).dot(inward) > 0.8);
         }
-        // Open width between thumb and finger distal pad faces: about 0.170 m (docs/hand.md).
+        // Open width between thumb and finger distal pad faces: about 0.170 m (docs/robotiq_3f.md).
         let pad_x = |fi: usize| {
             let f = &h.fingers[fi];
             let b = h.urdf.links[f.links[2]].boxes[0].clone();

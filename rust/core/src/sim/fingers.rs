@@ -1,6 +1,6 @@
 //! The underactuated finger controller: one command g per finger, turned into joint targets by
 //! the finger's coupling curves and its contact rule (docs/hands.md): Klamp't's lock-and-curl for
-//! the RobotiQ 3-finger (docs/hand.md), a breakaway clutch, or a rigid mimic. The blocking of each
+//! the RobotiQ 3-finger (docs/robotiq_3f.md), a breakaway clutch, or a rigid mimic. The blocking of each
 //! phalanx is decided from the simulation's own contacts and joint loads.
 //!
 //! The controller is a small state machine run before every physics step. Its decisions rest on
@@ -35,7 +35,7 @@
 //!   reached theta3_min by the time the medial reaches its limit) and otherwise jumps the distal
 //!   outward; here it starts from where the distal is, so the command stays continuous.
 //!
-//! Two slips of Klamp't's code are not copied (docs/hand.md): theta1 = 90 in the medial-blocked branch
+//! Two slips of Klamp't's code are not copied (docs/robotiq_3f.md): theta1 = 90 in the medial-blocked branch
 //! (it is the frozen theta1, at most 70), and the stray factor in the scissor command (the
 //! scissor is fixed here).
 

@@ -1,5 +1,5 @@
-//! Grasp labelling by physics (paper III.A, with rapier): a free-floating underactuated RobotiQ
-//! 3-finger hand closes on a free-floating object in zero gravity, then shakes it.
+//! Grasp labelling by physics (paper III.A, with rapier): a free-floating underactuated hand
+//! (any hand of [`crate::hand`]) closes on a free-floating object in zero gravity, then shakes it.
 //!
 //! - [`fingers`]: the underactuated finger controller (coupling table, after-contact rules,
 //!   blocking from real contacts, force limit).

@@ -1,4 +1,4 @@
-//! Physical-truth tests of the simulation (the hand's behaviour of docs/hand.md, the protocol's
+//! Physical-truth tests of the simulation (the hand's behaviour of docs/robotiq_3f.md, the protocol's
 //! labels, blow-ups, determinism). Figures are printed (`cargo test -- --nocapture`) for the record.
 
 use super::*;
@@ -135,7 +135,7 @@ fn unobstructed_closing_reproduces_the_coupling_table() {
         worst[0], worst[1], worst[2]
     );
     assert!(worst.iter().all(|&w| w < 1.0), "deviation {worst:?}");
-    // the coupling table's rows (docs/hand.md), read where the command passed them
+    // the coupling table's rows (docs/robotiq_3f.md), read where the command passed them
     for (gq, want) in [
         (50.0, [25.0, 0.0, -25.0]),
         (110.0, [55.0, 0.0, -55.0]),

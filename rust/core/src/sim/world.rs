@@ -5,7 +5,7 @@
 //! field, minus the palm's acceleration: it is applied as rapier's gravity (there is no real
 //! gravity), which is exact, acts on the fingers as on the object, and keeps the palm, the
 //! root of every finger chain, perfectly still. (A kinematic palm would do as well with impulse
-//! joints, docs/hand.md; a fixed one keeps the contacts against the palm "static" for the solver
+//! joints, docs/robotiq_3f.md; a fixed one keeps the contacts against the palm "static" for the solver
 //! and the hand frame free of drift.)
 //!
 //! Fingers. Each phalanx is a dynamic body with the URDF mass and inertia, held to its parent
