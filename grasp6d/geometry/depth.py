@@ -6,13 +6,13 @@ Conventions (defined once, in grasp6d-core's ``depth`` module; summarised here):
 * The object's centre of mass is at the world origin; image i shows it rotated by ``R_i`` (an
   object-frame point p is at ``R_i p`` in the world). A (4, 4) pose may also move it (``R p + t``).
 * Camera frame: origin at ``(0, 0, distance)``; x right in the image = world +x; y down the image =
-  world -y; z along the view = world -z (see :func:`camera_pose`).
+  world -y; z along the view = world -z (see `camera_pose`).
 * Pixel (u, v) is column u, row v (``image[v, u]``, row 0 at the top) and its centre is at image
   coordinates (u, v); the optical axis meets the image at ((W - 1) / 2, (H - 1) / 2).
 * Perspective: the image width spans the horizontal field of view ``fov``. Orthographic: the image
   width spans ``window`` metres.
 * Depth: camera-frame z of the first surface hit, metres, float32. Only surfaces with
-  near <= z <= far are seen; pixels that see nothing read ``far`` (:attr:`Camera.background`).
+  near <= z <= far are seen; pixels that see nothing read ``far`` (`Camera.background`).
 
 The defaults (the core's `camera_defaults()`) keep one metric scale for every object, since the CNN
 must know sizes.
@@ -38,7 +38,7 @@ PROJECTIONS = ("perspective", "orthographic")
 @dataclass(frozen=True)
 class Camera:
     """A top-down depth camera above the object's centre of mass. Stored with every dataset
-    (:meth:`to_dict` / :meth:`from_dict`) so images are always read with the camera that made them.
+    (`to_dict` / `from_dict`) so images are always read with the camera that made them.
 
     Attributes:
         width, height: image size in pixels (columns, rows).
@@ -89,7 +89,7 @@ class Camera:
 
     @classmethod
     def from_dict(cls, d: dict) -> Camera:
-        """Inverse of :meth:`to_dict`. Every parameter must be present (a stored camera must not
+        """Inverse of `to_dict`. Every parameter must be present (a stored camera must not
         silently take today's defaults); unknown keys are refused."""
         names = {f.name for f in dataclasses.fields(cls)}
         unknown, missing = set(d) - names, names - set(d)

@@ -73,7 +73,7 @@ def weights_digest(path: str | Path) -> str:
 
 
 def load_model(path: str | Path, device: str | torch.device = "cpu") -> MixinCNN:
-    """Loads a model saved by :func:`save_model` (safetensors: no code is executed), in eval mode."""
+    """Loads a model saved by `save_model` (safetensors: no code is executed), in eval mode."""
     p = model_path(path)
     try:
         with safe_open(str(p), framework="pt") as f:

@@ -64,7 +64,7 @@ def _pose_normalisation(encoding: str, distance: float, half_width: float) -> tu
 
 @dataclass
 class ModelConfig:
-    """Architecture, input normalisation and provenance of a :class:`MixinCNN` (JSON-able).
+    """Architecture, input normalisation and provenance of a `MixinCNN` (JSON-able).
 
     `provenance` records where the weights came from (the data manifest's ``config_hash``, the
     digest of the objects it held (`DatasetFolder.objects_digest`), the split seed and balancing

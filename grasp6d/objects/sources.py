@@ -7,7 +7,7 @@ by ``+`` are their objects one source after the other (``procedural:500:1+object
 
 Locations: a procedural object is ``seed:index``; a fixture object is ``fixtures:<path>``, relative
 to the package's fixtures, so that it loads wherever the package is installed; any other object is
-the path of its file as discovered. What a dataset records is :meth:`ObjectRef.portable_location`:
+the path of its file as discovered. What a dataset records is `ObjectRef.portable_location`:
 never a path of the machine that made it.
 """
 
