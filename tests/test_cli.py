@@ -27,6 +27,18 @@ def run(*args, timeout=300):
     )
 
 
+def call(capsys, *args):
+    """The command line in this process (a subprocess each costs seconds of imports; the installed
+    command itself is run once, by `test_the_installed_command_answers_help`)."""
+    capsys.readouterr()
+    try:
+        rc = cli.main(list(args))
+    except SystemExit as e:  # argparse's --help and usage errors
+        rc = e.code
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(args, rc, out, err)
+
+
 @pytest.mark.parametrize(
     "args",
     [[c] for c in cli.COMMANDS if c != "dataset"]
@@ -34,29 +46,37 @@ def run(*args, timeout=300):
     + [["evaluate", e] for e in cli.EVALUATIONS]
     + [["bench", b] for b in cli.BENCHES],
 )
-def test_every_command_has_help(args):
-    if args[0] == "bench" and not HAS_BENCHMARKS:
-        pytest.skip("no source checkout beside the tests: the benchmarks are not installed with the package")
-    r = run(*args, "--help")
+def test_every_command_has_help(args, capsys, monkeypatch):
+    if args[0] == "bench":
+        if not HAS_BENCHMARKS:
+            pytest.skip("no source checkout beside the tests: the benchmarks are not installed with the package")
+        monkeypatch.setenv(bench.ENV, str(BENCHMARKS))
+    r = call(capsys, *args, "--help")
     assert r.returncode == 0, r.stderr
     assert "usage" in r.stdout.lower()
 
 
-def test_unknown_commands_fail_clearly():
-    r = run("fly")
+def test_the_installed_command_answers_help():
+    r = run("--help")
+    assert r.returncode == 0 and "demo" in r.stdout, r.stderr
+
+
+def test_unknown_commands_fail_clearly(capsys):
+    r = call(capsys, "fly")
     assert r.returncode == 2 and "unknown command" in r.stderr
-    assert run("bench", "nothing").returncode == 2
-    assert run("evaluate").returncode == 2
+    assert call(capsys, "bench", "nothing").returncode == 2
+    assert call(capsys, "evaluate").returncode == 2
 
 
-def test_demo_refuses_a_missing_mesh_before_any_work(tmp_path):
-    r = run("demo", "--out", str(tmp_path / "out"), "--objects", str(OBJECTS / "box.ply"), "cylinder")
+def test_demo_refuses_a_missing_mesh_before_any_work(tmp_path, capsys):
+    r = call(capsys, "demo", "--out", str(tmp_path / "out"), "--objects", str(OBJECTS / "box.ply"), "cylinder")
     assert r.returncode == 2 and "mesh file not found: cylinder" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "out").exists()
 
 
-def test_geometry_demo_writes_its_pictures(tmp_path):
-    r = run(
+def test_geometry_demo_writes_its_pictures(tmp_path, capsys):
+    r = call(
+        capsys,
         "demo",
         "--geometry-only",
         "--out",
@@ -74,8 +94,9 @@ def test_geometry_demo_writes_its_pictures(tmp_path):
     assert "qualified" in r.stdout
 
 
-def test_export_refuses_a_missing_run(tmp_path):
-    r = run(
+def test_export_refuses_a_missing_run(tmp_path, capsys):
+    r = call(
+        capsys,
         "export",
         str(tmp_path / "no-run"),
         "--data",

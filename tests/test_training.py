@@ -217,10 +217,10 @@ def cli(data_dir, run, *extra):
 
 
 def test_killed_and_resumed_run_ends_with_the_same_weights(data_dir, tmp_path):
-    common = ["--epochs", "3", "--checkpoint-every", "4", "--dropout", "0.1", "--seed", "5", "--grasps-per-image", "4"]
+    common = ["--epochs", "2", "--checkpoint-every", "4", "--dropout", "0.1", "--seed", "5", "--grasps-per-image", "4"]
     ref, run = tmp_path / "ref", tmp_path / "run"
     subprocess.run(cli(data_dir, ref, *common, "--workers", "0"), check=True, capture_output=True, timeout=300)
-    # the same run, killed with SIGKILL after a checkpoint within the 2nd epoch, then resumed (with a
+    # the same run, killed with SIGKILL after a checkpoint within the 2nd (last) epoch, then resumed (with a
     # loader worker this time: the batches must not depend on it)
     p = subprocess.Popen(
         cli(data_dir, run, *common, "--workers", "0"), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
