@@ -2,7 +2,7 @@
 # Every check and every test, from scratch, as a stranger's machine would run them (CI runs this:
 # .ci/run). Cheapest first:
 #   1. a new virtual environment (uv, from its package cache: torch is downloaded once per machine)
-#   2. ruff (lint, format), rustfmt, clippy -D warnings
+#   2. ruff (lint, format), the documentation site (strict), rustfmt, clippy -D warnings
 #   3. cargo test (the Rust core)
 #   4. the wheel, built by maturin and installed (not an editable checkout)
 #   5. mypy on the package and the benchmarks, stubtest of grasp6d._core against the installed extension
@@ -19,12 +19,15 @@ step() { printf '\n== %s (at %d s)\n' "$1" "$SECONDS"; }
 step "a new virtual environment in $WORK/venv"
 source "$ROOT/scripts/venv.sh"
 make_venv "$WORK/venv"
-"$UV" pip install -q --python "$PY" --group pyproject.toml:dev
+"$UV" pip install -q --python "$PY" --group pyproject.toml:dev --group pyproject.toml:docs
 BIN="$WORK/venv/bin"
 
 step "ruff"
 "$BIN/ruff" check grasp6d tests benchmarks
 "$BIN/ruff" format --check grasp6d tests benchmarks
+step "the documentation site (mkdocs build --strict: a broken link or a missing docstring fails)"
+# not --quiet: it hides the warnings that strict mode turns into a failure
+NO_MKDOCS_2_WARNING=1 "$BIN/mkdocs" build --strict --site-dir "$WORK/site"
 step "rustfmt"
 cargo fmt --all --check
 step "clippy"
