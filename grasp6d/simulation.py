@@ -160,13 +160,12 @@ def current_names(params: dict) -> dict:
     """`params` with each former name (`RENAMED_PARAMS`) replaced by its name now, with a warning."""
     out = {}
     for k, v in params.items():
-        if k in RENAMED_PARAMS:
-            new = RENAMED_PARAMS[k]
+        new = RENAMED_PARAMS.get(k, k)
+        if new != k:
             warnings.warn(f"simulation parameter {k} is now called {new}", DeprecationWarning, stacklevel=3)
             if new in params:
                 raise ValueError(f"give {new} or its former name {k}, not both")
-            k = new
-        out[k] = v
+        out[new] = v
     return out
 
 

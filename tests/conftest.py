@@ -14,6 +14,10 @@ import grasp6d
 #: The benchmarks folder of the source checkout these tests belong to (absent elsewhere: the
 #: benchmarks are not installed with the package).
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+#: A small dataset of the shipped meshes (`grasp6d generate --objects fixtures`), which the shipped
+#: model never saw: its card states the model's figures on it, and a test checks them. In the
+#: source checkout only: datasets are not installed with the package.
+FIXTURE_DATA = Path(__file__).resolve().parent.parent / "fixtures" / "data"
 
 
 def benchmark(name: str):

@@ -5,8 +5,8 @@ import json
 
 import numpy as np
 import pytest
+from conftest import FIXTURE_DATA
 
-from grasp6d._internal.shipped import DATA_DIR
 from grasp6d.evaluation.ceiling import ceiling_figures, majority_figures
 from grasp6d.labels import FAILED, LOOSE, ROBUST
 from grasp6d.simulation import perturbed
@@ -69,7 +69,16 @@ def test_the_command_scores_a_model_against_majority_labels(tmp_path):
     from grasp6d.cli import main
 
     out = tmp_path / "m.json"
-    args = ["evaluate", "ceiling", "--data", str(DATA_DIR), "--model", str(model_dir("robotiq_3f")), "--grasps", "8"]
+    args = [
+        "evaluate",
+        "ceiling",
+        "--data",
+        str(FIXTURE_DATA),
+        "--model",
+        str(model_dir("robotiq_3f")),
+        "--grasps",
+        "8",
+    ]
     assert main([*args, "--repeats", "2", "--json", str(out), "--no-progress"]) == 0
     d = json.loads(out.read_text())
     assert d["mode"].startswith("all objects unseen")  # the fixture data is not the model's training data
@@ -88,7 +97,7 @@ def test_the_command_runs_on_the_fixture_data(tmp_path):
                 "evaluate",
                 "ceiling",
                 "--data",
-                str(DATA_DIR),
+                str(FIXTURE_DATA),
                 "--grasps",
                 "6",
                 "--repeats",
@@ -103,4 +112,4 @@ def test_the_command_runs_on_the_fixture_data(tmp_path):
     d = json.loads(out.read_text())
     assert d["grasps"] == 6 and np.array(d["repeats_labels"]).shape == (6, 2)
     assert 0 <= d["flip_rate"] <= 1 and 0 <= d["oracle_accuracy"] <= 1
-    assert main(["evaluate", "ceiling", "--data", str(DATA_DIR), "--grasps", "0"]) == 2
+    assert main(["evaluate", "ceiling", "--data", str(FIXTURE_DATA), "--grasps", "0"]) == 2

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from conftest import FIXTURE_DATA
 
 import grasp6d
-from grasp6d._internal.shipped import DATA_DIR
 from grasp6d.dataset import PARTS, DatasetFolder, GenerateConfig, generate, make_splits, sample_pose
 from grasp6d.dataset.schema import config_hash, digest
 from grasp6d.objects.sources import portable_source
@@ -96,7 +96,7 @@ def test_a_renamed_parameter_keeps_the_datasets_name():
     d = new.to_dict()
     d["simulation"] = {("scissor" if k == "posture" else k): v for k, v in d["simulation"].items()}
     assert new.hash() == digest({**d, "objects": portable_source(d["objects"])})
-    shipped = json.loads((DATA_DIR / "manifest.json").read_text())
+    shipped = json.loads((FIXTURE_DATA / "manifest.json").read_text())
     assert config_hash(shipped["config"]) == shipped["config_hash"]
 
 

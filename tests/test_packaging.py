@@ -130,12 +130,30 @@ def test_the_tests_import_only_what_the_test_extra_declares():
 
 
 def test_fixtures_ship_inside_the_package():
+    """Each shipped hand with its model and card, and the meshes of the demo and the tests."""
     fixtures = PACKAGE / "fixtures"
-    for rel in ["hand/robotiq_3f.urdf", "hand/robotiq_3f.hand.json", "model_robotiq_3f/model.safetensors", "model_robotiq_3f/model.md"]:
-        assert (fixtures / rel).is_file(), f"{rel} is not in the installed package"
+    for hand in grasp6d.Hand.names():
+        for rel in [
+            f"hand/{hand}.urdf",
+            f"hand/{hand}.hand.json",
+            f"model_{hand}/model.safetensors",
+            f"model_{hand}/model.md",
+        ]:
+            assert (fixtures / rel).is_file(), f"{rel} is not in the installed package"
     assert len(list((fixtures / "objects").glob("*.ply"))) >= 5
-    assert (fixtures / "data" / "manifest.json").is_file()
-    assert len(list((fixtures / "data" / "shards").glob("*.h5"))) >= 5
+
+
+@pytest.mark.skipif(
+    not os.environ.get("GRASP6D_REQUIRE_INSTALLED"), reason="only where CI asks for the installed wheel"
+)
+def test_the_wheel_holds_no_dataset():
+    """Datasets stay out of the wheel (the fixture dataset is read from the checkout by the tests):
+    what is installed is the code, the extension, the stubs, the hands, meshes and models."""
+    files = [str(f) for f in md.distribution("grasp6d").files or [] if str(f).startswith("grasp6d/")]
+    assert files, "the installed distribution lists no files"
+    assert not [f for f in files if "/fixtures/data/" in f or f.endswith((".h5", ".partial"))]
+    kinds = {Path(f).suffix for f in files}
+    assert kinds <= {".py", ".pyi", ".so", ".typed", ".urdf", ".json", ".ply", ".safetensors", ".md", ".png"}, kinds
 
 
 @pytest.mark.skipif(

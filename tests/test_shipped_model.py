@@ -8,10 +8,11 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import FIXTURE_DATA
 
 import grasp6d
 from grasp6d import Camera
-from grasp6d._internal.shipped import DATA_DIR, OBJECTS_DIR, model_dir
+from grasp6d._internal.shipped import OBJECTS_DIR, model_dir
 from grasp6d.geometry.hand import DEFAULT_HAND
 from grasp6d.model import default_model_path, load_model
 
@@ -38,7 +39,7 @@ def test_it_reproduces_its_card_on_the_fixture_data(model):
     stated = model.info["fixture_check"]
     card = (model_dir(DEFAULT_HAND) / "model.md").read_text()
     assert f"{100 * stated['accuracy']:.1f} %" in card and f"{stated['roc_auc']:.3f}" in card
-    got = fixture_check(model, DATA_DIR)
+    got = fixture_check(model, FIXTURE_DATA)
     assert got["config_hash"] == stated["config_hash"] and got["pairs"] == stated["pairs"]
     # the same float16 weights on the same pairs: equal up to float rounding across thread counts
     assert got["accuracy"] == pytest.approx(stated["accuracy"], abs=0.005)

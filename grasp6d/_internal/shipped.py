@@ -1,5 +1,6 @@
 """The files shipped inside the package: grasp6d/fixtures links to the repository's fixtures/
-(the hand description, a few object meshes, a small dataset of them, the pretrained model)."""
+(the hand descriptions, a few object meshes, the pretrained models). The small dataset of those
+meshes in the repository's fixtures/data stays out of the wheel (the tests find it in the checkout)."""
 
 from __future__ import annotations
 
@@ -10,9 +11,6 @@ FIXTURES = Path(__file__).resolve().parent.parent / "fixtures"
 HAND_DIR = FIXTURES / "hand"
 #: Six small meshes (bottle, box, cone, cylinder, knot16k, torus).
 OBJECTS_DIR = FIXTURES / "objects"
-#: A small dataset of those meshes (`grasp6d generate --objects fixtures`), which the shipped model
-#: never saw: its model card states the model's figures on it, and a test checks them.
-DATA_DIR = FIXTURES / "data"
 #: The pretrained models, one folder per shipped hand (`model_dir`).
 MODELS_DIR = FIXTURES
 

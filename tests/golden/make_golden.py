@@ -130,7 +130,6 @@ def model_and_planning(work: Path) -> dict:
     import torch
 
     import grasp6d
-    from grasp6d._internal.shipped import DATA_DIR
     from grasp6d.dataset import DatasetFolder, make_splits
     from grasp6d.evaluation.classifier import classifier_splits, evaluate_classifier
     from grasp6d.evaluation.planner_study import make_problems
@@ -167,7 +166,7 @@ def model_and_planning(work: Path) -> dict:
     problems = make_problems(hand, objects, 3, seed=0, candidates=60)
     out["planning_problems"] = [[p.object_index, array_hash(p.start), array_hash(p.rotation)] for p in problems]
 
-    data = DatasetFolder(DATA_DIR)
+    data = DatasetFolder(Path(__file__).resolve().parents[2] / "fixtures" / "data")
     splits, _ = classifier_splits(None, model, data)
     out["classifier_splits"] = json_hash(json.loads(splits.to_json()))
     out["table_i"] = json_hash(evaluate_classifier(model, data, splits, images=6, grasps_per_image=10))
