@@ -100,7 +100,7 @@ def test_a_renamed_parameter_keeps_the_datasets_name():
     assert config_hash(shipped["config"]) == shipped["config_hash"]
 
 
-def test_simulation_settings_are_recorded_and_checked(small_dataset, tmp_path):
+def test_simulation_settings_are_recorded_and_checked(small_dataset, tmp_path, capsys):
     from grasp6d.cli.generate import main
 
     # the manifest records every simulation parameter, so other settings are another dataset
@@ -130,6 +130,11 @@ def test_simulation_settings_are_recorded_and_checked(small_dataset, tmp_path):
         assert (
             main(["--objects", "procedural:1", "--out", str(tmp_path / "bad"), "--sim", bad[0], "--no-progress"]) == 2
         )
+        assert not (tmp_path / "bad").exists()
+    # sampling and camera overrides are named as what they are
+    for flag, what in (("--sampling", "sampling option"), ("--camera", "camera setting")):
+        args = ["--objects", "procedural:1", "--out", str(tmp_path / "bad"), flag, "width", "--no-progress"]
+        assert main(args) == 2 and what in capsys.readouterr().err
         assert not (tmp_path / "bad").exists()
     out = tmp_path / "old"
     assert (

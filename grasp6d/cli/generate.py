@@ -73,8 +73,8 @@ def main(argv=None) -> int:
             seed=a.seed,
             shakes=a.shakes,
             compression=a.compression,
-            sampling=parse_overrides(a.sampling),
-            camera=parse_overrides(a.camera),
+            sampling=parse_overrides(a.sampling, "sampling option"),
+            camera=parse_overrides(a.camera, "camera setting"),
             simulation=parse_overrides(a.sim),
         )
         m = generate(

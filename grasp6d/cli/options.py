@@ -11,20 +11,20 @@ from ..geometry.hand import Hand
 from ..simulation import Repeats
 
 
-def parse_overrides(items) -> dict:
-    """Simulation parameter overrides from command-line `NAME=VALUE` strings (numbers, true/false,
-    none): `--sim` of `grasp6d generate` and `--param` of `grasp6d bench sim`. Names and values
-    are checked by `grasp6d.simulate`."""
+def parse_overrides(items, what: str = "simulation parameter") -> dict:
+    """Overrides from command-line `NAME=VALUE` strings (numbers, true/false, none): `--sim`,
+    `--sampling` and `--camera` of `grasp6d generate`, `--param` of `grasp6d bench sim`. `what`
+    names them in errors; names and values are checked where they are used."""
     words = {"none": None, "true": True, "false": False}
     out = {}
     for it in items or []:
         if "=" not in it:
-            raise ValueError(f"a simulation parameter wants NAME=VALUE, got {it!r}")
+            raise ValueError(f"a {what} wants NAME=VALUE, got {it!r}")
         k, v = it.split("=", 1)
         try:
             out[k] = words[v.lower()] if v.lower() in words else (int(v) if v.lstrip("-").isdigit() else float(v))
         except ValueError:
-            raise ValueError(f"simulation parameter {k}: {v!r} is not a number, true, false or none") from None
+            raise ValueError(f"{what} {k}: {v!r} is not a number, true, false or none") from None
     return out
 
 
