@@ -155,3 +155,11 @@ def test_the_observed_study_reports_every_row_and_no_observed_plan_enters_the_ta
         assert res[name]["enters_table"] == 0.0, name
     assert res["verification"]["plans"] >= res["problems"]
     assert "observed verified" in observed_text(res)
+
+
+def test_the_observed_study_refuses_no_verification(capsys):
+    from grasp6d.cli import main
+
+    args = ["evaluate", "planner", "--observed", "--objects", "fixtures:box", "--problems", "1", "--verify", "0"]
+    assert main(args) == 2
+    assert "--verify K >= 1" in capsys.readouterr().err

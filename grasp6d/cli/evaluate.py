@@ -163,6 +163,10 @@ def planner(argv=None) -> int:
     ap.add_argument("--json", type=Path)
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
+    if a.observed and a.verify is not None and a.verify < 1:
+        return fail(
+            "evaluate planner", ValueError(f"--observed reports verified plans: give --verify K >= 1, not {a.verify}")
+        )
     try:
         model = load_model(a.model or default_model_path())
         objects, skipped = load_objects(discover(a.objects, a.scale))
@@ -194,6 +198,7 @@ def planner(argv=None) -> int:
 
 def _observed_study(a: argparse.Namespace, model, objects, skipped: dict) -> int:
     """`evaluate planner --observed`: the study from frames (`evaluation.observed_study`)."""
+    verify_k = VERIFY_K if a.verify is None else a.verify  # refused below 1 by `main`
     sensor = SensorModel.none() if a.noiseless else SensorModel()
     res = evaluate_observed(
         model,
@@ -203,7 +208,7 @@ def _observed_study(a: argparse.Namespace, model, objects, skipped: dict) -> int
         a.random_starts,
         progress=not a.no_progress,
         config=plan_config(a),
-        verify_k=a.verify or VERIFY_K,
+        verify_k=verify_k,
         verify_shakes=a.verify_shakes,
         sensor=sensor,
     )
