@@ -109,6 +109,7 @@ def test_demo_plans_with_the_shipped_model(tmp_path):
             str(OBJECTS_DIR / "box.ply"),
             "--json",
             str(tmp_path / "demo.json"),
+            "--no-frame",  # the frame example: tests/test_plan_frame.py
         ],
         capture_output=True,
         text=True,
