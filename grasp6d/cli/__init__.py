@@ -23,6 +23,7 @@ COMMANDS = {
     "plan": ("plan", "plan a grasp for an object by optimising the learned score"),
     "toy": ("toy", "the paper's toy problem (Fig. 7)"),
     "hands": ("hands", "the shipped hands, or a check of your own (URDF + actuation file)"),
+    "view": ("view", "an interactive 3-D view in the browser of a plan or a dataset, or its export (.glb, .html)"),
 }
 DATASET = {
     "info": ("dataset:info", "a dataset's summary"),

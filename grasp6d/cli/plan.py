@@ -35,6 +35,7 @@ from ..planning.frame import FramePlan, plan_from_frame
 from ..poses import encode
 from ..simulation import robust_after_shakes
 from ..viz.figures import frame_plan_figure, plan_figure
+from ..viz.view3d import plan_view_record
 from .options import default_of, fail, parser
 
 #: Options of one input only: (flag, dest) of --object's, and of --frame's.
@@ -46,6 +47,7 @@ MESH_ONLY = [
     ("--orientation-seed", "orientation_seed"),
     ("--simulate", "simulate"),
     ("--verify-shakes", "verify_shakes"),
+    ("--view", "view"),
 ]
 FRAME_ONLY = [
     ("--intrinsics", "intrinsics"),
@@ -137,6 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     mesh.add_argument(
         "--simulate", action="store_true", help="simulate the planned grasp (label after 1 and after 10 shakes)"
+    )
+    mesh.add_argument(
+        "--view", action="store_true", help="then serve the plan in the browser, as `grasp6d view OUT` (grasp6d[view])"
     )
     add_frame_options(ap.add_argument_group("with --frame"))
     return ap
@@ -253,6 +258,7 @@ def plan_mesh(a: argparse.Namespace) -> int:
         return fail("plan", e)
     best = checked.result if checked is not None else planner.best(results)
     out = best.to_dict()
+    out.update(plan_view_record(planner, a.object, a.scale, a.out, a.seed))
     out["starts"] = len(results)
     out["total_seconds"] = sum(r.seconds for r in results)
     if checked is not None:
@@ -278,6 +284,10 @@ def plan_mesh(a: argparse.Namespace) -> int:
     if a.picture:
         print(f"picture: {plan_figure(planner, best, a.picture)}")
     print(f"result: {a.out}")
+    if a.view:
+        from .view import main as view
+
+        return view([str(a.out)])
     return 0
 
 

@@ -26,7 +26,7 @@ FINGER_RGB = (0.25, 0.45, 0.85)
 OBJECT_RGB = (0.95, 0.55, 0.2)
 
 
-def _link_shapes(hand) -> list[tuple[int, np.ndarray, np.ndarray, tuple]]:
+def link_shapes(hand) -> list[tuple[int, np.ndarray, np.ndarray, tuple]]:
     """Each collision shape as (link index, pose in the link frame (4, 4), half extents (3,),
     its `shape_kinds` entry)."""
     core = core_hand(hand)
@@ -56,7 +56,7 @@ def _scene(rep, hand, obj, k: int):
     mesh.apply_transform(M @ rep.object[k])
     meshes.append((mesh, OBJECT_RGB, 0.95))
     moving = {link for links in core_hand(hand).finger_links for link in links}
-    for link, in_link, half, kind in _link_shapes(hand):
+    for link, in_link, half, kind in link_shapes(hand):
         palm = link not in moving
         meshes.append(
             (
