@@ -5,15 +5,19 @@ and the static HTML opened from a file with nothing fetched."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import os
 import shutil
 import socket
 import threading
 import time
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 import pytest
+from conftest import FIXTURE_DATA
 
 from grasp6d._internal.shipped import OBJECTS_DIR
 from grasp6d.labels import LABEL_NAMES
@@ -22,6 +26,19 @@ from grasp6d.viz import view3d
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMEDRIVER = shutil.which("chromedriver")
 INSTALL_CHROMIUM = "apt-get install -y chromium chromium-driver"
+#: CI sets it: there a missing browser or viser fails the tests instead of skipping them
+REQUIRED = os.environ.get("GRASP6D_REQUIRE_BROWSER") == "1"
+
+
+def _missing(what: str) -> NoReturn:
+    if REQUIRED:
+        pytest.fail(f"{what} (GRASP6D_REQUIRE_BROWSER=1 asks for the browser tests)")
+    pytest.skip(what)
+
+
+def _need_viser() -> None:
+    if importlib.util.find_spec("viser") is None:
+        _missing("no viser: pip install grasp6d[view]")
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +111,7 @@ def test_the_glb_loads_back_with_the_scene(scene, tmp_path):
 def test_a_dataset_scene_colours_each_grasp_by_its_label():
     from grasp6d.dataset.reader import DatasetFolder
 
-    data = DatasetFolder(OBJECTS_DIR.parent / "data")
+    data = DatasetFolder(FIXTURE_DATA)
     s = view3d.dataset_scene(data, 0, replay=False)
     labels = np.asarray(data.labels(0))
     lines = s.lines[0]
@@ -109,11 +126,13 @@ def test_a_dataset_scene_colours_each_grasp_by_its_label():
 # --- in a real browser --------------------------------------------------------------------------
 def _browser():
     """Headless Chromium (Debian's) through selenium, software WebGL."""
-    webdriver = pytest.importorskip("selenium.webdriver", reason="pip install selenium (grasp6d[test])")
-    from selenium.webdriver.chrome.service import Service
-
+    try:
+        from selenium import webdriver
+        from selenium.webdriver.chrome.service import Service
+    except ImportError:
+        _missing("no selenium: pip install grasp6d[test]")
     if CHROMIUM is None or CHROMEDRIVER is None:
-        pytest.skip(f"no Chromium here: {INSTALL_CHROMIUM}")
+        _missing(f"no Chromium here: {INSTALL_CHROMIUM}")
     opts = webdriver.ChromeOptions()
     opts.binary_location = CHROMIUM
     for arg in (
@@ -131,7 +150,7 @@ def _browser():
 
 @pytest.fixture(scope="module")
 def chromium():
-    pytest.importorskip("viser", reason="pip install grasp6d[view]")
+    _need_viser()
     driver = _browser()
     yield driver
     driver.quit()
@@ -253,7 +272,7 @@ def test_grasp6d_view_prints_its_address_and_stops_on_ctrl_c(plan_json):
     import sys
     import urllib.request
 
-    pytest.importorskip("viser", reason="pip install grasp6d[view]")
+    _need_viser()
     cmd = [sys.executable, "-m", "grasp6d.cli", "view", str(plan_json), "--port", "0", "--no-replay"]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

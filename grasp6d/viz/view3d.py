@@ -139,8 +139,8 @@ class Scene:
         return out
 
     def bounds(self) -> np.ndarray:
-        """(2, 3) bounds of the static geometry."""
-        pts = [p.vertices for p in self.parts] + [x.segments.reshape(-1, 3) for x in self.lines]
+        """(2, 3) bounds of the meshes (the object and the hands: what the view frames)."""
+        pts = [p.vertices for p in self.parts] or [x.segments.reshape(-1, 3) for x in self.lines]
         p = np.vstack(pts) if pts else np.zeros((1, 3))
         return np.stack([p.min(0), p.max(0)])
 
