@@ -108,6 +108,7 @@ class Frames:
         return len(self.times)
 
     def caption(self, k: int) -> str:
+        """Frame `k`'s time and phase, as the slider shows them."""
         ph = int(self.phase[k])
         return f"t = {self.times[k]:.2f} s, {'closing' if ph == 0 else f'shake {ph}'}"
 
@@ -172,6 +173,7 @@ def _concatenate(meshes) -> tuple[np.ndarray, np.ndarray]:
 
 
 def object_part(obj: Object, name: str = "object/mesh") -> Part:
+    """The object (orange) in its own frame."""
     return Part(name, np.asarray(obj.vertices, dtype=float), np.asarray(obj.faces), OBJECT_RGB)
 
 
@@ -445,6 +447,7 @@ class ViewServer:
 
     @property
     def url(self) -> str:
+        """The address to open in a browser."""
         host = "localhost" if self.host in ("0.0.0.0", "127.0.0.1", "::") else self.host
         return f"http://{host}:{self.port}"
 
