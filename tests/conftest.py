@@ -2,6 +2,7 @@
 and the source checkout's benchmarks."""
 
 import importlib
+import importlib.metadata
 import sys
 from pathlib import Path
 
@@ -18,6 +19,16 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 #: model never saw: its card states the model's figures on it, and a test checks them. In the
 #: source checkout only: datasets are not installed with the package.
 FIXTURE_DATA = Path(__file__).resolve().parent.parent / "fixtures" / "data"
+
+
+def installed(distribution: str) -> bool:
+    """Whether a distribution is installed (not merely a folder of that name on sys.path, such as
+    Ray's own /tmp/ray seen from a test run in /tmp)."""
+    try:
+        importlib.metadata.version(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return False
+    return True
 
 
 def benchmark(name: str):

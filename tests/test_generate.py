@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from conftest import FIXTURE_DATA
+from conftest import FIXTURE_DATA, installed
 
 import grasp6d
 from grasp6d.dataset import PARTS, DatasetFolder, GenerateConfig, generate, make_splits, sample_pose
@@ -297,7 +297,8 @@ def cam_shape(data):
 
 
 def test_ray_executor_gives_the_same_dataset(small_dataset, tmp_path):
-    pytest.importorskip("ray", reason="the Ray executor is the optional extra grasp6d[ray], not installed here")
+    if not installed("ray"):
+        pytest.skip("the Ray executor is the optional extra grasp6d[ray], not installed here")
     generate(GenerateConfig(objects="procedural:3", **SMALL), tmp_path, executor="ray", progress=False)
     assert_same(shard_contents(small_dataset), shard_contents(tmp_path))
 

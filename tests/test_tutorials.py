@@ -8,7 +8,6 @@ available; elsewhere the page's test runs what comes before it and then skips, s
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import shlex
 import sys
@@ -16,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from conftest import installed
 
 import grasp6d.cli
 
@@ -32,7 +32,7 @@ def _cuda() -> bool:
 
 #: what a block may need: (is it there?, why not)
 NEEDS = {
-    "ray": (lambda: importlib.util.find_spec("ray") is not None, "Ray is not installed (pip install 'grasp6d[ray]')"),
+    "ray": (lambda: installed("ray"), "Ray is not installed (pip install 'grasp6d[ray]')"),
     "cuda": (_cuda, "torch sees no CUDA GPU"),
 }
 
@@ -87,7 +87,7 @@ def run(block: Block, page: str, names: dict) -> None:
 def _end_of_process() -> None:
     """What the end of a command's process would stop: a Ray instance it started."""
     ray = sys.modules.get("ray")
-    if ray is not None and ray.is_initialized():
+    if ray is not None and installed("ray") and ray.is_initialized():
         ray.shutdown()
 
 

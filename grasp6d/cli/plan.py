@@ -285,7 +285,7 @@ def plan_mesh(a: argparse.Namespace) -> int:
         print(f"picture: {plan_figure(planner, best, a.picture)}")
     print(f"result: {a.out}")
     if a.view:
-        from .view import main as view
+        from .view import main as view  # cost: viser and the 3-D scene, only with --view
 
         return view([str(a.out)])
     return 0

@@ -64,7 +64,7 @@ def load_scene(a, view3d):
     """The scene of the target: a plan result, or one object of a dataset folder."""
     replay = not a.no_replay
     if a.target.is_dir():
-        from ..dataset.reader import DatasetFolder
+        from ..dataset.reader import DatasetFolder  # cost: h5py, only for a dataset target
 
         data = DatasetFolder(a.target)
         names = [o["name"] for o in data.objects]

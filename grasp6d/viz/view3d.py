@@ -336,7 +336,7 @@ def dataset_scene(data, i: int, grasp: int | None = None, replay: bool = True, s
 def _viser():
     """viser, the optional extra of the view."""
     try:
-        import viser
+        import viser  # optional extra: grasp6d[view]
     except ImportError as e:
         raise ImportError("the 3-D view needs viser: pip install grasp6d[view]") from e
     return viser
