@@ -12,6 +12,7 @@ pub mod depth;
 pub mod distance;
 pub mod error;
 pub mod hand;
+pub mod inertia;
 pub mod math;
 pub mod obb;
 pub mod object;

@@ -194,7 +194,10 @@ fn finger(urdf: &Urdf, file: &HandFile, f: &actuation::FingerFile) -> Result<Fin
         let li = urdf.link_index(&j.child)?;
         let link = &urdf.links[li];
         if !(link.mass > 0.0 && link.inertia_diag.iter().all(|&i| i > 0.0)) {
-            return Err(bad(format!("phalanx {} needs a positive mass and positive principal moments of inertia", link.name)));
+            return Err(bad(format!(
+                "phalanx {} needs a positive mass and positive principal moments of inertia: give it an <inertial> with <mass value> and <inertia ixx iyy izz> (a link with no <mass> takes one from its collision shapes)",
+                link.name
+            )));
         }
         if link.boxes.is_empty() {
             return Err(bad(format!("phalanx {} has no collision box", link.name)));
