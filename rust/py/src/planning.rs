@@ -119,24 +119,40 @@ impl PyPoseHead {
     }
 }
 
-/// The objective's settings (`grasp6d.planning.PlanConfig` says what each means).
-#[pyclass(name = "PlanSettings", module = "grasp6d._core", frozen, get_all)]
-#[derive(Clone)]
-pub struct PyPlanSettings {
-    alpha: f64,
-    eps: f64,
-    barrier: bool,
-    workspace_weight: f64,
-    log_prob: bool,
-    margin_translation: f64,
-    margin_rotation: f64,
+/// A frozen Python class that mirrors a core settings struct field for field: built from keyword
+/// arguments, checked by the core's `check`, read-only attributes.
+macro_rules! settings_class {
+    ($(#[$doc:meta])* $py:ident, $name:literal, $core:ident { $($f:ident: $t:ty),* $(,)? }) => {
+        $(#[$doc])*
+        #[pyclass(name = $name, module = "grasp6d._core", frozen, get_all)]
+        #[derive(Clone)]
+        pub struct $py {
+            $($f: $t),*
+        }
+
+        #[pymethods]
+        impl $py {
+            #[new]
+            #[pyo3(signature = (*, $($f),*))]
+            fn new($($f: $t),*) -> PyResult<Self> {
+                let s = $py { $($f),* };
+                s.core().check().map_err(to_py)?;
+                Ok(s)
+            }
+        }
+
+        impl $py {
+            fn core(&self) -> $core {
+                let $py { $($f),* } = self.clone();
+                $core { $($f),* }
+            }
+        }
+    };
 }
 
-#[pymethods]
-impl PyPlanSettings {
-    #[new]
-    #[pyo3(signature = (*, alpha, eps, barrier, workspace_weight, log_prob, margin_translation, margin_rotation))]
-    fn new(
+settings_class!(
+    /// The objective's settings (`grasp6d.planning.PlanConfig` says what each means).
+    PyPlanSettings, "PlanSettings", Settings {
         alpha: f64,
         eps: f64,
         barrier: bool,
@@ -144,38 +160,12 @@ impl PyPlanSettings {
         log_prob: bool,
         margin_translation: f64,
         margin_rotation: f64,
-    ) -> PyResult<Self> {
-        let s = PyPlanSettings { alpha, eps, barrier, workspace_weight, log_prob, margin_translation, margin_rotation };
-        s.core().check().map_err(to_py)?;
-        Ok(s)
     }
-}
+);
 
-impl PyPlanSettings {
-    fn core(&self) -> Settings {
-        let PyPlanSettings { alpha, eps, barrier, workspace_weight, log_prob, margin_translation, margin_rotation } = *self;
-        Settings { alpha, eps, barrier, workspace_weight, log_prob, margin_translation, margin_rotation }
-    }
-}
-
-/// The project's BFGS settings (`grasp6d.planning.PlanConfig` says what each means).
-#[pyclass(name = "BfgsSettings", module = "grasp6d._core", frozen, get_all)]
-#[derive(Clone)]
-pub struct PyBfgsSettings {
-    max_iter: usize,
-    gtol: f64,
-    ftol: f64,
-    max_step_translation: f64,
-    max_step_rotation: f64,
-    step_translation: f64,
-    step_rotation: f64,
-}
-
-#[pymethods]
-impl PyBfgsSettings {
-    #[new]
-    #[pyo3(signature = (*, max_iter, gtol, ftol, max_step_translation, max_step_rotation, step_translation, step_rotation))]
-    fn new(
+settings_class!(
+    /// The project's BFGS settings (`grasp6d.planning.PlanConfig` says what each means).
+    PyBfgsSettings, "BfgsSettings", Bfgs {
         max_iter: usize,
         gtol: f64,
         ftol: f64,
@@ -183,19 +173,8 @@ impl PyBfgsSettings {
         max_step_rotation: f64,
         step_translation: f64,
         step_rotation: f64,
-    ) -> PyResult<Self> {
-        let b = PyBfgsSettings { max_iter, gtol, ftol, max_step_translation, max_step_rotation, step_translation, step_rotation };
-        b.core().check().map_err(to_py)?;
-        Ok(b)
     }
-}
-
-impl PyBfgsSettings {
-    fn core(&self) -> Bfgs {
-        let PyBfgsSettings { max_iter, gtol, ftol, max_step_translation, max_step_rotation, step_translation, step_rotation } = *self;
-        Bfgs { max_iter, gtol, ftol, max_step_translation, max_step_rotation, step_translation, step_rotation }
-    }
-}
+);
 
 /// The objective's terms at n plans: -f and its gradient (the function the minimisers see), the
 /// score, the distance (NaN without the barrier) and the workspace penalty, each (n,) with its
