@@ -102,6 +102,7 @@ class Hand:
     def boxes(
         self, q: npt.NDArray[np.float64]
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.int64]]: ...
+    def plausibility(self, grip_force: float | None = None) -> dict[str, Any]: ...
 
 # --- object ---
 @final

@@ -134,3 +134,76 @@ def test_each_shipped_hand_has_its_model(name):
     model = load_model(path)
     assert model.config.the_hand().same_as(grasp6d.Hand.shipped(name))
     assert path.stat().st_size < 10e6 and (path.parent / "model.md").is_file()
+
+
+def _edited(name: str, **changes) -> tuple[str, str]:
+    """A shipped hand's URDF and actuation texts, the actuation file's top-level keys (and nested
+    ones, `palm__approach=`) replaced."""
+    core = grasp6d.Hand.shipped(name).core
+    act = json.loads(core.actuation_text)
+    for key, value in changes.items():
+        *parents, last = key.split("__")
+        node = act
+        for p in parents:
+            node = node[int(p)] if isinstance(node, list) else node[p]
+        node[int(last) if isinstance(node, list) else last] = value
+    return core.urdf_text, json.dumps(act)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"command_max": 1e308}, "command_max = 1e308: must be in (0, 1e4]"),
+        ({"palm__approach": [1e308, 0, 1]}, "palm.approach = [1e308, 0, 1]: must be a unit vector"),
+        ({"block_torque_fraction": 0.0}, "block_torque_fraction = 0: must be in (0, 1]"),
+        ({"contact__friction": 1e308}, "contact.friction = 1e308: must be in (0, 10]"),
+        ({"grip_force_n__max": 1e5}, "grip_force_n.max = 1e5: must be in (0, 1e4] N"),
+        ({"command_max": 2550.0}, "the free-closing time: must be in [0.01, 5] s"),
+    ],
+)
+def test_values_outside_their_physical_bounds_are_refused_with_the_bound(changes, message):
+    with pytest.raises(ValueError) as e:
+        grasp6d._core.Hand.from_text(*_edited("robotiq_2f85", **changes))
+    assert message in str(e.value)
+
+
+def test_a_wrong_pad_a_flipped_axis_and_a_reversed_approach_are_refused_by_finger():
+    urdf, act = _edited("robotiq_2f85", fingers__1__pad={"face": "-y"})
+    with pytest.raises(ValueError, match=r"finger right: the pad's normal points away from the grasp \(cos = -1.00"):
+        grasp6d._core.Hand.from_text(urdf, act)
+    urdf, act = _edited("robotiq_2f85")
+    flipped = urdf.replace('<axis xyz="0 0 1"/>', '<axis xyz="0 0 -1"/>', 1)
+    with pytest.raises(ValueError, match="finger left: closing moves its pad away from the grasp"):
+        grasp6d._core.Hand.from_text(flipped, act)
+    with pytest.raises(ValueError, match="finger left: its pad lies behind the palm along the approach"):
+        grasp6d._core.Hand.from_text(*_edited("robotiq_2f85", palm__approach=[0, 0, -1]))
+    # a pad named as the default face is the default pad: the same hand, the same levers
+    named = grasp6d._core.Hand.from_text(*_edited("robotiq_2f85", fingers__0__pad={"box": 0, "face": "+y"}))
+    assert named.plausibility() == grasp6d.Hand.shipped("robotiq_2f85").core.plausibility()
+
+
+def test_the_plausibility_report_of_each_shipped_hand(capsys):
+    """`grasp6d hands --hand NAME`: free close, open span, levers and pad forces, and test grasps
+    of a box that fits the open hand, which hold (no warning)."""
+    want = {"robotiq_3f": (1.0, 175.3), "robotiq_2f85": (0.567, 85.0), "barrett_bh8_282": (1.0, 262.3)}
+    for name, (close_s, span_mm) in want.items():
+        assert grasp6d.cli.main(["hands", "--hand", name]) == 0
+        out = capsys.readouterr().out
+        assert f"free close: {close_s:.3g} s" in out and f"open span: {span_mm:.1f} mm" in out, out
+        assert "test grasps of a" in out and "warning" not in out, out
+    report = grasp6d.cli.hands.plausibility(grasp6d.Hand.shipped("robotiq_2f85"), test_grasps=False)
+    lever = report["fingers"][0]["joints"][0]
+    assert lever["lever_m"] == pytest.approx(0.0751, abs=5e-4) and lever["limit"] == pytest.approx(
+        60 * lever["lever_m"]
+    )
+    assert all(60.0 <= j["pad_force_n"] <= 120.0 for f in report["fingers"] for j in f["joints"])
+
+
+def test_the_report_warns_when_the_test_grasps_fail(jaw_files, tmp_path):
+    slippery = dict(JAW_ACTUATION, contact=dict(JAW_ACTUATION["contact"], friction=0.01))
+    (tmp_path / "slippery.json").write_text(json.dumps(slippery))
+    hand = grasp6d.Hand.load(jaw_files, tmp_path / "slippery.json")
+    report = grasp6d.cli.hands.plausibility(hand)
+    assert "robust" not in report["test_grasps"], report["test_grasps"]
+    assert any("mostly not robust" in w for w in report["warnings"]), report["warnings"]
+    assert grasp6d.cli.hands.plausibility(grasp6d.Hand.load(jaw_files))["warnings"] == []

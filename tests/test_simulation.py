@@ -173,6 +173,11 @@ def test_parameters(hand, cylinder):
         ({"simplified_friction": 1}, "True or False"),
         ({"solver_iterations": 100}, "once refined"),
         ({"max_refinements": 9}, "max_refinements"),
+        ({"friction": 1e30}, r"friction = 1e30: must be in \(0, 10\]"),
+        ({"object_density": 0.5}, r"object_density = 0.5: must be in \(1, 3e4\] kg/m\^3"),
+        ({"block_torque_fraction": 0.0}, r"block_torque_fraction = 0: must be in \(0, 1\]"),
+        ({"closing_speed": 100.0}, r"closing_time = 1.25: must be at least the free-closing time .* = 2.55 s"),
+        ({"contact_stiffness": 1e12}, r"contact_stiffness = 1e12: must be in \[1000, 1e9\] N/m"),
     ],
 )
 def test_bad_parameters_are_refused(hand, cylinder, kwargs, match):

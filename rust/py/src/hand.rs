@@ -5,6 +5,7 @@ use grasp6d_core::hand::{HandModel, SHIPPED};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
 use std::sync::Arc;
 
 /// The hand model (shared, immutable).
@@ -209,6 +210,47 @@ impl PyHand {
     fn link_poses<'py>(&self, py: Python<'py>, q: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
         let q = joint_vector(&self.inner, &q)?;
         poses_out(py, &self.inner.link_poses(&q))
+    }
+
+    /// What the description implies at grip force `grip_force` (default: the hand's): the
+    /// free-closing time (s), the open span (m) between the opposing pads `span_fingers` along
+    /// `span_direction`, and per finger its open pad (centre, normal; hand frame), its distance to
+    /// the approach axis (m), and per joint its lever (m), limit (N m, or N for a slider) and the
+    /// force (N) it alone presses along the pad's normal at that limit.
+    #[pyo3(signature = (grip_force=None))]
+    fn plausibility<'py>(&self, py: Python<'py>, grip_force: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
+        let grip = grip_force.unwrap_or(self.inner.params.grip_force_n.default);
+        if !(grip.is_finite() && grip > 0.0) {
+            return Err(PyValueError::new_err(format!("grip_force must be positive and finite, got {grip}")));
+        }
+        let p = self.inner.plausibility(grip);
+        let d = PyDict::new(py);
+        d.set_item("grip_force_n", p.grip_force_n)?;
+        d.set_item("free_closing_time_s", p.free_closing_time_s)?;
+        d.set_item("open_span_m", p.open_span_m)?;
+        d.set_item("span_fingers", p.span_fingers)?;
+        d.set_item("span_direction", p.span_direction)?;
+        let fingers = PyList::empty(py);
+        for f in &p.fingers {
+            let fd = PyDict::new(py);
+            fd.set_item("name", &f.name)?;
+            fd.set_item("pad", f.pad)?;
+            fd.set_item("normal", f.normal)?;
+            fd.set_item("open_radius_m", f.open_radius_m)?;
+            let joints = PyList::empty(py);
+            for j in &f.joints {
+                let jd = PyDict::new(py);
+                jd.set_item("joint", &j.joint)?;
+                jd.set_item("lever_m", j.lever_m)?;
+                jd.set_item("limit", j.limit)?;
+                jd.set_item("pad_force_n", j.pad_force_n)?;
+                joints.append(jd)?;
+            }
+            fd.set_item("joints", joints)?;
+            fingers.append(fd)?;
+        }
+        d.set_item("fingers", fingers)?;
+        Ok(d)
     }
 
     /// Collision boxes at joint angles q: (poses (k,4,4) in the hand frame, half extents (k,3), link index (k,)).

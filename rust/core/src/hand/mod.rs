@@ -7,6 +7,10 @@
 //! change them (`sim::fingers`).
 
 pub mod actuation;
+pub mod bounds;
+mod conventions;
+pub mod pad;
+pub mod plausibility;
 
 pub use actuation::{ContactParams, Curve, GripForce, HandParams, Rule};
 
@@ -51,6 +55,8 @@ pub struct Finger {
     /// One curve per joint, in the controller's units.
     pub coupling: Vec<Curve>,
     pub rule: Rule,
+    /// Its pad, on its last phalanx (`pad`).
+    pub pad: pad::Pad,
 }
 
 impl Finger {
@@ -223,8 +229,9 @@ fn finger(urdf: &Urdf, file: &HandFile, f: &actuation::FingerFile) -> Result<Fin
         prismatic.push(p);
         coupling.push(curve);
     }
-    ft.rule.check(&f.name, &prismatic)?;
-    Ok(Finger { name: f.name.clone(), joints, links, prismatic, coupling, rule: ft.rule.clone() })
+    ft.rule.check(&f.name, &prismatic, file.command_max)?;
+    let pad = pad::resolve(urdf, &f.name, *links.last().expect("a finger has joints"), f.pad.as_ref())?;
+    Ok(Finger { name: f.name.clone(), joints, links, prismatic, coupling, rule: ft.rule.clone(), pad })
 }
 
 /// The posture joints of the file: (joint, factor), checked.
@@ -308,36 +315,13 @@ impl HandModel {
             let (name, lo, hi) = (&j.name, j.lower, j.upper);
             return Err(Error::Hand(format!("posture {}: joint {name} at {v} is outside its limits [{lo}, {hi}]", hand.posture_name)));
         }
-        hand.check_closing()?;
+        hand.check_conventions()?;
         Ok(hand)
     }
 
     /// The first posture joint that the posture `value` puts outside its limits, with its position.
     pub fn posture_outside(&self, value: f64) -> Option<(&crate::urdf::UrdfJoint, f64)> {
         self.posture.iter().map(|&(ji, factor)| (&self.urdf.joints[ji], factor * value)).find(|(j, v)| *v < j.lower || *v > j.upper)
-    }
-
-    /// Each finger must close: its last phalanx nearer the approach axis a quarter closed than
-    /// open, and in contact-free space nothing else is required.
-    fn check_closing(&self) -> Result<()> {
-        let n = self.fingers.len();
-        let at = |g: f64| self.link_poses(&self.joint_angles(&vec![g; n], self.posture_default));
-        let (open, quarter) = (at(0.0), at(0.25 * self.params.command_max));
-        for f in &self.fingers {
-            let tip = *f.links.last().expect("a finger has joints");
-            let centre = |poses: &[Pose]| {
-                let b = self.urdf.links[tip].boxes.first().map_or(Pose::IDENTITY, |b| b.origin);
-                let p = (poses[tip] * b).translation;
-                p.x.hypot(p.y)
-            };
-            if centre(&quarter) >= centre(&open) {
-                return Err(Error::Hand(format!(
-                    "finger {}: does not close (its last phalanx moves away from the approach axis as the command grows; check the curves' signs and the joint axes)",
-                    f.name
-                )));
-            }
-        }
-        Ok(())
     }
 
     /// The hand's name (from its actuation file).

@@ -44,13 +44,13 @@ fn the_jaw_closes_empty_to_its_limit_and_a_reversed_axis_is_refused() {
     }
     let reversed = JAW_URDF.replace(r#"<axis xyz="-1 0 0"/>"#, r#"<axis xyz="1 0 0"/>"#);
     let e = HandModel::from_text(&reversed, JAW_ACTUATION).unwrap_err().to_string();
-    assert!(e.contains("finger right") && e.contains("does not close"), "{e}");
+    assert!(e.contains("finger right") && e.contains("moves its pad away from the grasp"), "{e}");
 }
 
 #[test]
 fn bad_actuation_files_are_refused_with_the_reason() {
     let cases: &[(&str, &str, &str)] = &[
-        ("\"left_slide\"]}, {\"name\": \"right\"", "\"nope\"]}, {\"name\": \"right\"", "no joint named \"nope\""),
+        ("\"left_slide\"]", "\"nope\"]", "no joint named \"nope\""),
         ("\"m\": [0, 0.05]", "\"deg\": [0, 3]", "needs \"m\" values"),
         ("\"m\": [0, 0.05]", "\"m\": [0, 0.08]", "outside its limits"),
         ("\"m\": [0, 0.05]", "\"m\": [0, NaN]", "actuation file"),

@@ -250,8 +250,8 @@ fn hand_colliders(
 }
 
 /// Finger `fi`: its motorised joints (limits from the grip force at the fingertip pad,
-/// `motor_gains`) and its phalanx colliders. The pad is the +y face of the last phalanx's first
-/// box (docs/hands.md).
+/// `motor_gains`) and its phalanx colliders. The pad is the finger's (`hand::pad`: by default the
+/// +y face of the last phalanx's first box, docs/hands.md).
 #[allow(clippy::too_many_arguments)] // the rig's parts as built so far; a struct would only be unpacked here
 fn rig_finger(
     hand: &HandModel,
@@ -266,9 +266,7 @@ fn rig_finger(
     let urdf = &hand.urdf;
     let f = &hand.fingers[fi];
     let dl = *f.links.last().expect("a finger has joints");
-    let pad =
-        urdf.links[dl].boxes.first().ok_or_else(|| Error::Hand(format!("distal link {} has no collision box", urdf.links[dl].name)))?;
-    let pad_centre = poses[dl] * (pad.origin * Vector::new(0.0, pad.half_extents.y, 0.0));
+    let (pad_centre, _) = f.pad.placed(&poses[dl]);
     let mut rj = Vec::new();
     for k in 0..f.joints.len() {
         let j = &urdf.joints[f.joints[k]];
