@@ -71,8 +71,8 @@ def plausibility(hand: Hand, test_grasps: bool = True) -> dict:
     grip force, test grasps that fail or blow up."""
     import trimesh  # cost: only the report's test grasps need it
 
-    from ..objects.mesh import Object
-    from ..simulation import INVALID_NAMES, LABEL_NAMES, simulate
+    from ..objects.mesh import Object  # cost: the simulation's imports, for the test grasps only
+    from ..simulation import INVALID_NAMES, LABEL_NAMES, simulate  # cost: as above
 
     report = hand.core.plausibility()
     warnings = []

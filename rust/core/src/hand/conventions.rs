@@ -155,6 +155,25 @@ mod tests {
     }
 
     #[test]
+    fn a_pad_on_a_fixed_link_that_the_reader_merged_is_placed_in_that_links_frame() {
+        let (urdf, act) = (SHIPPED[1].1, SHIPPED[1].2);
+        let shipped = HandModel::from_text(urdf, act).unwrap();
+        let pad = shipped.fingers[0].pad;
+        // a vendor-style pad frame: a fixed link at the pad's centre, turned 90 deg about z
+        let (p, q) = (pad.point, rapier3d::math::Rotation::from_rotation_z(std::f32::consts::FRAC_PI_2));
+        let frame = format!(
+            r#"<link name="left_pad_frame"/><joint name="left_pad_joint" type="fixed"><parent link="left_distal"/><child link="left_pad_frame"/><origin xyz="{} {} {}" rpy="0 0 1.5707963267948966"/></joint></robot>"#,
+            p.x, p.y, p.z
+        );
+        let vendor = urdf.replace("</robot>", &frame);
+        let n = q.inverse() * pad.normal;
+        let named = json!({"link": "left_pad_frame", "point": [0.0, 0.0, 0.0], "normal": [n.x, n.y, n.z]});
+        let h = HandModel::from_text(&vendor, &edited("/fingers/0/pad", named)).unwrap();
+        assert!((h.fingers[0].pad.point - pad.point).length() < 1e-6, "{:?} vs {:?}", h.fingers[0].pad, pad);
+        assert!((h.fingers[0].pad.normal - pad.normal).length() < 1e-6);
+    }
+
+    #[test]
     fn a_finger_that_opens_before_it_closes_is_not_open_at_command_0() {
         let jaw = include_str!("../../../../tests/hands/my_jaw.urdf");
         let act = include_str!("../../../../tests/hands/my_jaw.hand.json");

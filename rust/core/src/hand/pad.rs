@@ -41,25 +41,29 @@ fn fixed_to(urdf: &Urdf, link: usize, phalanx: usize) -> Option<Pose> {
 }
 
 /// Finger `finger`'s pad as its file names it (`file`), or the default, on its last phalanx
-/// `phalanx` (a URDF link index).
+/// `phalanx` (a URDF link index). A named link may be a fixed link the reader merged into the
+/// phalanx: a point and normal are then in its own frame, and box numbers count the shapes of the
+/// link it became part of (the phalanx's own first, then the merged ones).
 pub fn resolve(urdf: &Urdf, finger: &str, phalanx: usize, file: Option<&PadFile>) -> Result<Pad> {
     let bad = |m: String| Error::Hand(format!("finger {finger}: pad: {m}"));
     let default = PadFile::default();
     let file = file.unwrap_or(&default);
-    let (link, in_phalanx) = match &file.link {
-        None => (phalanx, None),
+    // the link whose shapes are numbered, the named frame in it (a merged link's, at its fixed
+    // frame), and that link's frame in the phalanx (None: the phalanx itself)
+    let (link, frame, in_phalanx) = match &file.link {
+        None => (phalanx, Pose::IDENTITY, None),
         Some(name) => {
-            let l = urdf.link_index(name).map_err(|e| bad(e.to_string()))?;
+            let (l, frame) = urdf.resolve_link(name).map_err(|e| bad(e.to_string()))?;
             let pose = fixed_to(urdf, l, phalanx).ok_or_else(|| {
                 bad(format!("link {name} is neither the finger's last phalanx {} nor fixed to it", urdf.links[phalanx].name))
             })?;
-            (l, Some(pose))
+            (l, frame, Some(pose))
         }
     };
     let (point, normal) = match (&file.point, &file.normal) {
         (Some(p), Some(n)) => {
             let v = |a: &[f64; 3]| Vector::new(a[0] as f32, a[1] as f32, a[2] as f32);
-            (v(p), v(n).normalize())
+            (frame * v(p), frame.rotation * v(n))
         }
         _ => {
             let face = file.face.as_deref().unwrap_or("+y");
@@ -75,7 +79,7 @@ pub fn resolve(urdf: &Urdf, finger: &str, phalanx: usize, file: Option<&PadFile>
         }
     };
     Ok(match in_phalanx {
-        None => Pad { point, normal },
+        None => Pad { point, normal: normal.normalize() },
         Some(t) => Pad { point: t * point, normal: (t.rotation * normal).normalize() },
     })
 }
