@@ -37,7 +37,8 @@ def timed(fn, repeats: int = 3):
 
 
 def bfgs_costs(planner: Planner, starts: np.ndarray) -> dict:
-    """Median ms of one BFGS run from each start, and seconds of all as one batch."""
+    """Median ms of one BFGS run from each start and of one evaluation of the objective in it (a
+    run's cost depends on its path: its line searches' evaluations), and seconds of all as one batch."""
     planner.plan(starts[0])  # warm-up
     runs = [planner.plan(g) for g in starts]
     t0 = time.perf_counter()
@@ -45,6 +46,8 @@ def bfgs_costs(planner: Planner, starts: np.ndarray) -> dict:
     return {
         "one_run_ms": 1000 * float(np.median([r.seconds for r in runs])),
         "iterations_median": float(np.median([r.iterations for r in runs])),
+        "evaluations_median": float(np.median([r.evaluations for r in runs])),
+        "evaluation_us": 1e6 * float(np.median([r.seconds / r.evaluations for r in runs])),
         "batch_s": time.perf_counter() - t0,
     }
 
@@ -91,7 +94,8 @@ def print_report(res: dict) -> None:
     for key, label in (("observed", "observed barrier"), ("mesh", "mesh barrier (true mesh)")):
         r = res[key]
         print(
-            f"  {label:<26} one BFGS run {r['one_run_ms']:6.1f} ms ({r['iterations_median']:.0f} iterations), "
+            f"  {label:<26} one BFGS run {r['one_run_ms']:6.1f} ms ({r['iterations_median']:.0f} iterations, "
+            f"{r['evaluations_median']:.0f} evaluations of {r['evaluation_us']:.0f} us), "
             f"all starts as one batch {r['batch_s']:.2f} s"
         )
     print(f"  plan_from_frame, verified: {res['plan_from_frame_s']:.2f} s")
