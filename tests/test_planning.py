@@ -174,7 +174,15 @@ def test_a_score_from_outside_enters_the_same_objective(planner):
         obj.evaluate(G, settings, own.score)
 
 
-BFGS_FIELDS = ("max_iter", "gtol", "ftol", "max_step_translation", "max_step_rotation", "step_translation", "step_rotation")
+BFGS_FIELDS = (
+    "max_iter",
+    "gtol",
+    "ftol",
+    "max_step_translation",
+    "max_step_rotation",
+    "step_translation",
+    "step_rotation",
+)
 
 
 def test_the_core_refuses_a_bad_head_and_bad_settings(planner):
