@@ -5,7 +5,8 @@ vectors (J,) float64 radians. Core errors raise ValueError; a Rust panic raises 
 Long calls release the GIL; `threads=None` uses every core and never changes results.
 """
 
-from collections.abc import Sequence
+import os
+from collections.abc import Mapping, Sequence
 from typing import Any, TypedDict, final
 
 import numpy as np
@@ -60,7 +61,21 @@ class Hand:
     @staticmethod
     def shipped_names() -> list[str]: ...
     @staticmethod
-    def from_text(urdf: str, actuation: str) -> Hand: ...
+    def from_text(
+        urdf: str,
+        actuation: str,
+        base_dir: str | os.PathLike[str] | None = None,
+        package_dirs: Sequence[str | os.PathLike[str]] = ...,
+        cache_dir: str | os.PathLike[str] | None = None,
+        mesh_bytes: Mapping[str, bytes] | None = None,
+        decomposition: Mapping[str, float] | None = None,
+    ) -> Hand: ...
+    @property
+    def meshes(self) -> list[dict[str, Any]]: ...
+    @property
+    def merged_links(self) -> list[tuple[str, str]]: ...
+    @property
+    def shape_hulls(self) -> list[tuple[list[list[float]], list[list[int]]] | None]: ...
     @property
     def name(self) -> str: ...
     @property

@@ -10,6 +10,7 @@ the RobotiQ 3-finger of the paper first; their files are also embedded in the ex
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -61,15 +62,35 @@ class Hand:
         return cls(_core.Hand.shipped(name))
 
     @classmethod
-    def load(cls, urdf: str | Path, actuation: str | Path | None = None) -> Hand:
+    def load(
+        cls,
+        urdf: str | Path,
+        actuation: str | Path | None = None,
+        *,
+        package_dirs: Sequence[str | Path] = (),
+        cache_dir: str | Path | None = None,
+        decomposition: dict | None = None,
+    ) -> Hand:
         """A hand from a URDF and its actuation file (default: `<stem>.hand.json` beside the
-        URDF), validated (docs/hands.md says what is checked)."""
+        URDF), validated (docs/hands.md says what is checked). The URDF's `<mesh>`es are read
+        from its folder (relative and `file://` paths) and `package://` ones found in its folder,
+        its parents or `package_dirs`; each is reduced to convex pieces (`decomposition`: the
+        settings of `grasp6d.simulation.decomposition_defaults()`), kept in memory and, with
+        `cache_dir`, on disk."""
         urdf = Path(urdf)
         actuation = Path(actuation) if actuation is not None else urdf.with_suffix(".hand.json")
         for p in (urdf, actuation):
             if not p.is_file():
                 raise FileNotFoundError(f"hand description file not found: {p}")
-        return cls(_core.Hand.from_text(urdf.read_text(), actuation.read_text()))
+        core = _core.Hand.from_text(
+            urdf.read_text(),
+            actuation.read_text(),
+            base_dir=urdf.resolve().parent,
+            package_dirs=[Path(d) for d in package_dirs],
+            cache_dir=None if cache_dir is None else Path(cache_dir),
+            decomposition=decomposition,
+        )
+        return cls(core)
 
     @classmethod
     def resolve(cls, hand: str | Path | Hand | None = None, actuation: str | Path | None = None) -> Hand:
@@ -224,8 +245,10 @@ class Hand:
             q = self.joint_angles(0.0 if command is None else command)
         poses, half, links = self.boxes(q, pose)
         parts = []
-        for T, h, link, kind in zip(poses, half, links, self.core.shape_kinds, strict=True):
-            b = shape_mesh(kind, h, T)
+        for T, h, link, kind, hull in zip(
+            poses, half, links, self.core.shape_kinds, self.core.shape_hulls, strict=True
+        ):
+            b = shape_mesh(kind, h, T, hull)
             color = (70, 110, 200, 255) if link in self._phalanges else (150, 150, 150, 255)
             b.visual.face_colors = np.tile(color, (len(b.faces), 1))
             parts.append(b)
@@ -241,12 +264,17 @@ class Hand:
         return f"Hand({self.name!r}, fingers={self.finger_names}, joints={len(self.joint_names)})"
 
 
-def shape_mesh(kind: tuple[str, float, float], half, pose):
+def shape_mesh(kind: tuple[str, float, float], half, pose, hull=None):
     """A trimesh.Trimesh of one collision shape (a `core.shape_kinds` entry with the half extents
-    of its box) placed at `pose`: a box, or a cylinder along the shape frame's y, or a sphere."""
+    of its box) placed at `pose`: a box, or a cylinder along the shape frame's y, or a sphere, or
+    a mesh's convex piece (its `core.shape_hulls` entry; its bounding box when not given)."""
     import trimesh  # cost: see the module's imports
 
     name, radius, half_length = kind
+    if name == "convex" and hull is not None:
+        m = trimesh.Trimesh(np.asarray(hull[0], dtype=np.float64), np.asarray(hull[1]), process=False)
+        m.apply_transform(pose)
+        return m
     if name == "cylinder":
         turn_y = trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0])  # trimesh's z onto y
         return trimesh.creation.cylinder(radius, 2 * half_length, sections=24, transform=pose @ turn_y)

@@ -6,8 +6,9 @@
 //! or lying inside.
 
 use crate::hand::PlacedBox;
-use crate::obb::{box_crosses_mesh, obb_aabb_gap, Box64};
+use crate::obb::{box_crosses_mesh, box_crosses_triangle, obb_aabb_gap, v64, Box64};
 use crate::object::ObjectShape;
+use crate::urdf::Round;
 use rapier3d::math::Pose;
 use rapier3d::parry::query;
 
@@ -22,10 +23,21 @@ pub fn box_intersects(obj: &ObjectShape, pose: &Pose, b: &PlacedBox) -> bool {
 }
 
 /// Whether shape `b`, at `world` (object frame), crosses the object's surface: boxes by the
-/// separating-axis test, round shapes by parry's intersection test against the mesh.
+/// separating-axis test, as are the convex pieces of meshes; cylinders and spheres by parry's
+/// intersection test against the mesh.
 pub fn crosses_surface(obj: &ObjectShape, world: &Pose, b: &PlacedBox) -> bool {
     if b.round.is_none() {
         return box_crosses_mesh(&obj.mesh, &Box64::new(world, b));
+    }
+    if let Some(Round::Convex(piece)) = b.round {
+        // exact in f64, as boxes are: the bounding box's test first, then the piece's axes
+        let (bound, placed) = (Box64::new(world, b), piece.placed(world));
+        let mesh = &*obj.mesh;
+        return mesh.bvh().leaves(|node| obb_aabb_gap(&bound, &node.aabb()) <= 0.0).any(|t| {
+            let tri = mesh.triangle(t);
+            let tri = [v64(tri.a), v64(tri.b), v64(tri.c)];
+            box_crosses_triangle(&bound, tri) && placed.crosses_triangle(tri)
+        });
     }
     // triangle by triangle (the mesh as a surface, as for boxes), where the bounding box reaches
     let bound = Box64::new(world, b);

@@ -2,8 +2,9 @@
 //!
 //! The distance is the smallest over the hand's shapes: positive when apart (closest points),
 //! the negative penetration depth when a shape crosses the surface (parry's contact), and minus
-//! the distance to the surface when a shape lies wholly inside a closed object. Boxes are
-//! measured exactly in f64; a cylinder or sphere by parry (f32 GJK, about 1e-3 relative).
+//! the distance to the surface when a shape lies wholly inside a closed object. Boxes and the
+//! convex pieces of meshes are measured exactly in f64; a cylinder or sphere by parry (f32 GJK,
+//! about 1e-3 relative).
 //!
 //! The gradient is with respect to a twist xi = (v, w) applied on the left to the hand pose in
 //! the object frame, T' = exp(xi) T: a hand point p moves by v + w x p, so with n the unit
@@ -13,6 +14,7 @@
 
 use crate::hand::PlacedBox;
 use crate::object::ObjectShape;
+use crate::urdf::Round;
 use rapier3d::math::{Pose, Vector};
 use rapier3d::parry::partitioning::BvhNode;
 use rapier3d::parry::query;
@@ -35,7 +37,7 @@ pub struct HandDistance {
 }
 
 /// Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection, 5.1.5).
-fn closest_on_triangle(p: V3, a: V3, b: V3, c: V3) -> V3 {
+pub(crate) fn closest_on_triangle(p: V3, a: V3, b: V3, c: V3) -> V3 {
     let (ab, ac, ap) = (sub(b, a), sub(c, a), sub(p, a));
     let (d1, d2_) = (dot(ab, ap), dot(ac, ap));
     if d1 <= 0.0 && d2_ <= 0.0 {
@@ -68,7 +70,7 @@ fn closest_on_triangle(p: V3, a: V3, b: V3, c: V3) -> V3 {
 }
 
 /// Closest points of segments [p1, q1] and [p2, q2] (Ericson 5.1.9).
-fn closest_segments(p1: V3, q1: V3, p2: V3, q2: V3) -> (V3, V3) {
+pub(crate) fn closest_segments(p1: V3, q1: V3, p2: V3, q2: V3) -> (V3, V3) {
     let (d1, d2v, r) = (sub(q1, p1), sub(q2, p2), sub(p1, p2));
     let (a, e, f) = (dot(d1, d1), dot(d2v, d2v), dot(d2v, r));
     let eps = 1e-18;
@@ -155,7 +157,11 @@ fn closest_disjoint(obj: &ObjectShape, world: &[Pose], boxes: &[PlacedBox]) -> (
         if gaps[i] >= best.get().1 {
             continue;
         }
-        if boxes[i].round.is_some() {
+        let placed = match boxes[i].round {
+            Some(Round::Convex(piece)) => Some(piece.placed(&world[i])),
+            _ => None,
+        };
+        if boxes[i].round.is_some() && placed.is_none() {
             // the bounding box's gap above is a lower bound of the shape's distance
             if let Some((d, ph, po)) = round_closest(obj, &world[i], &boxes[i]) {
                 if d < best.get().1 {
@@ -178,7 +184,11 @@ fn closest_disjoint(obj: &ObjectShape, world: &[Pose], boxes: &[PlacedBox]) -> (
                 if lb >= best.get().1 {
                     return Some(lb as f32);
                 }
-                let (d, ph, po) = box_triangle_closest(bx, tri);
+                // a convex piece: exact as a box is (its bounding box gave the bounds above)
+                let (d, ph, po) = match &placed {
+                    Some(p) => p.closest_to_triangle(tri),
+                    None => box_triangle_closest(bx, tri),
+                };
                 if d < best.get().1 {
                     best.set((i, d, ph, po));
                 }
@@ -253,8 +263,13 @@ pub fn hand_distance(obj: &ObjectShape, hand_pose: &Pose, boxes: &[PlacedBox]) -
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// The exact distance of a box and a triangle that do not intersect (for other modules' tests).
+    pub(crate) fn box_triangle_distance(b: &Box64, t: [V3; 3]) -> f64 {
+        box_triangle_closest(b, t).0
+    }
     use crate::hand::HandModel;
     use rapier3d::math::Rotation;
     use rapier3d::parry::shape::Cuboid;

@@ -14,6 +14,7 @@ pub mod error;
 pub mod hand;
 pub mod inertia;
 pub mod math;
+pub mod mesh;
 pub mod obb;
 pub mod object;
 pub mod observed;

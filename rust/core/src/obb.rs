@@ -114,7 +114,7 @@ pub(crate) fn obb_aabb_gap(b: &Box64, a: &Aabb) -> f64 {
     gap.max(0.0)
 }
 
-fn cross(a: V3, b: V3) -> V3 {
+pub(crate) fn cross(a: V3, b: V3) -> V3 {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 

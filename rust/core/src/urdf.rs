@@ -7,6 +7,7 @@
 use crate::error::{Error, Result};
 use crate::inertia::Inertia;
 use crate::math::rotation_from_rpy;
+use crate::mesh::{ConvexPiece, MeshOptions, MeshUse};
 use rapier3d::math::{Pose, Vector};
 use rapier3d::parry::shape::{Ball, Cuboid, Cylinder, Shape};
 use std::borrow::Cow;
@@ -16,11 +17,19 @@ use std::borrow::Cow;
 pub const DEFAULT_DENSITY: f64 = 1000.0;
 
 /// A collision shape other than a box. Its frame is `UrdfBox::origin`; a cylinder's axis is that
-/// frame's y (parry's convention; the reader turns URDF's z-axis cylinders onto it).
+/// frame's y (parry's convention; the reader turns URDF's z-axis cylinders onto it); a convex
+/// piece of a mesh has its own frame (`ConvexPiece`: the mesh's axes, the origin inside it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Round {
-    Cylinder { radius: f32, half_length: f32 },
-    Sphere { radius: f32 },
+    Cylinder {
+        radius: f32,
+        half_length: f32,
+    },
+    Sphere {
+        radius: f32,
+    },
+    /// A convex piece of a `<mesh>` (the process keeps every piece loaded: `mesh::loader`).
+    Convex(&'static ConvexPiece),
 }
 
 /// One collision shape of a link, in the link frame: a box, or a round shape and the box that
@@ -114,6 +123,8 @@ pub struct Urdf {
     pub joints: Vec<UrdfJoint>,
     /// The fixed links merged into their parents (`Urdf::parse`), in the order merged.
     pub merged: Vec<MergedLink>,
+    /// Every `<mesh>` of the collision geometry, in the order read.
+    pub meshes: Vec<MeshUse>,
 }
 
 fn floats(s: &str, n: usize, what: &str) -> Result<Vec<f64>> {
@@ -157,26 +168,54 @@ fn positive(node: roxmltree::Node, key: &str, what: &str) -> Result<f32> {
     Ok(v as f32)
 }
 
-/// A `<geometry>`'s box, cylinder (turned from URDF's z axis onto the shape frame's y) or sphere.
-fn collision_shape(geom: roxmltree::Node, origin: Pose, what: &str) -> Result<UrdfBox> {
+/// A `<geometry>`'s box, cylinder (turned from URDF's z axis onto the shape frame's y), sphere,
+/// or mesh (its convex pieces, `MeshOptions::pieces`).
+fn collision_shapes(
+    geom: roxmltree::Node,
+    origin: Pose,
+    link: &str,
+    meshes: &MeshOptions,
+    uses: &mut Vec<MeshUse>,
+) -> Result<Vec<UrdfBox>> {
+    let what = &format!("link {link}");
     if let Some(b) = child(geom, "box") {
         let s = floats(attr(b, "size", what)?, 3, &format!("{what} box size"))?;
         if s.iter().any(|&x| x <= 0.0) {
             return Err(Error::Hand(format!("{what}: box size must be positive, got {s:?}")));
         }
-        return Ok(UrdfBox { origin, half_extents: Vector::new(s[0] as f32, s[1] as f32, s[2] as f32) * 0.5, round: None });
+        return Ok(vec![UrdfBox { origin, half_extents: Vector::new(s[0] as f32, s[1] as f32, s[2] as f32) * 0.5, round: None }]);
     }
     if let Some(c) = child(geom, "cylinder") {
         let (radius, half_length) = (positive(c, "radius", what)?, positive(c, "length", what)? * 0.5);
         let turn = Pose::from_rotation(rapier3d::math::Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
         let round = Some(Round::Cylinder { radius, half_length });
-        return Ok(UrdfBox { origin: origin * turn, half_extents: Vector::new(radius, half_length, radius), round });
+        return Ok(vec![UrdfBox { origin: origin * turn, half_extents: Vector::new(radius, half_length, radius), round }]);
     }
     if let Some(s) = child(geom, "sphere") {
         let radius = positive(s, "radius", what)?;
-        return Ok(UrdfBox { origin, half_extents: Vector::splat(radius), round: Some(Round::Sphere { radius }) });
+        return Ok(vec![UrdfBox { origin, half_extents: Vector::splat(radius), round: Some(Round::Sphere { radius }) }]);
     }
-    Err(Error::Hand(format!("{what}: collision geometry must be a <box>, <cylinder> or <sphere> (meshes are not supported yet)")))
+    if let Some(m) = child(geom, "mesh") {
+        let filename = attr(m, "filename", &format!("{what} <mesh>"))?;
+        let scale = match m.attribute("scale") {
+            Some(s) => {
+                let v = floats(s, 3, &format!("{what} mesh scale"))?;
+                [v[0], v[1], v[2]]
+            }
+            None => [1.0; 3],
+        };
+        let (pieces, used) = meshes.pieces(link, filename, scale)?;
+        uses.push(used);
+        return Ok(pieces
+            .iter()
+            .map(|p| UrdfBox {
+                origin: origin * Pose::from_translation(p.center),
+                half_extents: p.half_extents,
+                round: Some(Round::Convex(p)),
+            })
+            .collect());
+    }
+    Err(Error::Hand(format!("{what}: collision geometry must be a <box>, <cylinder>, <sphere> or <mesh>")))
 }
 
 /// `text` with a declaration added on its root element for every namespace prefix it uses
@@ -215,6 +254,35 @@ fn root_name_end(text: &str) -> Option<usize> {
         i = at + skip?;
     }
     None
+}
+
+/// The names of link `root` and of every link below it (through `<joint>` parent-child pairs).
+fn below<'a>(robot: roxmltree::Node<'a, 'a>, root: &str) -> Result<std::collections::HashSet<&'a str>> {
+    let mut names: Option<&'a str> = None;
+    for l in robot.children().filter(|c| is_tag(c, "link")) {
+        if l.attribute("name") == Some(root) {
+            names = l.attribute("name");
+        }
+    }
+    let Some(root) = names else { return Err(Error::Hand(format!("no link named {root:?}"))) };
+    let mut edges: Vec<(&str, &str)> = Vec::new();
+    for j in robot.children().filter(|c| is_tag(c, "joint")) {
+        if let (Some(p), Some(c)) =
+            (child(j, "parent").and_then(|p| p.attribute("link")), child(j, "child").and_then(|c| c.attribute("link")))
+        {
+            edges.push((p, c));
+        }
+    }
+    let mut keep = std::collections::HashSet::from([root]);
+    let mut todo = vec![root];
+    while let Some(l) = todo.pop() {
+        for &(p, c) in &edges {
+            if p == l && keep.insert(c) {
+                todo.push(c);
+            }
+        }
+    }
+    Ok(keep)
 }
 
 /// An `<inertial>` as written: its mass, origin, principal moments (ixx, iyy, izz) and products
@@ -266,6 +334,7 @@ fn volume_inertia(shapes: &[UrdfBox], density: f64) -> Inertia {
             None => Cuboid::new(b.half_extents).mass_properties(density as f32),
             Some(Round::Cylinder { radius, half_length }) => Cylinder::new(half_length, radius).mass_properties(density as f32),
             Some(Round::Sphere { radius }) => Ball::new(radius).mass_properties(density as f32),
+            Some(Round::Convex(p)) => p.poly.mass_properties(density as f32),
         };
         sum = sum.add(&Inertia::from_parry(&mp).transformed(&b.origin));
     }
@@ -273,19 +342,39 @@ fn volume_inertia(shapes: &[UrdfBox], density: f64) -> Inertia {
 }
 
 impl Urdf {
-    /// Parses URDF text. Collision geometry may be boxes, cylinders and spheres. Fixed links
-    /// below a moving joint are merged into their parent (`merge_fixed`), and a moving link with
-    /// no mass gets that of its collision shapes at `DEFAULT_DENSITY`.
+    /// Parses URDF text whose collision geometry is boxes, cylinders and spheres (a `<mesh>`
+    /// needs `parse_with`, which says where to find it).
     pub fn parse(text: &str) -> Result<Self> {
+        Self::parse_with(text, &MeshOptions::default())
+    }
+
+    /// Parses URDF text, its meshes found and decomposed as `meshes` says. Fixed links below a
+    /// moving joint are merged into their parent (`merge_fixed`), and a moving link with no mass
+    /// gets that of its collision shapes at `DEFAULT_DENSITY`.
+    pub fn parse_with(text: &str, meshes: &MeshOptions) -> Result<Self> {
+        Self::parse_below(text, None, meshes)
+    }
+
+    /// `parse_with` of the links at and below `root` only (when given): a hand mounted on an arm
+    /// in its vendor's file is the tree below its palm, the arm and its meshes left out.
+    pub fn parse_below(text: &str, root: Option<&str>, meshes: &MeshOptions) -> Result<Self> {
         let text = declare_namespaces(text)?;
         let doc = roxmltree::Document::parse(&text).map_err(|e| Error::Hand(format!("URDF is not XML: {e}")))?;
         let robot = doc.root_element();
         if !robot.has_tag_name("robot") {
             return Err(Error::Hand("URDF root element must be <robot>".into()));
         }
-        let mut links = Vec::new();
+        let keep = match root {
+            Some(r) => Some(below(robot, r)?),
+            None => None,
+        };
+        let kept = |name: &str| keep.as_ref().is_none_or(|k| k.contains(name));
+        let (mut links, mut uses) = (Vec::new(), Vec::new());
         for l in robot.children().filter(|c| is_tag(c, "link")) {
             let name = attr(l, "name", "<link>")?.to_string();
+            if !kept(&name) {
+                continue;
+            }
             let what = format!("link {name}");
             let i = inertial(l, &what)?;
             let mass = i.mass;
@@ -297,7 +386,7 @@ impl Urdf {
             for c in l.children().filter(|c| is_tag(c, "collision")) {
                 let origin = origin_of(c, &what)?;
                 let geom = child(c, "geometry").ok_or_else(|| Error::Hand(format!("{what}: collision without geometry")))?;
-                boxes.push(collision_shape(geom, origin, &what)?);
+                boxes.extend(collision_shapes(geom, origin, &name, meshes, &mut uses)?);
             }
             links.push(UrdfLink { name, mass, inertial_origin, inertia_diag, boxes, mass_from_volume: false });
         }
@@ -313,6 +402,9 @@ impl Urdf {
             };
             let parent = attr(child(j, "parent").ok_or_else(|| Error::Hand(format!("{what}: no parent")))?, "link", &what)?.to_string();
             let childl = attr(child(j, "child").ok_or_else(|| Error::Hand(format!("{what}: no child")))?, "link", &what)?.to_string();
+            if !(kept(&parent) && kept(&childl)) {
+                continue;
+            }
             let origin = origin_of(j, &what)?;
             let (mut axis, mut lower, mut upper, mut effort) = (Vector::X, 0.0, 0.0, 0.0);
             if kind.moves() {
@@ -339,7 +431,7 @@ impl Urdf {
                 }
             }
         }
-        let mut urdf = Urdf { name: robot.attribute("name").unwrap_or("").to_string(), links, joints, merged: vec![] };
+        let mut urdf = Urdf { name: robot.attribute("name").unwrap_or("").to_string(), links, joints, merged: vec![], meshes: uses };
         urdf.merge_fixed();
         urdf.default_masses();
         Ok(urdf)
@@ -621,6 +713,51 @@ mod tests {
         for (x, y) in ra.iter().zip(rb.iter()) {
             assert_eq!(x.label, y.label);
             assert_eq!(x.finger_angles, y.finger_angles);
+        }
+    }
+
+    #[test]
+    fn a_jaw_whose_pads_are_meshes_loads_and_holds_the_cube() {
+        use crate::hand::HandModel;
+        use crate::sim::{simulate, DecompositionParams, Label, SimParams};
+        let jaw = include_str!("../../../tests/hands/my_jaw.urdf");
+        let act = include_str!("../../../tests/hands/my_jaw.hand.json");
+        // the pads' 1 x 2 x 5 cm boxes as an OBJ (given as bytes), the right one through package://
+        let h = [0.005, 0.01, 0.025];
+        let mut obj = String::new();
+        for i in 0..8 {
+            let s = |k: usize| if i >> k & 1 == 1 { h[k] } else { -h[k] };
+            obj.push_str(&format!("v {} {} {}\n", s(0), s(1), s(2)));
+        }
+        obj.push_str("f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n");
+        let pad = r#"<geometry><box size="0.01 0.02 0.05"/></geometry>"#;
+        assert_eq!(jaw.matches(pad).count(), 2);
+        let meshed = jaw.replacen(pad, r#"<geometry><mesh filename="meshes/pad.obj"/></geometry>"#, 1).replacen(
+            pad,
+            r#"<geometry><mesh filename="package://jaw/meshes/pad.obj" scale="1 1 1"/></geometry>"#,
+            1,
+        );
+        let bytes =
+            [("meshes/pad.obj".to_string(), obj.clone().into_bytes()), ("package://jaw/meshes/pad.obj".to_string(), obj.into_bytes())];
+        let o = MeshOptions { bytes: bytes.into(), ..MeshOptions::default() };
+        let (a, b) = (HandModel::from_text(jaw, act).unwrap(), HandModel::from_text_with(&meshed, act, &o).unwrap());
+        assert_eq!(b.urdf.meshes.len(), 2);
+        assert!(b.urdf.meshes.iter().all(|m| m.pieces == 1), "a box is convex: one piece");
+        // the same shapes (a piece's frame at its centre, the mesh's axes), as convex pieces
+        for (x, y) in a.open_boxes().iter().zip(b.open_boxes()) {
+            assert!((x.pose.translation - y.pose.translation).length() < 1e-7);
+            assert!((x.cuboid.half_extents - y.cuboid.half_extents).length() < 1e-7);
+        }
+        assert!(b.open_boxes().iter().filter(|s| matches!(s.round, Some(Round::Convex(_)))).count() == 2);
+        let cube = std::sync::Arc::new({
+            let (v, f) = crate::object::ObjectShape::box_mesh([0.04, 0.04, 0.04]);
+            crate::object::ObjectShape::new(&v, &f).unwrap()
+        });
+        let grasps = [Pose::from_translation(Vector::new(0.0, 0.0, -0.03))];
+        let out = simulate(&b, &cube, &grasps, 7, &SimParams::for_hand(&b), &DecompositionParams::default()).unwrap();
+        assert_eq!(out[0].label, Label::Robust, "{:?}", out[0].invalid_reason);
+        for f in 0..2 {
+            assert!((out[0].finger_angles[f][0] - 0.035).abs() < 0.0015, "jaw {f} at {:.1} mm", out[0].finger_angles[f][0] * 1e3);
         }
     }
 }

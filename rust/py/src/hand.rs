@@ -8,6 +8,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::sync::Arc;
 
+/// A convex piece's hull: vertices and triangles.
+type Hull = (Vec<[f32; 3]>, Vec<[u32; 3]>);
+
 /// The hand model (shared, immutable).
 #[pyclass(name = "Hand", module = "grasp6d._core", frozen)]
 pub struct PyHand {
@@ -52,10 +55,75 @@ impl PyHand {
         SHIPPED.iter().map(|s| s.0).collect()
     }
 
-    /// A hand from URDF text and actuation-file (JSON) text.
+    /// A hand from URDF text and actuation-file (JSON) text. Its `<mesh>`es are read from
+    /// `mesh_bytes` (filename as written -> bytes) or found from `base_dir` (the URDF's folder)
+    /// and `package_dirs`, decomposed with `decomposition` (the objects' settings) and cached in
+    /// memory and, when given, in `cache_dir`.
     #[staticmethod]
-    fn from_text(urdf: &str, actuation: &str) -> PyResult<Self> {
-        Ok(PyHand { inner: Arc::new(guard(|| HandModel::from_text(urdf, actuation))?) })
+    #[pyo3(signature = (urdf, actuation, base_dir=None, package_dirs=vec![], cache_dir=None, mesh_bytes=None, decomposition=None))]
+    fn from_text(
+        urdf: &str,
+        actuation: &str,
+        base_dir: Option<std::path::PathBuf>,
+        package_dirs: Vec<std::path::PathBuf>,
+        cache_dir: Option<std::path::PathBuf>,
+        mesh_bytes: Option<std::collections::BTreeMap<String, Vec<u8>>>,
+        decomposition: Option<&Bound<'_, pyo3::types::PyDict>>,
+    ) -> PyResult<Self> {
+        let options = grasp6d_core::mesh::MeshOptions {
+            base_dir,
+            package_dirs,
+            bytes: mesh_bytes.unwrap_or_default(),
+            cache_dir,
+            decomposition: crate::sim::decomposition_from(decomposition)?,
+        };
+        Ok(PyHand { inner: Arc::new(guard(|| HandModel::from_text_with(urdf, actuation, &options))?) })
+    }
+
+    /// Each `<mesh>` the URDF's collision geometry uses, as loaded: a dict of its link,
+    /// filename (as written), path (None when given as bytes), sha256 (of its bytes), scale,
+    /// key (of its decomposition in the cache), pieces (how many convex pieces), source
+    /// ("computed", "memory" or "disk") and seconds (spent decomposing).
+    #[getter]
+    fn meshes<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
+        self.inner
+            .urdf
+            .meshes
+            .iter()
+            .map(|m| {
+                let d = pyo3::types::PyDict::new(py);
+                d.set_item("link", &m.link)?;
+                d.set_item("filename", &m.filename)?;
+                d.set_item("path", m.path.as_ref().map(|p| p.display().to_string()))?;
+                d.set_item("sha256", &m.sha256)?;
+                d.set_item("scale", m.scale.to_vec())?;
+                d.set_item("key", &m.key)?;
+                d.set_item("pieces", m.pieces)?;
+                d.set_item("source", m.source)?;
+                d.set_item("seconds", m.seconds)?;
+                Ok(d)
+            })
+            .collect()
+    }
+
+    /// The fixed links merged into their parents: (name, the link it is part of).
+    #[getter]
+    fn merged_links(&self) -> Vec<(String, String)> {
+        self.inner.urdf.merged.iter().map(|m| (m.name.clone(), m.into.clone())).collect()
+    }
+
+    /// For each collision shape, in the order of `boxes`: None, or for a convex piece of a mesh
+    /// its hull (vertices (n, 3) in the shape's frame, triangles (m, 3)).
+    #[getter]
+    fn shape_hulls(&self) -> Vec<Option<Hull>> {
+        use grasp6d_core::urdf::Round;
+        let shapes = self.inner.urdf.links.iter().flat_map(|l| l.boxes.iter());
+        shapes
+            .map(|b| match b.round {
+                Some(Round::Convex(p)) => Some((p.points.iter().map(|v| v.to_array()).collect(), p.triangles.clone())),
+                _ => None,
+            })
+            .collect()
     }
 
     /// The hand's name (its actuation file's).
@@ -138,7 +206,8 @@ impl PyHand {
     }
 
     /// For each collision shape, in the order of `boxes`: ("box", 0, 0), ("cylinder", radius,
-    /// half length along the shape frame's y) or ("sphere", radius, 0).
+    /// half length along the shape frame's y), ("sphere", radius, 0) or ("convex", 0, 0) (a
+    /// piece of a mesh: `shape_hulls`).
     #[getter]
     fn shape_kinds(&self) -> Vec<(&'static str, f32, f32)> {
         use grasp6d_core::urdf::Round;
@@ -148,6 +217,7 @@ impl PyHand {
                 None => ("box", 0.0, 0.0),
                 Some(Round::Cylinder { radius, half_length }) => ("cylinder", radius, half_length),
                 Some(Round::Sphere { radius }) => ("sphere", radius, 0.0),
+                Some(Round::Convex(_)) => ("convex", 0.0, 0.0),
             })
             .collect()
     }

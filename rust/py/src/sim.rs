@@ -85,7 +85,7 @@ fn params_from(hand: &HandModel, d: Option<&Bound<'_, PyDict>>) -> PyResult<SimP
     Ok(p)
 }
 
-fn decomposition_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<DecompositionParams> {
+pub(crate) fn decomposition_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<DecompositionParams> {
     let mut p = DecompositionParams::default();
     let Some(d) = d else { return Ok(p) };
     for (k, v) in d.iter() {

@@ -98,6 +98,7 @@ impl PlacedBox {
             None => f(&self.cuboid),
             Some(Round::Cylinder { radius, half_length }) => f(&Cylinder::new(half_length, radius)),
             Some(Round::Sphere { radius }) => f(&Ball::new(radius)),
+            Some(Round::Convex(p)) => f(&p.poly),
         }
     }
 }
@@ -271,8 +272,14 @@ impl HandModel {
 
     /// A hand from URDF text and actuation-file (JSON) text.
     pub fn from_text(urdf_text: &str, actuation_text: &str) -> Result<Self> {
-        let urdf = Urdf::parse(urdf_text)?;
+        Self::from_text_with(urdf_text, actuation_text, &crate::mesh::MeshOptions::default())
+    }
+
+    /// A hand from URDF text and actuation-file text, its `<mesh>`es found and decomposed as
+    /// `meshes` says (the URDF's folder, package folders, a cache: `mesh::MeshOptions`).
+    pub fn from_text_with(urdf_text: &str, actuation_text: &str, meshes: &crate::mesh::MeshOptions) -> Result<Self> {
         let file = HandFile::parse(actuation_text)?;
+        let urdf = Urdf::parse_below(urdf_text, Some(&file.palm.link), meshes)?;
         let params = file.params();
         let palm = urdf.link_index(&params.palm_link)?;
         let (parent_joint, order) = tree(&urdf, palm)?;

@@ -240,6 +240,7 @@ fn hand_colliders(
                 None => ColliderBuilder::cuboid(b.half_extents.x, b.half_extents.y, b.half_extents.z),
                 Some(Round::Cylinder { radius, half_length }) => ColliderBuilder::cylinder(half_length, radius),
                 Some(Round::Sphere { radius }) => ColliderBuilder::ball(radius),
+                Some(Round::Convex(piece)) => ColliderBuilder::new(rapier3d::parry::shape::SharedShape::new(piece.poly.clone())),
             };
             let c = shape.position(pose).density(0.0).friction(p.friction).restitution(0.0).collision_groups(groups).solver_groups(groups);
             let h = colliders.insert_with_parent(c, body, bodies);
