@@ -114,6 +114,27 @@ def test_a_vendor_urdf_loads_unedited(name):
     assert len(hand.mesh().vertices) > 8 * len(hand.core.shape_kinds) / 2
 
 
+def test_the_2f85_collada_meshes_are_its_obj_meshes(tmp_path):
+    # the vendor ships both (the OBJs converted from the DAEs): the same pieces, whichever is read
+    urdf = vendor_urdf("robotiq_2f85_airo")
+    actuation = VENDOR_ACTUATION / "robotiq_2f85_airo.hand.json"
+    text = urdf.read_text()
+    meshes = (urdf.parent / ".." / "meshes" / "collision").resolve()
+    for part in ("inner_finger", "inner_knuckle", "outer_finger", "outer_knuckle"):
+        name = f"robotiq_arg2f_85_{part}"
+        assert f"../meshes/collision/{name}.obj" in text
+        text = text.replace(f"../meshes/collision/{name}.obj", f"file://{meshes / name}.dae")
+    text = text.replace("../meshes/collision/robotiq_arg2f_base_link.obj", f"{meshes}/robotiq_arg2f_base_link.stl")
+    (tmp_path / "dae.urdf").write_text(text)
+    dae, obj = grasp6d.Hand.load(tmp_path / "dae.urdf", actuation), grasp6d.Hand.load(urdf, actuation)
+    assert sorted({m["filename"].rsplit(".", 1)[1] for m in dae.core.meshes}) == ["dae", "stl"]
+    for q in (dae.state("open"), dae.state("closed")):
+        (p1, h1, l1), (p2, h2, l2) = dae.boxes(q), obj.boxes(q)
+        np.testing.assert_array_equal(l1, l2)
+        np.testing.assert_allclose(p1, p2, atol=2e-6)
+        np.testing.assert_allclose(h1, h2, atol=2e-6)
+
+
 def test_the_vendor_barrett_holds_a_3cm_cube_at_its_grasp_centre():
     hand = grasp6d.Hand.load(
         vendor_urdf("barrett_bhand_dexsuite"), VENDOR_ACTUATION / "barrett_bhand_dexsuite.hand.json"

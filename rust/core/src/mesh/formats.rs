@@ -1,7 +1,9 @@
 //! Triangle meshes from the files vendor URDFs point at: STL (binary and ASCII), Wavefront OBJ,
 //! COLLADA (DAE) and glTF 2.0 (`.gltf` with its buffers, or `.glb`). Only the geometry is read
 //! (positions and triangles; polygons are split into fans), in the file's own frame and units,
-//! COLLADA's `<unit>` and `<up_axis>` and the node transforms of COLLADA and glTF scenes applied.
+//! COLLADA's `<unit>` and the node transforms of COLLADA and glTF scenes applied. COLLADA's
+//! `<up_axis>` is not: ROS reads a URDF's meshes in their own axes whatever it says (RViz, and
+//! MoveIt's geometric_shapes, undo the turn their importer makes), and vendor files rely on it.
 
 use crate::error::{Error, Result};
 
@@ -347,26 +349,17 @@ fn dae_node(doc: &roxmltree::Document, node: roxmltree::Node, parent: &Affine, o
 }
 
 /// COLLADA: the geometry the visual scene instantiates (every geometry when there is no
-/// scene), scaled by `<unit meter>` and turned from `<up_axis>` Y_UP or X_UP to z up.
+/// scene), scaled by `<unit meter>`, in the file's axes (`<up_axis>` ignored, as ROS does).
 fn dae(s: &str) -> Result<RawMesh> {
     let doc = roxmltree::Document::parse(s).map_err(|e| Error::Mesh(format!("COLLADA is not XML: {e}")))?;
     let asset = doc.root_element().children().find(|c| c.has_tag_name("asset"));
-    let unit = asset
+    let u = asset
         .and_then(|a| a.children().find(|c| c.has_tag_name("unit")))
         .and_then(|u| u.attribute("meter"))
         .map(|m| num(m, "COLLADA unit"))
         .transpose()?
         .unwrap_or(1.0);
-    let up = asset.and_then(|a| a.children().find(|c| c.has_tag_name("up_axis"))).and_then(|u| u.text()).unwrap_or("Y_UP").trim();
-    let u = unit;
-    let root: Affine = match up {
-        "Z_UP" => [[u, 0.0, 0.0, 0.0], [0.0, u, 0.0, 0.0], [0.0, 0.0, u, 0.0]],
-        // y up to z up: (x, y, z) -> (x, -z, y)
-        "Y_UP" => [[u, 0.0, 0.0, 0.0], [0.0, 0.0, -u, 0.0], [0.0, u, 0.0, 0.0]],
-        // x up (right -y, in z) to z up (right x, in -y): (x, y, z) -> (-y, -z, x)
-        "X_UP" => [[0.0, -u, 0.0, 0.0], [0.0, 0.0, -u, 0.0], [u, 0.0, 0.0, 0.0]],
-        other => return Err(Error::Mesh(format!("COLLADA: unknown up_axis {other:?}"))),
-    };
+    let root: Affine = [[u, 0.0, 0.0, 0.0], [0.0, u, 0.0, 0.0], [0.0, 0.0, u, 0.0]];
     let mut out = RawMesh::default();
     let scene = doc
         .descendants()
@@ -628,7 +621,7 @@ mod tests {
     }
 
     #[test]
-    fn collada_units_up_axis_and_node_transforms() {
+    fn collada_units_and_node_transforms() {
         let pos: Vec<String> = TET.iter().flatten().map(|x| x.to_string()).collect();
         let p: Vec<String> = TET_FACES.iter().flatten().flat_map(|i| [i.to_string(), "0".into()]).collect();
         let dae = format!(
@@ -646,9 +639,9 @@ mod tests {
             p.join(" ")
         );
         let m = parse(dae.as_bytes(), "dae", &none).unwrap();
-        // mm to m, the node 1 m along y-up's z, then y up turned to z up: (x, y, z) -> (x, -z, y)
+        // mm to m and the node 1 m along z; Y_UP ignored, as ROS does
         let want = RawMesh {
-            vertices: TET.iter().map(|p| [p[0] * 1e-3, -(p[2] * 1e-3 + 1.0), p[1] * 1e-3]).collect(),
+            vertices: TET.iter().map(|p| [p[0] * 1e-3, p[1] * 1e-3, p[2] * 1e-3 + 1.0]).collect(),
             triangles: TET_FACES.to_vec(),
         };
         assert_eq!(soup(&m), soup(&want));
