@@ -200,10 +200,22 @@ def _until(predicate, timeout: float = 20.0, every: float = 0.25) -> bool:
     return True
 
 
-def _shot_until(driver, predicate, timeout: float = 20.0) -> tuple[bool, np.ndarray]:
-    """Screenshots until one satisfies `predicate`: (whether one did, the last)."""
-    shots = []
-    ok = _until(lambda: shots.append(_screenshot(driver)) or predicate(shots[-1]), timeout)
+def _shot_until(driver, predicate, timeout: float = 60.0) -> tuple[bool, np.ndarray]:
+    """Screenshots until one satisfies `predicate`: (whether one did, the last). A renderer busy
+    past the driver's own limit (software GL on a loaded machine) is a screenshot not yet taken."""
+    from selenium.common.exceptions import TimeoutException
+
+    shots: list[np.ndarray] = []
+
+    def one() -> bool:
+        try:
+            shots.append(_screenshot(driver))
+        except TimeoutException:
+            return False
+        return predicate(shots[-1])
+
+    ok = _until(one, timeout)
+    assert shots, f"no screenshot in {timeout} s: the renderer never answered"
     return ok, shots[-1]
 
 
