@@ -51,7 +51,7 @@ step "stubtest"
 step "pytest (installed package, outside the source tree)"
 mkdir -p "$WORK/pytest"
 set +e
-(cd "$WORK/pytest" && GRASP6D_REQUIRE_INSTALLED=1 "$PY" -m pytest -q -p no:cacheprovider "$ROOT/tests" "$@")
+(cd "$WORK/pytest" && GRASP6D_REQUIRE_INSTALLED=1 "$PY" -m pytest -q -p no:cacheprovider --durations=15 "$ROOT/tests" "$@")
 rc=$?
 set -e
 if [ "$rc" -eq 5 ]; then
