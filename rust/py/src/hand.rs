@@ -82,7 +82,8 @@ impl PyHand {
 
     /// Each `<mesh>` the URDF's collision geometry uses, as loaded: a dict of its link,
     /// filename (as written), path (None when given as bytes), sha256 (of its bytes), scale,
-    /// key (of its decomposition in the cache), pieces (how many convex pieces), source
+    /// key (of its decomposition in the cache), pieces (how many convex pieces), deviation (m,
+    /// the farthest its pieces were moved inward by simplifying their hulls), source
     /// ("computed", "memory" or "disk") and seconds (spent decomposing).
     #[getter]
     fn meshes<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
@@ -99,6 +100,7 @@ impl PyHand {
                 d.set_item("scale", m.scale.to_vec())?;
                 d.set_item("key", &m.key)?;
                 d.set_item("pieces", m.pieces)?;
+                d.set_item("deviation", m.deviation)?;
                 d.set_item("source", m.source)?;
                 d.set_item("seconds", m.seconds)?;
                 Ok(d)

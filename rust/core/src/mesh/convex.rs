@@ -29,6 +29,9 @@ pub struct ConvexPiece {
     pub half_extents: Vector,
     /// Its volume (m^3).
     pub volume: f64,
+    /// How far outside it the farthest point it was made from lies (m): 0, or up to
+    /// `SIMPLIFY_TOLERANCE` when its hull had more than `MAX_VERTICES` vertices (`simplify`).
+    pub deviation: f32,
     /// parry's polyhedron of the same points (support maps, penetration, the simulation).
     pub poly: ConvexPolyhedron,
 }
@@ -50,10 +53,78 @@ fn hull_normal(p: &[Vector], t: [u32; 3]) -> V3 {
     }
 }
 
+/// The most vertices a piece keeps: a vendor's mesh hull of hundreds of vertices is simplified
+/// to this many at most (the exact queries cost in proportion to the vertex count).
+pub const MAX_VERTICES: usize = 48;
+
+/// The simplification stops adding vertices once every dropped one lies within this (m) of the
+/// piece.
+pub const SIMPLIFY_TOLERANCE: f32 = 2.5e-4;
+
+/// The signed distance of `p` beyond the hull `(v, t)`: the largest over its face planes (0 or
+/// less inside; outside, a lower bound of the distance, exact where a face is nearest).
+fn beyond(v: &[Vector], t: &[[u32; 3]], p: Vector) -> f64 {
+    t.iter().map(|&f| dot(hull_normal(v, f), sub(v64(p), v64(v[f[0] as usize])))).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// At most `MAX_VERTICES` of hull vertices `hv` whose hull all of them lie within
+/// `SIMPLIFY_TOLERANCE` of (or as near as that many allow): the extreme vertices along the axes
+/// and the diagonals, then, one at a time, the vertex farthest outside the hull of those chosen.
+/// The result lies inside the hull of `hv`; returns it and the farthest a dropped vertex lies
+/// outside it (m).
+pub fn simplify(hv: &[Vector]) -> (Vec<Vector>, f32) {
+    if hv.len() <= MAX_VERTICES {
+        return (hv.to_vec(), 0.0);
+    }
+    let mut chosen: Vec<usize> = Vec::new();
+    for x in [-1.0f32, 0.0, 1.0] {
+        for y in [-1.0f32, 0.0, 1.0] {
+            for z in [-1.0f32, 0.0, 1.0] {
+                let d = Vector::new(x, y, z);
+                if d == Vector::ZERO {
+                    continue;
+                }
+                let i = (0..hv.len()).max_by(|&a, &b| hv[a].dot(d).total_cmp(&hv[b].dot(d))).expect("not empty");
+                if !chosen.contains(&i) {
+                    chosen.push(i);
+                }
+            }
+        }
+    }
+    let mut deviation = f64::INFINITY;
+    while chosen.len() < MAX_VERTICES {
+        let pts: Vec<Vector> = chosen.iter().map(|&i| hv[i]).collect();
+        let (v, t) = convex_hull(&pts);
+        let (far, d) = (0..hv.len())
+            .filter(|i| !chosen.contains(i))
+            .map(|i| (i, if t.len() < 4 { f64::INFINITY } else { beyond(&v, &t, hv[i]) }))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .expect("more vertices than chosen");
+        deviation = d;
+        if d <= SIMPLIFY_TOLERANCE as f64 {
+            break;
+        }
+        chosen.push(far);
+    }
+    if chosen.len() == MAX_VERTICES {
+        let pts: Vec<Vector> = chosen.iter().map(|&i| hv[i]).collect();
+        let (v, t) = convex_hull(&pts);
+        deviation = (0..hv.len()).map(|i| beyond(&v, &t, hv[i])).fold(0.0, f64::max);
+    }
+    chosen.sort_unstable();
+    (chosen.iter().map(|&i| hv[i]).collect(), deviation.max(0.0) as f32)
+}
+
 impl ConvexPiece {
-    /// The convex hull of `points` (mesh frame), or None when it is flat or degenerate.
+    /// The convex hull of `points` (mesh frame), simplified to at most `MAX_VERTICES` vertices
+    /// (`simplify`), or None when it is flat or degenerate.
     pub fn from_points(points: &[Vector]) -> Option<Self> {
         let (hv, hi) = convex_hull(points);
+        if hi.len() < 4 {
+            return None;
+        }
+        let (kept, deviation) = simplify(&hv);
+        let (hv, hi) = if kept.len() < hv.len() { convex_hull(&kept) } else { (hv, hi) };
         if hi.len() < 4 {
             return None;
         }
@@ -67,7 +138,7 @@ impl ConvexPiece {
         let center = if inside { mid } else { hv.iter().copied().sum::<Vector>() / hv.len() as f32 };
         let local: Vec<Vector> = hv.iter().map(|&p| p - center).collect();
         let (points, triangles) = convex_hull(&local);
-        Self::from_parts(center, points, triangles)
+        Self::from_parts(center, points, triangles).map(|p| ConvexPiece { deviation, ..p })
     }
 
     /// The piece of given hull vertices (piece frame) and outward triangles, its frame's origin
@@ -101,7 +172,7 @@ impl ConvexPiece {
             }
         }
         let half_extents = points.iter().fold(Vector::ZERO, |h, p| h.max(p.abs()));
-        Some(ConvexPiece { points, triangles, edges, normals, center, half_extents, volume, poly })
+        Some(ConvexPiece { points, triangles, edges, normals, center, half_extents, volume, deviation: 0.0, poly })
     }
 
     /// The piece at `world` (its frame in the object frame), in f64.
@@ -204,6 +275,25 @@ mod tests {
         assert!((p.volume - 8e-6).abs() < 1e-10);
         assert_eq!(p.normals.len(), 6);
         assert!(ConvexPiece::from_points(&pts[..4].iter().map(|p| p * Vector::new(1.0, 1.0, 0.0)).collect::<Vec<_>>()).is_none(), "flat");
+    }
+
+    #[test]
+    fn a_hull_of_many_vertices_is_simplified_within_its_deviation() {
+        // 600 points on a 2 cm sphere: every one a hull vertex
+        let mut rng = Rng::for_item(11, 0, 0);
+        let pts: Vec<Vector> = (0..600).map(|_| rng.direction() * 0.02).collect();
+        let p = ConvexPiece::from_points(&pts).unwrap();
+        assert_eq!(p.points.len(), MAX_VERTICES);
+        assert!(p.deviation > 0.0 && p.deviation < 0.004, "{}", p.deviation);
+        // the kept vertices are input points; every input point within the deviation outside
+        let placed: Vec<Vector> = p.points.iter().map(|&q| q + p.center).collect();
+        assert!(placed.iter().all(|q| pts.iter().any(|r| (*q - *r).length() < 1e-7)));
+        let worst = pts.iter().map(|&r| beyond(&p.points, &p.triangles, r - p.center)).fold(0.0, f64::max);
+        assert!((worst - p.deviation as f64).abs() < 1e-6, "{worst} vs {}", p.deviation);
+        // a hull with few vertices is kept whole
+        let few: Vec<Vector> = pts[..20].to_vec();
+        let q = ConvexPiece::from_points(&few).unwrap();
+        assert_eq!((q.points.len(), q.deviation), (20, 0.0));
     }
 
     #[test]

@@ -48,6 +48,9 @@ pub struct MeshUse {
     pub key: String,
     /// How many convex pieces it became.
     pub pieces: usize,
+    /// The farthest the mesh's pieces were moved inward by simplifying their hulls (m; 0 when
+    /// none had more than `convex::MAX_VERTICES` vertices).
+    pub deviation: f32,
     /// Where the pieces came from: "computed", "memory" or "disk".
     pub source: &'static str,
     /// Seconds spent decomposing (0 unless computed).
@@ -143,8 +146,13 @@ impl MeshOptions {
         let p = &self.decomposition;
         let key = sha256_hex(
             format!(
-                "grasp6d hand mesh v1|{sha256}|{format}|{scale:?}|{} {} {} {}",
-                p.resolution, p.concavity, p.max_hulls, p.convex_tolerance
+                "grasp6d hand mesh v2|{sha256}|{format}|{scale:?}|{} {} {} {}|{} {}",
+                p.resolution,
+                p.concavity,
+                p.max_hulls,
+                p.convex_tolerance,
+                super::convex::MAX_VERTICES,
+                super::convex::SIMPLIFY_TOLERANCE
             )
             .as_bytes(),
         );
@@ -156,6 +164,7 @@ impl MeshOptions {
             scale,
             key: key.clone(),
             pieces: 0,
+            deviation: 0.0,
             source: "memory",
             seconds: 0.0,
         };
@@ -185,6 +194,7 @@ impl MeshOptions {
             remember(&key, parts)
         };
         used.pieces = pieces.len();
+        used.deviation = pieces.iter().map(|p| p.deviation).fold(0.0, f32::max);
         Ok((pieces, used))
     }
 }
@@ -209,6 +219,7 @@ pub fn decompose(raw: &formats::RawMesh, scale: [f64; 3], p: &DecompositionParam
 #[derive(serde::Serialize, serde::Deserialize)]
 struct CachedPiece {
     center: [f32; 3],
+    deviation: f32,
     points: Vec<[f32; 3]>,
     triangles: Vec<[u32; 3]>,
 }
@@ -221,13 +232,17 @@ struct CacheFile {
 
 fn read_cache(path: &Path) -> Option<Vec<ConvexPiece>> {
     let f: CacheFile = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
-    if f.format != 1 {
+    if f.format != 2 {
         return None;
     }
     let pieces: Option<Vec<ConvexPiece>> = f
         .pieces
         .into_iter()
-        .map(|p| ConvexPiece::from_parts(Vector::from_array(p.center), p.points.into_iter().map(Vector::from_array).collect(), p.triangles))
+        .map(|p| {
+            let d = p.deviation;
+            ConvexPiece::from_parts(Vector::from_array(p.center), p.points.into_iter().map(Vector::from_array).collect(), p.triangles)
+                .map(|q| ConvexPiece { deviation: d, ..q })
+        })
         .collect();
     pieces.filter(|p| !p.is_empty())
 }
@@ -235,11 +250,12 @@ fn read_cache(path: &Path) -> Option<Vec<ConvexPiece>> {
 /// Writes the pieces (best effort: a cache that cannot be written is only slower next time).
 fn write_cache(dir: &Path, key: &str, pieces: &[ConvexPiece]) {
     let f = CacheFile {
-        format: 1,
+        format: 2,
         pieces: pieces
             .iter()
             .map(|p| CachedPiece {
                 center: p.center.to_array(),
+                deviation: p.deviation,
                 points: p.points.iter().map(|q| q.to_array()).collect(),
                 triangles: p.triangles.clone(),
             })
