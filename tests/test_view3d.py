@@ -124,8 +124,9 @@ def test_a_dataset_scene_colours_each_grasp_by_its_label():
 
 
 # --- in a real browser --------------------------------------------------------------------------
-def _browser():
-    """Headless Chromium (Debian's) through selenium, software WebGL."""
+def _browser(profile: Path):
+    """Headless Chromium (Debian's) through selenium, software WebGL, its profile in `profile` (a
+    folder pytest removes: left to itself, Chromium leaves one in /tmp at every start)."""
     try:
         from selenium import webdriver
         from selenium.webdriver.chrome.service import Service
@@ -143,15 +144,16 @@ def _browser():
         "--use-angle=swiftshader",
         "--enable-unsafe-swiftshader",
         "--window-size=900,700",
+        f"--user-data-dir={profile}",
     ):
         opts.add_argument(arg)
     return webdriver.Chrome(options=opts, service=Service(CHROMEDRIVER))
 
 
 @pytest.fixture(scope="module")
-def chromium():
+def chromium(tmp_path_factory):
     _need_viser()
-    driver = _browser()
+    driver = _browser(tmp_path_factory.mktemp("chromium-profile"))
     yield driver
     driver.quit()
 
