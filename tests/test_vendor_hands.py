@@ -150,3 +150,35 @@ def test_the_vendor_actuation_files_are_valid_json_naming_their_urdf():
     for name, (rel, _, _) in VENDOR.items():
         data = json.loads((VENDOR_ACTUATION / f"{name}.hand.json").read_text())
         assert data["name"] == name and data["urdf"] == Path(rel).name
+
+
+def test_the_pictures_draw_a_mesh_piece_as_itself(meshed_jaw):
+    """A pad mesh that is not a box (an octahedron in the pad's box: 6 vertices, 8 faces) is
+    drawn as its convex piece by Hand.mesh, the replay's pictures and the 3-D view, not as the
+    piece's bounding box."""
+    from grasp6d.viz import animation, view3d
+
+    octahedron = "v 0.005 0 0\nv -0.005 0 0\nv 0 0.01 0\nv 0 -0.01 0\nv 0 0 0.025\nv 0 0 -0.025\n" + "".join(
+        f"f {a} {b} {c}\n"
+        for a, b, c in ((1, 3, 5), (3, 2, 5), (2, 4, 5), (4, 1, 5), (3, 1, 6), (2, 3, 6), (4, 2, 6), (1, 4, 6))
+    )
+    for path in (
+        meshed_jaw / "hand" / "meshes" / "pad.obj",
+        meshed_jaw / "packages" / "jaw_description" / "meshes" / "pad.obj",
+    ):
+        path.write_text(octahedron)
+    hand = grasp6d.Hand.load(meshed_jaw / "hand" / "my_jaw.urdf", package_dirs=[meshed_jaw / "packages"])
+    hulls = hand.core.shape_hulls
+    assert [None if h is None else len(h[0]) for h in hulls] == [None, 6, 6]
+    faces = 12 + 2 * 8  # the palm's box and the two pieces
+    assert len(hand.mesh().faces) == faces
+    assert sum(len(m.faces) for m in _link_meshes(animation, hand)) == faces  # the replay's shapes
+    parts = view3d.hand_parts(hand, np.eye(4), "plan")
+    assert sum(len(p.faces) for p in parts) == faces
+
+
+def _link_meshes(animation, hand):
+    """Each shape the replay's pictures and the 3-D view's replay draw, in its link's frame."""
+    from grasp6d.geometry.hand import shape_mesh
+
+    return [shape_mesh(kind, half, pose, hull) for _, pose, half, kind, hull in animation.link_shapes(hand)]

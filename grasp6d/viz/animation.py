@@ -26,15 +26,15 @@ FINGER_RGB = (0.25, 0.45, 0.85)
 OBJECT_RGB = (0.95, 0.55, 0.2)
 
 
-def link_shapes(hand) -> list[tuple[int, np.ndarray, np.ndarray, tuple]]:
+def link_shapes(hand) -> list[tuple[int, np.ndarray, np.ndarray, tuple, tuple | None]]:
     """Each collision shape as (link index, pose in the link frame (4, 4), half extents (3,),
-    its `shape_kinds` entry)."""
+    its `shape_kinds` entry, its `shape_hulls` entry: a mesh's convex piece, or None)."""
     core = core_hand(hand)
     q = np.zeros(len(core.joint_names))
     links = core.link_poses(q)
     poses, half, link = core.boxes(q)
-    kinds = core.shape_kinds
-    return [(int(k), np.linalg.inv(links[k]) @ poses[i], half[i], kinds[i]) for i, k in enumerate(link)]
+    kinds, hulls = core.shape_kinds, core.shape_hulls
+    return [(int(k), np.linalg.inv(links[k]) @ poses[i], half[i], kinds[i], hulls[i]) for i, k in enumerate(link)]
 
 
 def _object_mesh(obj):
@@ -56,11 +56,11 @@ def _scene(rep, hand, obj, k: int):
     mesh.apply_transform(M @ rep.object[k])
     meshes.append((mesh, OBJECT_RGB, 0.95))
     moving = {link for links in core_hand(hand).finger_links for link in links}
-    for link, in_link, half, kind in link_shapes(hand):
+    for link, in_link, half, kind, hull in link_shapes(hand):
         palm = link not in moving
         meshes.append(
             (
-                shape_mesh(kind, half, M @ rep.links[k][link] @ in_link),
+                shape_mesh(kind, half, M @ rep.links[k][link] @ in_link, hull),
                 PALM_RGB if palm else FINGER_RGB,
                 0.35 if palm else 0.85,
             )

@@ -153,8 +153,9 @@ def hand_parts(hand: Hand, pose: np.ndarray, layer: str, q=None, opacity: float 
     poses, half, links = hand.boxes(q, pose)
     moving = {link for links in hand.core.finger_links for link in links}
     groups: dict[str, list] = {"palm": [], "fingers": []}
-    for T, h, link, kind in zip(poses, half, links, hand.core.shape_kinds, strict=True):
-        groups["fingers" if link in moving else "palm"].append(shape_mesh(kind, h, T))
+    shapes = zip(poses, half, links, hand.core.shape_kinds, hand.core.shape_hulls, strict=True)
+    for T, h, link, kind, hull in shapes:
+        groups["fingers" if link in moving else "palm"].append(shape_mesh(kind, h, T, hull))
     out = []
     for key, meshes in groups.items():
         if meshes:
@@ -203,8 +204,8 @@ def replay_frames(hand: Hand, obj: Object, pose: np.ndarray, shakes: int = 10, s
     rep = simulate_replay(hand, obj, pose, shakes=shakes, seed=seed, index=index)
     shapes = []
     moving = {link for links in hand.core.finger_links for link in links}
-    for j, (link, in_link, half, kind) in enumerate(link_shapes(hand)):
-        m = shape_mesh(kind, half, in_link)
+    for j, (link, in_link, half, kind, hull) in enumerate(link_shapes(hand)):
+        m = shape_mesh(kind, half, in_link, hull)
         color = FINGER_RGB if link in moving else PALM_RGB
         shapes.append((link, Part(f"replay/link_{link}/shape_{j}", np.asarray(m.vertices), np.asarray(m.faces), color)))
     o = rep.outcome
