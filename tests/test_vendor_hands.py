@@ -4,6 +4,7 @@ XML namespaces and full inertia tensors, each loaded unedited with an actuation 
 project's (tests/hands/vendor/). The vendor files come from PyPI packages, outside git: the tests
 that need them skip with the command that fetches them."""
 
+import base64
 import json
 import os
 from pathlib import Path
@@ -182,3 +183,28 @@ def _link_meshes(animation, hand):
     from grasp6d.geometry.hand import shape_mesh
 
     return [shape_mesh(kind, half, pose, hull) for _, pose, half, kind, hull in animation.link_shapes(hand)]
+
+
+def test_a_hand_with_meshes_is_rebuilt_from_its_record_alone(meshed_jaw):
+    """A dataset's record of a hand with meshes carries their bytes and decomposition settings:
+    the hand comes back from it with no file left, and its digest covers the meshes."""
+    import shutil
+
+    urdf = meshed_jaw / "hand" / "my_jaw.urdf"
+    hand = grasp6d.Hand.load(urdf, package_dirs=[meshed_jaw / "packages"])
+    record = json.loads(json.dumps(hand.record()))  # as a manifest stores it
+    assert sorted(record["meshes"]) == ["meshes/pad.obj", "package://jaw_description/meshes/pad.obj"]
+    shutil.rmtree(meshed_jaw)
+    again = grasp6d.Hand.from_record(record)
+    assert again.sha256 == hand.sha256 and again.record() == record
+    for a, b in zip(again.core.shape_hulls, hand.core.shape_hulls, strict=True):
+        assert (a is None and b is None) or np.array_equal(np.asarray(a[0]), np.asarray(b[0]))
+    # the digest covers the meshes' bytes: another pad is another hand, and an altered record is refused
+    bigger = PAD_OBJ.replace("0.025", "0.03")
+    altered = {**record, "meshes": {k: base64.b64encode(bigger.encode()).decode() for k in record["meshes"]}}
+    with pytest.raises(ValueError, match="does not match its digest"):
+        grasp6d.Hand.from_record(altered)
+    other = grasp6d.Hand.from_record({k: v for k, v in altered.items() if k != "sha256"})
+    assert other.sha256 != hand.sha256
+    # the shipped hands have no meshes: their records and digests are the texts' as before
+    assert "meshes" not in grasp6d.Hand.shipped("barrett_bh8_282").record()

@@ -9,6 +9,7 @@ the RobotiQ 3-finger of the paper first; their files are also embedded in the ex
 
 from __future__ import annotations
 
+import base64
 import hashlib
 from collections.abc import Sequence
 from pathlib import Path
@@ -38,13 +39,17 @@ def finger_commands(command, fingers: int = 3) -> list[float]:
 class Hand:
     """A hand model. Immutable; share one instance across calls (its shapes are built once)."""
 
-    def __init__(self, core: _core.Hand):
+    def __init__(self, core: _core.Hand, mesh_bytes: dict[str, bytes] | None = None, decomposition: dict | None = None):
         if not isinstance(core, _core.Hand):
             raise TypeError(
                 f"Hand wraps a _core.Hand, got {type(core).__name__}: use Hand.default(), "
                 "Hand.shipped(name), Hand.load(urdf) or Hand.resolve(...)"
             )
         self.core = core
+        #: the bytes of each collision mesh by its filename as the URDF writes it, and the
+        #: decomposition settings they were reduced with: what a record needs to rebuild the hand
+        self.mesh_bytes = dict(mesh_bytes or {})
+        self.decomposition = decomposition
 
     @classmethod
     def default(cls) -> Hand:
@@ -90,7 +95,21 @@ class Hand:
             cache_dir=None if cache_dir is None else Path(cache_dir),
             decomposition=decomposition,
         )
-        return cls(core)
+        # the files as the core found and hashed them (`sha256` checks they did not change since)
+        mesh_bytes = {m["filename"]: Path(m["path"]).read_bytes() for m in core.meshes}
+        hand = cls(core, mesh_bytes, decomposition)
+        hand._check_mesh_bytes()
+        return hand
+
+    def _check_mesh_bytes(self) -> None:
+        """Refuses mesh bytes that are not those the core reduced (a file changed while loading,
+        or a record altered)."""
+        for m in self.core.meshes:
+            data = self.mesh_bytes.get(m["filename"])
+            if data is None or hashlib.sha256(data).hexdigest() != m["sha256"]:
+                raise ValueError(
+                    f"hand {self.name}: the bytes of mesh {m['filename']!r} are not those it was built from"
+                )
 
     @classmethod
     def resolve(cls, hand: str | Path | Hand | None = None, actuation: str | Path | None = None) -> Hand:
@@ -120,21 +139,31 @@ class Hand:
 
     @property
     def sha256(self) -> str:
-        """Digest of the description (URDF and actuation texts): what datasets and models record."""
+        """Digest of the description: the URDF and actuation texts and, for a hand with meshes,
+        each mesh's bytes and the settings of its reduction to convex pieces (its cache key).
+        What datasets and models record."""
         h = hashlib.sha256()
         for text in (self.core.urdf_text, self.core.actuation_text):
             h.update(text.encode())
             h.update(b"\0")
+        for m in self.core.meshes:  # none for box, cylinder and sphere hands: their digest is the texts'
+            h.update(f"{m['filename']}\0{m['key']}\0".encode())
         return h.hexdigest()
 
     def record(self) -> dict:
-        """The hand as datasets and models record it: name, digest and both texts."""
-        return {
+        """The hand as datasets and models record it: name, digest, both texts and, for a hand
+        with meshes, their bytes (base64) and decomposition settings: enough to rebuild it."""
+        out: dict = {
             "name": self.name,
             "sha256": self.sha256,
             "urdf": self.core.urdf_text,
             "actuation": self.core.actuation_text,
         }
+        if self.core.meshes:
+            self._check_mesh_bytes()
+            out["meshes"] = {name: base64.b64encode(data).decode() for name, data in sorted(self.mesh_bytes.items())}
+            out["decomposition"] = self.decomposition
+        return out
 
     @classmethod
     def from_record(cls, record: dict | None) -> Hand:
@@ -145,7 +174,11 @@ class Hand:
         missing = [k for k in ("urdf", "actuation") if k not in record]
         if missing:
             raise ValueError(f"the hand record {record.get('name')!r} lacks {' and '.join(missing)}")
-        hand = cls(_core.Hand.from_text(record["urdf"], record["actuation"]))
+        meshes = {name: base64.b64decode(data) for name, data in record.get("meshes", {}).items()}
+        decomposition = record.get("decomposition")
+        core = _core.Hand.from_text(record["urdf"], record["actuation"], mesh_bytes=meshes, decomposition=decomposition)
+        hand = cls(core, meshes, decomposition)
+        hand._check_mesh_bytes()
         if hand.sha256 != record.get("sha256", hand.sha256):
             raise ValueError(f"the recorded hand {record.get('name')!r} does not match its digest")
         return hand
