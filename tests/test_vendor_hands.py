@@ -208,3 +208,13 @@ def test_a_hand_with_meshes_is_rebuilt_from_its_record_alone(meshed_jaw):
     assert other.sha256 != hand.sha256
     # the shipped hands have no meshes: their records and digests are the texts' as before
     assert "meshes" not in grasp6d.Hand.shipped("barrett_bh8_282").record()
+
+
+def test_the_command_line_finds_package_meshes_in_package_dirs(meshed_jaw, capsys):
+    from grasp6d.cli import main
+
+    hand = ["hands", "--hand", str(meshed_jaw / "hand" / "my_jaw.urdf"), "--no-test-grasp"]
+    assert main(hand) == 2
+    assert 'package "jaw_description" not found' in capsys.readouterr().err
+    assert main([*hand, "--package-dir", str(meshed_jaw / "packages")]) == 0
+    assert "open span" in capsys.readouterr().out

@@ -45,7 +45,8 @@ def default_of(function, name: str):
 
 
 def add_hand_options(ap: argparse.ArgumentParser) -> None:
-    """--hand and --actuation: a shipped hand by name, or a user's URDF with its actuation file."""
+    """--hand, --actuation and --package-dir: a shipped hand by name, or a user's URDF with its
+    actuation file and the folders its package:// meshes are found in."""
     ap.add_argument(
         "--hand",
         default=None,
@@ -54,11 +55,20 @@ def add_hand_options(ap: argparse.ArgumentParser) -> None:
     ap.add_argument(
         "--actuation", type=Path, help="with --hand FILE.urdf: its actuation file (default: FILE.hand.json beside it)"
     )
+    ap.add_argument(
+        "--package-dir",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="with --hand FILE.urdf: a folder holding ROS packages its package:// meshes name (repeatable; "
+        "the URDF's folder and its parents are searched first)",
+    )
 
 
 def hand_of(a: argparse.Namespace):
-    """The grasp6d.Hand of --hand and --actuation."""
-    return Hand.resolve(a.hand, a.actuation)
+    """The grasp6d.Hand of --hand, --actuation and --package-dir."""
+    return Hand.resolve(a.hand, a.actuation, package_dirs=a.package_dir)
 
 
 def fail(command: str, error: Exception) -> int:

@@ -112,9 +112,15 @@ class Hand:
                 )
 
     @classmethod
-    def resolve(cls, hand: str | Path | Hand | None = None, actuation: str | Path | None = None) -> Hand:
+    def resolve(
+        cls,
+        hand: str | Path | Hand | None = None,
+        actuation: str | Path | None = None,
+        *,
+        package_dirs: Sequence[str | Path] = (),
+    ) -> Hand:
         """The hand a user names: None (the default), a shipped hand's name, a URDF path (with its
-        actuation file), or a Hand."""
+        actuation file, its package:// meshes found also in `package_dirs`), or a Hand."""
         if isinstance(hand, Hand):
             return hand
         if hand is None or str(hand) == DEFAULT_HAND:
@@ -128,7 +134,7 @@ class Hand:
                 raise ValueError(f"{hand} is a shipped hand; an actuation file goes with a URDF")
             return cls.shipped(str(hand))
         if str(hand).endswith(".urdf") or Path(hand).is_file():
-            return cls.load(hand, actuation)
+            return cls.load(hand, actuation, package_dirs=package_dirs)
         raise ValueError(f"unknown hand {hand!r}: give a shipped hand ({', '.join(cls.names())}) or a URDF file")
 
     # --- identity ------------------------------------------------------------------------------
