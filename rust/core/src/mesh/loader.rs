@@ -8,11 +8,11 @@
 
 use super::convex::ConvexPiece;
 use super::formats;
-use super::sha256::sha256_hex;
 use crate::error::{Error, Result};
 use crate::object::ObjectShape;
 use crate::sim::{DecompositionParams, SimObject};
 use rapier3d::math::Vector;
+use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -280,10 +280,22 @@ impl crate::hand::HandModel {
     }
 }
 
+/// The SHA-256 digest of `data` as lowercase hexadecimal (64 characters): the meshes' content
+/// digests and the cache's keys.
+pub fn sha256_hex(data: &[u8]) -> String {
+    format!("{:x}", Sha256::digest(data))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::urdf::{Round, Urdf};
+
+    #[test]
+    fn content_digests_are_sha256() {
+        assert_eq!(sha256_hex(b""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+    }
 
     /// An OBJ of an L-shaped block (two bars at a right angle, 1 cm deep), in units of `unit` m.
     fn l_obj(unit: f64) -> String {
@@ -371,7 +383,7 @@ mod tests {
         let first = Urdf::parse_with(&urdf("l.obj", ""), &o).unwrap();
         let used = &first.meshes[0];
         assert_eq!((used.source, used.link.as_str(), used.filename.as_str()), ("computed", "palm", "l.obj"));
-        assert_eq!(used.sha256, super::super::sha256::sha256_hex(obj.as_bytes()));
+        assert_eq!(used.sha256, sha256_hex(obj.as_bytes()));
         assert!(dir.join(format!("{}.json", used.key)).is_file());
         let again = Urdf::parse_with(&urdf("l.obj", ""), &o).unwrap();
         assert_eq!(again.meshes[0].source, "memory");

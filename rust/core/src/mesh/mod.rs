@@ -4,7 +4,6 @@
 pub mod convex;
 pub mod formats;
 pub mod loader;
-pub mod sha256;
 
 pub use convex::ConvexPiece;
 pub use loader::{MeshOptions, MeshUse};
