@@ -265,6 +265,7 @@ pub fn hand_distance(obj: &ObjectShape, hand_pose: &Pose, boxes: &[PlacedBox]) -
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::math::twist_step;
 
     /// The exact distance of a box and a triangle that do not intersect (for other modules' tests).
     pub(crate) fn box_triangle_distance(b: &Box64, t: [V3; 3]) -> f64 {
@@ -309,14 +310,7 @@ pub(crate) mod tests {
         assert!(r.distance > 0.0);
         let eps = 1e-3f32;
         for k in 0..6 {
-            let mut xi = [0.0f32; 6];
-            xi[k] = eps;
-            let step = |s: f32| {
-                let v = Vector::new(xi[0], xi[1], xi[2]) * s;
-                let w = Vector::new(xi[3], xi[4], xi[5]) * s;
-                // left-applied twist: rotation about the object origin, then translation
-                Pose::from_parts(v, Rotation::from_scaled_axis(w)) * pose
-            };
+            let step = |s: f32| twist_step(&pose, k, eps * s);
             let fd = (hand_distance(&o, &step(1.0), h.open_boxes()).distance - hand_distance(&o, &step(-1.0), h.open_boxes()).distance)
                 / (2.0 * eps);
             assert!((fd - r.gradient[k]).abs() < 2e-3 * (1.0 + r.gradient[k].abs()), "component {k}: fd {fd} vs {}", r.gradient[k]);

@@ -87,6 +87,15 @@ pub fn interp(x: f64, xs: &[f64], ys: &[f64]) -> f64 {
     ys[ys.len() - 1]
 }
 
+/// `pose` moved by `h` along coordinate `k` of the twist (v, w) of the convention above (applied on
+/// the left): what finite differences of a pose gradient step by.
+#[cfg(test)]
+pub(crate) fn twist_step(pose: &Pose, k: usize, h: f32) -> Pose {
+    let mut xi = [0.0f32; 6];
+    xi[k] = h;
+    Pose::from_parts(Vector::new(xi[0], xi[1], xi[2]), Rotation::from_scaled_axis(Vector::new(xi[3], xi[4], xi[5]))) * *pose
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

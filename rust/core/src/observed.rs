@@ -229,6 +229,7 @@ pub fn plane_distance(plane: &Plane, hand_pose: &Pose, boxes: &[PlacedBox]) -> (
 mod tests {
     use super::*;
     use crate::hand::HandModel;
+    use crate::math::twist_step;
     use crate::object::ObjectShape;
     use rapier3d::math::Rotation;
 
@@ -314,14 +315,10 @@ mod tests {
             .fold(f64::INFINITY, f64::min);
         assert!((d - brute).abs() < 1e-6, "{d} vs {brute}");
         let eps = 1e-4f32;
-        for k in 0..6 {
-            let step = |s: f32| {
-                let mut xi = [0.0f32; 6];
-                xi[k] = eps * s;
-                Pose::from_parts(Vector::new(xi[0], xi[1], xi[2]), Rotation::from_scaled_axis(Vector::new(xi[3], xi[4], xi[5]))) * pose
-            };
+        for (k, g) in grad.iter().enumerate() {
+            let step = |s: f32| twist_step(&pose, k, eps * s);
             let fd = (plane_distance(&plane, &step(1.0), boxes).0 - plane_distance(&plane, &step(-1.0), boxes).0) / (2.0 * eps as f64);
-            assert!((fd - grad[k]).abs() < 2e-3, "component {k}: fd {fd} vs {}", grad[k]);
+            assert!((fd - g).abs() < 2e-3, "component {k}: fd {fd} vs {g}");
         }
     }
 }

@@ -458,7 +458,7 @@ mod tests {
     #[test]
     fn the_gradient_to_pieces_matches_finite_differences() {
         use crate::distance::hand_distance;
-        use rapier3d::math::Rotation;
+        use crate::math::twist_step;
         let (v, f) = crate::object::ObjectShape::box_mesh([0.06, 0.05, 0.04]);
         let obj = crate::object::ObjectShape::new(&v, &f).unwrap();
         let shapes = l_block();
@@ -471,11 +471,7 @@ mod tests {
             }
             let eps = 1e-4f32;
             for k in 0..6 {
-                let step = |s: f32| {
-                    let mut xi = [0.0f32; 6];
-                    xi[k] = eps * s;
-                    Pose::from_parts(Vector::new(xi[0], xi[1], xi[2]), Rotation::from_scaled_axis(Vector::new(xi[3], xi[4], xi[5]))) * pose
-                };
+                let step = |s: f32| twist_step(&pose, k, eps * s);
                 let fd =
                     (hand_distance(&obj, &step(1.0), &shapes).distance - hand_distance(&obj, &step(-1.0), &shapes).distance) / (2.0 * eps);
                 assert!(
