@@ -45,21 +45,19 @@ FINGER_RGB = (64, 115, 217)
 START_OPACITY = 0.35
 #: a label's colour (LABEL_NAMES order: failed, robust, loose, invalid)
 LABEL_RGB = {"failed": (215, 48, 39), "robust": (40, 160, 70), "loose": (235, 175, 20), "invalid": (130, 130, 130)}
-#: viridis at 0, 1/4, 1/2, 3/4, 1: low scores dark blue, high scores yellow
-VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=float)
 #: the layers of a scene, each a node of the viser scene (its checkbox) and a group of the GLB
 LAYERS = ("object", "start", "plan", "path", "grasps", "replay")
 
 
 def colormap(values) -> np.ndarray:
-    """(n, 3) uint8 viridis colours of `values`, scaled from their minimum to their maximum."""
+    """(n, 3) uint8 viridis colours of `values` (low dark blue, high yellow), scaled from their
+    minimum to their maximum."""
+    from matplotlib import colormaps  # cost: matplotlib's colour maps, only for a path's colours
+
     v = np.asarray(values, dtype=float)
     lo, hi = (float(v.min()), float(v.max())) if len(v) else (0.0, 1.0)
     t = (v - lo) / (hi - lo) if hi > lo else np.full_like(v, 0.5)
-    x = t * (len(VIRIDIS) - 1)
-    i = np.clip(np.floor(x).astype(int), 0, len(VIRIDIS) - 2)
-    f = (x - i)[:, None]
-    return np.round(VIRIDIS[i] * (1 - f) + VIRIDIS[i + 1] * f).astype(np.uint8)
+    return np.round(255 * colormaps["viridis"](t)[:, :3]).astype(np.uint8)
 
 
 @dataclass
@@ -356,23 +354,11 @@ def _server(host: str, port: int):
 
 
 def wxyz(R: np.ndarray) -> np.ndarray:
-    """The unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
-    R = np.asarray(R, dtype=float)
-    t = np.trace(R)
-    if t > 0:
-        s = 2 * np.sqrt(1 + t)
-        q = [s / 4, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = 2 * np.sqrt(1 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = [(R[2, 1] - R[1, 2]) / s, s / 4, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
-    elif R[1, 1] > R[2, 2]:
-        s = 2 * np.sqrt(1 + R[1, 1] - R[0, 0] - R[2, 2])
-        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, s / 4, (R[1, 2] + R[2, 1]) / s]
-    else:
-        s = 2 * np.sqrt(1 + R[2, 2] - R[0, 0] - R[1, 1])
-        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, s / 4]
-    out = np.asarray(q, dtype=float)
-    return out / np.linalg.norm(out)
+    """The unit quaternion (w, x, y, z) of a rotation matrix, viser's order (scipy's is x, y, z, w,
+    as `grasp6d.poses.encode` reorders it too)."""
+    from scipy.spatial.transform import Rotation  # cost: see grasp6d.poses
+
+    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_quat()[[3, 0, 1, 2]]
 
 
 def _populate(server, scene: Scene, environment: bool = True) -> dict:
