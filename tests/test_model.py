@@ -151,3 +151,58 @@ def test_clear_errors(tmp_path, paper_model):
     (tmp_path / "junk.safetensors").write_bytes(b"not a model")
     with pytest.raises(ValueError, match="not a safetensors file"):
         load_model(tmp_path / "junk.safetensors")
+
+
+def _fixture_images(n_per_object=4):
+    import numpy as np
+    from conftest import FIXTURE_DATA
+
+    from grasp6d.dataset.reader import DatasetFolder
+
+    d = DatasetFolder(FIXTURE_DATA)
+    return d, torch.from_numpy(np.concatenate([d.depths(i, range(n_per_object)) for i in range(len(d))]))
+
+
+def test_he_initialisation_keeps_the_images_features_alive():
+    """He et al.'s draw: weight variance 2 / fan-in and zero biases, so each conv block keeps the
+    image's second moment; PyTorch's default loses most of it over four blocks, and the features
+    that differ from image to image are then far smaller than the pose inputs beside them."""
+    from grasp6d.model.network import initialise
+
+    data, images = _fixture_images()
+    spread = {}
+    for scheme in ("torch", "he"):
+        torch.manual_seed(0)
+        m = initialise(MixinCNN(ModelConfig.from_camera(data.camera, encoding="quat")), scheme)
+        with torch.no_grad():
+            spread[scheme] = float(m.features(images).std(0).mean())
+        if scheme == "he":
+            for layer in [*m.conv, *m.fc]:
+                if isinstance(layer, (torch.nn.Conv2d, torch.nn.Linear)):
+                    fan_in = layer.weight[0].numel()
+                    assert float(layer.weight.detach().var()) == pytest.approx(2 / fan_in, rel=0.15)
+                    assert float(layer.bias.detach().abs().max()) == 0.0
+    assert spread["he"] > 10 * spread["torch"], spread
+    with pytest.raises(ValueError, match="unknown weight initialisation"):
+        initialise(MixinCNN(ModelConfig()), "xavier")
+
+
+def test_image_reliance_is_zero_for_a_network_blind_to_the_image():
+    """Swapping each image for another object's changes nothing when the conv stage's output is
+    the same for every image, and changes P(robust) when the features depend on the image."""
+    from grasp6d.dataset.splits import make_splits
+    from grasp6d.model.measure import image_reliance
+    from grasp6d.model.network import initialise
+
+    data, _ = _fixture_images()
+    splits = make_splits(data, seed=0, min_robust=1, object_test=0.0)
+    torch.manual_seed(0)
+    m = initialise(MixinCNN(ModelConfig.from_camera(data.camera, encoding="quat")), "he")
+    seeing = image_reliance(m, data, splits, part="train", images=20)
+    assert seeing["objects"] >= 2 and seeing["pairs"] > 0
+    assert seeing["mean_abs_dp"] > 1e-3
+    with torch.no_grad():
+        last = [layer for layer in m.conv if isinstance(layer, torch.nn.Conv2d)][-1]
+        last.weight.zero_()  # every image gives the same features: relu(bias)
+    blind = image_reliance(m, data, splits, part="train", images=20)
+    assert blind["mean_abs_dp"] == 0.0 and blind["accuracy_swapped"] == blind["accuracy"]

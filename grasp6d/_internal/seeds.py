@@ -56,6 +56,7 @@ STREAMS: dict[str, Stream] = {
     ),
     "epoch": Stream(0x7EA1, "index,salt", "a training epoch's sample order (index: the epoch)"),
     "part-draws": Stream(0xC1A5, "index,salt", "the images and grasps drawn to measure a part (index: the part)"),
+    "image-reliance": Stream(0x1A6E, "index,salt", "the pairs image_reliance swaps images of (index: the part)"),
     "label-mix": Stream(0x313C, "salt", "the images label_mix pairs with every grasp of an object"),
     "bootstrap": Stream(0xB007, "salt", "bootstrap intervals of an accuracy"),
     "planning-problems": Stream(0x9B, "salt", "the planning study's problems"),

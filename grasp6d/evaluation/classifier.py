@@ -18,7 +18,7 @@ from tqdm import tqdm
 from .._internal.io import relative_to
 from ..dataset.reader import DatasetFolder
 from ..dataset.splits import PARTS, Splits, all_unseen, make_splits, part_pairs
-from ..model.measure import binary_metrics, per_object, predict_part
+from ..model.measure import binary_metrics, image_reliance, per_object, predict_part
 from ..model.network import MixinCNN
 from ..training.loop import SPLITS
 from ..viz.figures import pyplot, save_figure
@@ -69,6 +69,7 @@ def evaluate_classifier(
             m["images"] = r["images"]
             if part == "unseen" and m["n"]:
                 m["by_object"] = per_object(r["p"], r["y"], r["object"], [data.key(i) for i in range(len(data))])
+                m["image_swap"] = image_reliance(model, data, splits, part, images, batch, seed, device)
             m["paper_accuracy"] = TABLE_I[part] / 100
             out[part] = m
     finally:
@@ -109,6 +110,13 @@ def table_i_text(parts: dict, mode: str = "") -> str:
             f"{100 * m['precision']:>9.1f}{100 * m['recall']:>8.1f}{m['roc_auc']:>7.3f}{m['ece']:>7.3f}"
         )
     lines.append("95 % intervals: bootstrap over objects (o, parts with >= 5 objects) or over the drawn images (i)")
+    swap = parts["unseen"].get("image_swap") or {}
+    if swap.get("pairs"):
+        lines.append(
+            f"unseen, each image swapped for another object's: {100 * swap['accuracy_swapped']:.1f} % "
+            f"(own images {100 * swap['accuracy']:.1f} %; mean |dP| {swap['mean_abs_dp']:.3f}): what the network reads "
+            "from the image"
+        )
     by = parts["unseen"].get("by_object")
     if by:
         worst = sorted(by.items(), key=lambda kv: kv[1]["accuracy"])[:HARDEST]

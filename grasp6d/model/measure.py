@@ -11,6 +11,9 @@ figures use one).
 95 % intervals: a bootstrap over the part's objects (the spread from object to object) and over the
 drawn images (the sampling noise of the evaluation itself).
 
+`image_reliance` swaps each drawn image for another object's: what the network reads from the
+image, rather than from the grasp's pose in the camera alone.
+
 Beyond the parts, `label_mix` scores every robust, loose and failed grasp of some objects (Table
 I leaves loose grasps out): how often each label is called robust, and which labels the top of
 the score holds, where a planner that climbs the score ends.
@@ -86,6 +89,60 @@ def robust_probability(model: MixinCNN, data: DatasetFolder, i: int, j: int, g: 
     T = data.object_in_camera(i)[j] @ data.poses(i)[g]  # the grasps in image j's camera frame
     pose = torch.from_numpy(encode(T, model.config.encoding).astype(np.float32)).to(feats.device)
     return torch.softmax(model.head(feats, pose), 1)[:, ROBUST_CLASS].float().cpu().numpy()
+
+
+def image_reliance(
+    model: MixinCNN,
+    data: DatasetFolder,
+    splits: Splits,
+    part: str = "unseen",
+    images: int = 200,
+    batch: int = 64,
+    seed: int = 0,
+    device: str | torch.device = "cpu",
+) -> dict:
+    """How much the network reads the image: its accuracy on a part's drawn pairs with each image,
+    then with that image swapped for an image of another object (same grasps, same poses in the
+    camera), and the mean |change in P(robust)|. A network that scores from the pose alone loses
+    nothing to the swap; one that reads the object's shape does."""
+    pairs, gr = part_pairs(data, splits, part)
+    rng = seeds.rng(seed, "image-reliance", list(PARTS).index(part))
+    if images and len(pairs) > images:
+        pairs = [pairs[k] for k in np.sort(rng.choice(len(pairs), size=images, replace=False))]
+    n_obj = len({i for i, _ in pairs})
+    if n_obj < 2:
+        return {"pairs": 0, "objects": n_obj}
+    # another object's image for each pair: the pair half the (object-sorted) list away, or the
+    # next pair of another object after it
+    others = []
+    for k, (i, _) in enumerate(pairs):
+        o = (k + len(pairs) // 2) % len(pairs)
+        while pairs[o][0] == i:
+            o = (o + 1) % len(pairs)
+        others.append(pairs[o])
+    robust = data.label_code(LABEL_NAMES[ROBUST])
+    p_own, p_swap, labels = [], [], []
+    model.eval()
+    with torch.no_grad():
+        for b0 in range(0, len(pairs), batch):
+            chunk, swap = pairs[b0 : b0 + batch], others[b0 : b0 + batch]
+            depth = torch.from_numpy(np.stack([data.depth(i, j) for i, j in chunk + swap]))[:, None].to(device)
+            feats = model.features(depth)
+            for k, (i, j) in enumerate(chunk):
+                g = gr[i]
+                p_own.append(robust_probability(model, data, i, j, g, feats[k : k + 1]))
+                p_swap.append(robust_probability(model, data, i, j, g, feats[len(chunk) + k : len(chunk) + k + 1]))
+                labels.append((data.labels(i)[g] == robust).astype(np.int64))
+    p, q, y = np.concatenate(p_own), np.concatenate(p_swap), np.concatenate(labels)
+    return {
+        "part": part,
+        "pairs": len(y),
+        "images": len(pairs),
+        "objects": n_obj,
+        "accuracy": float(((p >= 0.5) == (y == 1)).mean()),
+        "accuracy_swapped": float(((q >= 0.5) == (y == 1)).mean()),
+        "mean_abs_dp": float(np.abs(p - q).mean()),
+    }
 
 
 #: `label_mix`'s top shares of the pairs by score

@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import cast
+from typing import TypeVar, cast
 
 import torch
 from torch import nn
@@ -34,6 +34,7 @@ from ..geometry.hand import Hand, core_hand
 from ..labels import FAILED_CLASS, ROBUST_CLASS
 from ..poses import ENCODINGS
 
+M = TypeVar("M", bound=nn.Module)
 ACTIVATIONS = {"relu": nn.ReLU, "elu": nn.ELU, "softplus": nn.Softplus}
 _DEFAULT_CAMERA = Camera()
 
@@ -60,6 +61,23 @@ def _pose_normalisation(encoding: str, distance: float, half_width: float) -> tu
         offset += [0.0] * (d - 3)
         scale += [1.0] * (d - 3)
     return offset, scale
+
+
+def initialise(model: M, scheme: str) -> M:
+    """Re-draws the weights of every conv and linear layer of `model` (in place, from torch's
+    global generator). "torch" keeps PyTorch's default (uniform, a third of the variance the ReLU
+    needs, so each conv block shrinks the image's signal); "he" draws He et al. (2015): normal,
+    fan-in, the ReLU gain, zero biases, which keeps the image's features as large as the pose's."""
+    if scheme == "torch":
+        return model
+    if scheme != "he":
+        raise ValueError(f"unknown weight initialisation {scheme!r}; known: 'torch', 'he'")
+    for layer in model.modules():
+        if isinstance(layer, (nn.Conv2d, nn.Linear)):
+            nn.init.kaiming_normal_(layer.weight, nonlinearity="relu")
+            if layer.bias is not None:
+                nn.init.zeros_(layer.bias)
+    return model
 
 
 @dataclass

@@ -44,7 +44,7 @@ from ..dataset.splits import PARTS, Splits, make_splits
 from ..labels import ROBUST_CLASS
 from ..model.files import load_model, model_path, save_model, weights_digest
 from ..model.measure import predict_part, roc_auc
-from ..model.network import MixinCNN, ModelConfig, model_summary
+from ..model.network import MixinCNN, ModelConfig, initialise, model_summary
 from .checkpoint import CHECKPOINT, load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from .config import TrainConfig, default_workers
 from .metrics import Tensorboard, write_metrics
@@ -282,7 +282,7 @@ def _build_model(cfg: TrainConfig, data: DatasetFolder, run: Path, device: torch
             "run": Path(run).resolve().name,
         },
     )
-    model = MixinCNN(mcfg)
+    model = initialise(MixinCNN(mcfg), cfg.weight_init)
     if cfg.init is not None:  # the provenance keeps its digest: `_init_digest`
         model.config.provenance["init"] = _init_from(cfg, model, data)
     if cfg.channels_last:
