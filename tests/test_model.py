@@ -164,7 +164,7 @@ def _fixture_images(n_per_object=4):
 
 
 def test_he_initialisation_keeps_the_images_features_alive():
-    """He et al.'s draw: weight variance 2 / fan-in and zero biases, so each conv block keeps the
+    """He et al.'s draw of the convolutions: weight variance 2 / fan-in and zero biases, so each block keeps the
     image's second moment; PyTorch's default loses most of it over four blocks, and the features
     that differ from image to image are then far smaller than the pose inputs beside them."""
     from grasp6d.model.network import initialise
@@ -177,8 +177,8 @@ def test_he_initialisation_keeps_the_images_features_alive():
         with torch.no_grad():
             spread[scheme] = float(m.features(images).std(0).mean())
         if scheme == "he":
-            for layer in [*m.conv, *m.fc]:
-                if isinstance(layer, (torch.nn.Conv2d, torch.nn.Linear)):
+            for layer in m.conv:
+                if isinstance(layer, torch.nn.Conv2d):
                     fan_in = layer.weight[0].numel()
                     assert float(layer.weight.detach().var()) == pytest.approx(2 / fan_in, rel=0.15)
                     assert float(layer.bias.detach().abs().max()) == 0.0
@@ -206,3 +206,26 @@ def test_image_reliance_is_zero_for_a_network_blind_to_the_image():
         last.weight.zero_()  # every image gives the same features: relu(bias)
     blind = image_reliance(m, data, splits, part="train", images=20)
     assert blind["mean_abs_dp"] == 0.0 and blind["accuracy_swapped"] == blind["accuracy"]
+
+
+def test_batch_normalised_features_standardise_a_batch_and_round_trip(tmp_path):
+    """With feature_norm, training-mode features have mean 0 and variance 1 over the batch (each
+    feature); the running statistics travel with the weights, so a loaded model scores alike."""
+    from grasp6d.model.network import initialise
+
+    torch.manual_seed(0)
+    m = initialise(MixinCNN(ModelConfig.from_camera(Camera(), encoding="quat", feature_norm=True)), "he")
+    depth, pose = random_batch(16, seed=4, d=7)
+    f = m.train().features(depth)
+    with torch.no_grad():  # BatchNorm's eps (1e-5) holds down the features that hardly vary
+        varying = m.conv(m.normalise_depth(depth)).flatten(1).var(0, unbiased=False) > 1e-3
+    assert varying.sum() > 100
+    assert float(f.detach().mean(0).abs().max()) < 1e-4
+    assert torch.allclose(f.detach()[:, varying].var(0, unbiased=False), torch.ones(int(varying.sum())), atol=0.05)
+    m.eval()
+    loaded = load_model(save_model(m, tmp_path / "bn.safetensors"))
+    assert loaded.config.feature_norm
+    with torch.no_grad():
+        assert torch.equal(loaded(depth, pose), m(depth, pose))
+    old = MixinCNN(ModelConfig.from_camera(Camera(), encoding="quat"))  # the paper's: no extra tensors
+    assert not any("batchnorm" in k for k in old.state_dict())

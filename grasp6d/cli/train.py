@@ -61,6 +61,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--activation", choices=tuple(ACTIVATIONS), default=d.activation)
     ap.add_argument("--dropout", type=float, default=d.dropout)
     ap.add_argument(
+        "--feature-norm",
+        action="store_true",
+        help="batch-normalise the conv features before the pose joins them (not in the paper), so the "
+        "features that tell images apart weigh as much as the pose",
+    )
+    ap.add_argument(
         "--weight-init",
         choices=WEIGHT_INITS,
         default=d.weight_init,

@@ -64,16 +64,18 @@ def _pose_normalisation(encoding: str, distance: float, half_width: float) -> tu
 
 
 def initialise(model: M, scheme: str) -> M:
-    """Re-draws the weights of every conv and linear layer of `model` (in place, from torch's
-    global generator). "torch" keeps PyTorch's default (uniform, a third of the variance the ReLU
-    needs, so each conv block shrinks the image's signal); "he" draws He et al. (2015): normal,
-    fan-in, the ReLU gain, zero biases, which keeps the image's features as large as the pose's."""
+    """Re-draws the weights of `model`'s convolutions (in place, from torch's global generator).
+    "torch" keeps PyTorch's default (uniform, a third of the variance a ReLU needs, so each conv
+    block shrinks the image's signal and the features that differ from image to image end far
+    smaller than the pose inputs beside them); "he" draws the convolutions by He et al. (2015):
+    normal, fan-in, the ReLU gain, zero biases, which keeps the image's signal through the four
+    blocks. The fully connected layers keep PyTorch's default either way."""
     if scheme == "torch":
         return model
     if scheme != "he":
         raise ValueError(f"unknown weight initialisation {scheme!r}; known: 'torch', 'he'")
     for layer in model.modules():
-        if isinstance(layer, (nn.Conv2d, nn.Linear)):
+        if isinstance(layer, nn.Conv2d):
             nn.init.kaiming_normal_(layer.weight, nonlinearity="relu")
             if layer.bias is not None:
                 nn.init.zeros_(layer.bias)
@@ -97,6 +99,9 @@ class ModelConfig:
     fc_hidden: list[int] = field(default_factory=lambda: [1000, 100])
     activation: str = "relu"
     dropout: float = 0.0  #: dropout before each hidden FC layer (the paper: none)
+    #: batch-normalise the conv features before the pose joins them (not in the paper): the
+    #: features that tell images apart then weigh as much as the pose beside them
+    feature_norm: bool = False
     depth_offset: float | None = None  #: None: from `camera` (see the module docstring)
     depth_scale: float | None = None
     pose_offset: list[float] | None = None
@@ -226,6 +231,7 @@ class MixinCNN(nn.Module):
             layers += [nn.Conv2d(cin, cout, k), act(), nn.MaxPool2d(2)]
             cin = cout
         self.conv = nn.Sequential(*layers)
+        self.feature_batchnorm: nn.Module = nn.BatchNorm1d(c.feature_dim) if c.feature_norm else nn.Identity()
         fc: list[nn.Module] = []
         nin = c.feature_dim + c.pose_dim
         for nout in c.fc_hidden:
@@ -280,7 +286,7 @@ class MixinCNN(nn.Module):
         x = self.normalise_depth(depth.to(self.pose_offset.dtype))
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
-        return self.conv(x).flatten(1)
+        return self.feature_batchnorm(self.conv(x).flatten(1))
 
     def head(self, features: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
         """The pose stage: features (B, F) (or (F,) / (1, F), shared by every pose) and poses
@@ -322,7 +328,7 @@ def model_summary(model: MixinCNN) -> str:
     n = sum(p.numel() for p in model.parameters())
     conv = ", ".join(f"{ch}@{k}x{k}" for ch, k in zip(c.conv_channels, c.conv_kernels, strict=True))
     return (
-        f"mix-in CNN {c.image_height}x{c.image_width} depth: conv {conv} (2x2 max-pool each) -> {model.feature_dim} features; "
+        f"mix-in CNN {c.image_height}x{c.image_width} depth: conv {conv} (2x2 max-pool each) -> {model.feature_dim} features{' (batch-normalised)' if c.feature_norm else ''}; "
         f"+ {c.pose_dim} pose ({c.encoding}) = {model.fc_input_dim} -> FC {' -> '.join(map(str, c.fc_hidden))} -> 2; "
         f"{c.activation}; {n / 1e6:.2f} M parameters"
     )

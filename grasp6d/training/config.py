@@ -46,6 +46,7 @@ class TrainConfig:
     negatives: str = "failed"  #: see NEGATIVES
     activation: str = "relu"
     dropout: float = 0.0
+    feature_norm: bool = False  #: batch-normalised conv features (`ModelConfig.feature_norm`; not in the paper)
     conv_channels: list[int] | None = None  #: None: the paper's [50, 50, 50, 50] (smaller: tests, ablations)
     fc_hidden: list[int] | None = None  #: None: the paper's [1000, 100]
     samples_per_epoch: int | None = None  #: None: one pass over the training grasps
@@ -87,6 +88,7 @@ class TrainConfig:
         "target",
         "negatives",
         "weight_init",
+        "feature_norm",
     )
 
     def validate(self) -> None:

@@ -271,6 +271,7 @@ def _build_model(cfg: TrainConfig, data: DatasetFolder, run: Path, device: torch
         encoding=cfg.encoding,
         activation=cfg.activation,
         dropout=cfg.dropout,
+        feature_norm=cfg.feature_norm,
         **arch,
         # the folders by name only: the weights travel, this machine's paths must not
         provenance={
@@ -299,6 +300,7 @@ _INIT_MUST_MATCH = (
     "conv_kernels",
     "fc_hidden",
     "activation",
+    "feature_norm",
     "depth_offset",
     "depth_scale",
     "pose_offset",
