@@ -2,7 +2,8 @@
 //! cylinder or sphere collisions; fixed, revolute and prismatic joints), tolerant of what vendor
 //! files carry beyond it: XML namespaces they use without declaring (`drake:`), full inertia
 //! tensors, and fixed links (tips, pads, frames) below a moving joint, which are merged into
-//! their parent so that every moving link is one rigid body.
+//! their parent so that every moving link is one rigid body. A joint's `<mimic>` is kept: it can
+//! seed the joint's coupling curve from its leader's (`hand::actuation`, docs/hands.md).
 
 use crate::error::{Error, Result};
 use crate::inertia::Inertia;
@@ -113,6 +114,69 @@ pub struct UrdfJoint {
     pub upper: f64,
     /// Effort limit (N m for revolute, N for prismatic joints).
     pub effort: f64,
+    /// The joint this one follows (`<mimic>`), for a moving joint that has one.
+    pub mimic: Option<Mimic>,
+}
+
+/// A `<mimic joint multiplier offset>`: the follower's position is multiplier x the leader's +
+/// offset, in the joints' URDF units (rad or m).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mimic {
+    /// The leader joint's name.
+    pub joint: String,
+    /// Default 1.
+    pub multiplier: f64,
+    /// Default 0.
+    pub offset: f64,
+}
+
+/// A moving joint's `<mimic>`, if any: a leader name, and finite multiplier (default 1) and offset
+/// (default 0).
+fn mimic_of(j: roxmltree::Node, what: &str) -> Result<Option<Mimic>> {
+    let Some(m) = child(j, "mimic") else { return Ok(None) };
+    let joint = attr(m, "joint", &format!("{what} <mimic>"))?.to_string();
+    let number = |key: &str, default: f64| -> Result<f64> {
+        m.attribute(key).map_or(Ok(default), |v| Ok(floats(v, 1, &format!("{what} <mimic> {key}"))?[0]))
+    };
+    Ok(Some(Mimic { joint, multiplier: number("multiplier", 1.0)?, offset: number("offset", 0.0)? }))
+}
+
+/// Checks every `<mimic>`: its leader is a moving joint of the (kept) tree, and following the
+/// leaders from any joint never comes back to it.
+fn check_mimics(joints: &[UrdfJoint], in_file: &dyn Fn(&str) -> bool) -> Result<()> {
+    for j in joints {
+        let Some(m) = &j.mimic else { continue };
+        let Some(leader) = joints.iter().find(|k| k.name == m.joint) else {
+            let why = if in_file(&m.joint) { "is not below the palm link (not part of the hand)" } else { "is not in the URDF" };
+            return Err(Error::Hand(format!(
+                "joint {}: <mimic joint=\"{}\">: that joint {why}; name the joint it follows, or remove the <mimic>",
+                j.name, m.joint
+            )));
+        };
+        if !leader.kind.moves() {
+            return Err(Error::Hand(format!(
+                "joint {}: <mimic> names joint {}, which is fixed: a joint can only follow a moving joint",
+                j.name, m.joint
+            )));
+        }
+        let mut chain = vec![j.name.as_str()];
+        let mut at = j;
+        while let Some(next) = at.mimic.as_ref().and_then(|m| joints.iter().find(|k| k.name == m.joint)) {
+            chain.push(next.name.as_str());
+            if next.name == j.name {
+                return Err(Error::Hand(format!(
+                    "joint {}: its <mimic> chain loops ({}): one joint of the loop must lead, without a <mimic>",
+                    j.name,
+                    chain.join(" -> ")
+                )));
+            }
+            if chain.len() > joints.len() {
+                break; // a loop further on: reported from a joint on it
+            }
+            at = next;
+        }
+    }
+    Ok(())
 }
 
 /// A parsed robot description.
@@ -406,8 +470,9 @@ impl Urdf {
                 continue;
             }
             let origin = origin_of(j, &what)?;
-            let (mut axis, mut lower, mut upper, mut effort) = (Vector::X, 0.0, 0.0, 0.0);
+            let (mut axis, mut lower, mut upper, mut effort, mut mimic) = (Vector::X, 0.0, 0.0, 0.0, None);
             if kind.moves() {
+                mimic = mimic_of(j, &what)?;
                 let a = floats(child(j, "axis").and_then(|a| a.attribute("xyz")).unwrap_or("1 0 0"), 3, &format!("{what} axis"))?;
                 axis = Vector::new(a[0] as f32, a[1] as f32, a[2] as f32);
                 if axis.length() < 1e-6 {
@@ -422,8 +487,9 @@ impl Urdf {
                     return Err(Error::Hand(format!("{what}: lower limit {lower} above upper {upper}")));
                 }
             }
-            joints.push(UrdfJoint { name, kind, parent, child: childl, origin, axis, lower, upper, effort });
+            joints.push(UrdfJoint { name, kind, parent, child: childl, origin, axis, lower, upper, effort, mimic });
         }
+        check_mimics(&joints, &|name| robot.children().any(|c| is_tag(&c, "joint") && c.attribute("name") == Some(name)))?;
         for j in &joints {
             for l in [&j.parent, &j.child] {
                 if !links.iter().any(|k| &k.name == l) {
@@ -566,6 +632,41 @@ mod tests {
         );
         assert!(Urdf::parse("<robot><joint name='j' type='fixed'><parent link='x'/><child link='y'/></joint></robot>").is_err());
         assert!(Urdf::parse("not xml").is_err());
+    }
+
+    #[test]
+    fn a_mimic_is_kept_and_one_that_names_no_joint_or_loops_is_refused() {
+        let robot = |m1: &str, m2: &str| {
+            format!(
+                r#"<robot name="r"><link name="a"/><link name="b"/><link name="c"/><link name="d"/>
+                <joint name="j1" type="revolute"><parent link="a"/><child link="b"/><limit lower="-1" upper="1"/>{m1}</joint>
+                <joint name="j2" type="prismatic"><parent link="a"/><child link="c"/><limit lower="0" upper="1"/>{m2}</joint>
+                <joint name="f" type="fixed"><parent link="a"/><child link="d"/></joint></robot>"#
+            )
+        };
+        let u = Urdf::parse(&robot("", r#"<mimic joint="j1"/>"#)).unwrap();
+        assert_eq!(u.joints[0].mimic, None);
+        assert_eq!(u.joints[1].mimic, Some(Mimic { joint: "j1".into(), multiplier: 1.0, offset: 0.0 }));
+        let u = Urdf::parse(&robot("", r#"<mimic joint="j1" multiplier="-0.5" offset="0.25"/>"#)).unwrap();
+        assert_eq!(u.joints[1].mimic, Some(Mimic { joint: "j1".into(), multiplier: -0.5, offset: 0.25 }));
+        let cases = [
+            (robot("", r#"<mimic joint="nope"/>"#), "joint j2: <mimic joint=\"nope\">: that joint is not in the URDF"),
+            (robot("", r#"<mimic joint="f"/>"#), "<mimic> names joint f, which is fixed"),
+            (robot("", r#"<mimic joint="j2"/>"#), "joint j2: its <mimic> chain loops (j2 -> j2)"),
+            (robot(r#"<mimic joint="j2"/>"#, r#"<mimic joint="j1"/>"#), "joint j1: its <mimic> chain loops (j1 -> j2 -> j1)"),
+            (robot("", r#"<mimic joint="j1" multiplier="x"/>"#), "joint j2 <mimic> multiplier: expected 1 finite numbers"),
+            (robot("", r#"<mimic multiplier="2"/>"#), "<mimic> has no 'joint' attribute"),
+        ];
+        for (text, want) in cases {
+            let e = Urdf::parse(&text).unwrap_err().to_string();
+            assert!(e.contains(want), "{e}");
+        }
+        // a leader above the palm link is not part of the hand
+        let cut = r#"<robot><link name="arm"/><link name="palm"/><link name="jaw"/>
+            <joint name="wrist" type="revolute"><parent link="arm"/><child link="palm"/><limit lower="-1" upper="1"/></joint>
+            <joint name="slide" type="prismatic"><parent link="palm"/><child link="jaw"/><limit lower="0" upper="1"/><mimic joint="wrist"/></joint></robot>"#;
+        let e = Urdf::parse_below(cut, Some("palm"), &MeshOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("that joint is not below the palm link"), "{e}");
     }
 
     #[test]

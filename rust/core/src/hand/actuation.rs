@@ -19,13 +19,17 @@ pub struct Curve {
 }
 
 /// A curve as written: `{"g": [...], "deg": [...]}` (revolute) or `{"g": [...], "m": [...]}`
-/// (prismatic).
+/// (prismatic); or `{"mimic": true}`: the curve the joint's URDF `<mimic>` gives it from its
+/// leader's (`HandModel`, docs/hands.md).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct CurveFile {
+    #[serde(default)]
     pub g: Vec<f64>,
     pub deg: Option<Vec<f64>>,
     pub m: Option<Vec<f64>>,
+    #[serde(default)]
+    pub mimic: bool,
 }
 
 /// How a finger's joints respond to contact (docs/hands.md, "Rules").
@@ -399,8 +403,17 @@ impl PadFile {
 }
 
 impl CurveFile {
-    /// The curve in the units of its joint (`prismatic`: m, else deg), checked.
-    pub fn resolve(&self, joint: &str, prismatic: bool) -> Result<Curve> {
+    /// The curve in the units of its joint (`prismatic`: m, else deg), checked; None for a
+    /// `{"mimic": true}` entry (its curve comes from the leader's).
+    pub fn resolve(&self, joint: &str, prismatic: bool) -> Result<Option<Curve>> {
+        if self.mimic {
+            if !self.g.is_empty() || self.deg.is_some() || self.m.is_some() {
+                return Err(Error::Hand(format!(
+                    "coupling curve of joint {joint}: {{\"mimic\": true}} takes the curve from the URDF's <mimic>: give no \"g\", \"deg\" or \"m\" with it (or write the curve without \"mimic\")"
+                )));
+            }
+            return Ok(None);
+        }
         let (values, want, other) = if prismatic { (&self.m, "m", &self.deg) } else { (&self.deg, "deg", &self.m) };
         let kind = if prismatic { "prismatic" } else { "revolute" };
         let Some(values) = values else {
@@ -416,7 +429,7 @@ impl CurveFile {
                 "coupling curve of joint {joint}: needs >= 2 finite points with strictly increasing g and one value per g"
             )));
         }
-        Ok(Curve { g: self.g.clone(), values: values.clone() })
+        Ok(Some(Curve { g: self.g.clone(), values: values.clone() }))
     }
 }
 

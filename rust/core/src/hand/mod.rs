@@ -120,6 +120,9 @@ pub struct HandModel {
     /// The description's texts, as given (for records and hashes).
     pub urdf_text: String,
     pub actuation_text: String,
+    /// Written coupling curves that differ from what their joints' URDF `<mimic>`s give
+    /// (`grasp6d hands` warns of each).
+    pub mimic_mismatches: Vec<String>,
     /// For each link, the joint whose child it is (None for the palm).
     parent_joint: Vec<Option<usize>>,
     /// Links in an order where parents come before children.
@@ -216,11 +219,9 @@ fn finger(urdf: &Urdf, file: &HandFile, f: &actuation::FingerFile) -> Result<Fin
             )));
         }
         let p = j.kind == JointKind::Prismatic;
-        let curve = ft.coupling[k].resolve(name, p)?;
-        let (lo, hi) = if p { (j.lower, j.upper) } else { (j.lower.to_degrees(), j.upper.to_degrees()) };
-        let tol = 1e-6 * (1.0 + hi.abs().max(lo.abs()));
-        if let Some(v) = curve.values.iter().find(|&&v| v < lo - tol || v > hi + tol) {
-            let unit = if p { "m" } else { "deg" };
+        // a {"mimic": true} entry is left empty here and seeded by `seed_mimics`
+        let curve = ft.coupling[k].resolve(name, p)?.unwrap_or(Curve { g: vec![], values: vec![] });
+        if let Some((v, lo, hi, unit)) = outside_limits(&curve, j) {
             return Err(bad(format!(
                 "the coupling curve of joint {name} reaches {v} {unit}, outside its limits [{lo:.4}, {hi:.4}] {unit}"
             )));
@@ -233,6 +234,130 @@ fn finger(urdf: &Urdf, file: &HandFile, f: &actuation::FingerFile) -> Result<Fin
     ft.rule.check(&f.name, &prismatic, file.command_max)?;
     let pad = pad::resolve(urdf, &f.name, *links.last().expect("a finger has joints"), f.pad.as_ref())?;
     Ok(Finger { name: f.name.clone(), joints, links, prismatic, coupling, rule: ft.rule.clone(), pad })
+}
+
+/// The first value of `curve` outside joint `j`'s URDF limits (to 1e-6 of them), with the limits
+/// and the unit, all in the curve's unit (deg or m).
+fn outside_limits(curve: &Curve, j: &crate::urdf::UrdfJoint) -> Option<(f64, f64, f64, &'static str)> {
+    let p = j.kind == JointKind::Prismatic;
+    let (lo, hi) = if p { (j.lower, j.upper) } else { (j.lower.to_degrees(), j.upper.to_degrees()) };
+    let tol = 1e-6 * (1.0 + hi.abs().max(lo.abs()));
+    let v = curve.values.iter().find(|&&v| v < lo - tol || v > hi + tol)?;
+    Some((*v, lo, hi, if p { "m" } else { "deg" }))
+}
+
+/// The curve that `m` gives a follower (`follower_prismatic`: in m, else deg) from its leader's
+/// curve (in m or deg): multiplier x the leader's position + offset (URDF units), at the leader's
+/// knots. Revolute to revolute is done in degrees, so that a multiplier of -1 flips the values
+/// exactly.
+fn mimicked(leader: &Curve, leader_prismatic: bool, follower_prismatic: bool, m: &crate::urdf::Mimic) -> Curve {
+    let (a, b) = (m.multiplier, m.offset);
+    let values = leader
+        .values
+        .iter()
+        .map(|&v| match (leader_prismatic, follower_prismatic) {
+            (false, false) => a * v + b.to_degrees(),
+            (true, true) => a * v + b,
+            (false, true) => a * v.to_radians() + b,
+            (true, false) => (a * v + b).to_degrees(),
+        })
+        .collect();
+    Curve { g: leader.g.clone(), values }
+}
+
+/// The finger and position of the joint `ji` among `fingers`, if a finger drives it.
+fn driven(fingers: &[Finger], ji: usize) -> Option<(usize, usize)> {
+    fingers.iter().enumerate().find_map(|(fi, f)| f.joints.iter().position(|&j| j == ji).map(|k| (fi, k)))
+}
+
+/// Seeds the curve of every joint whose coupling entry is `{"mimic": true}` from its URDF
+/// `<mimic>`: the leader's curve (written, or itself seeded; the leader may be in another finger)
+/// times the multiplier plus the offset, at the leader's knots, inside the follower's limits.
+fn seed_mimics(urdf: &Urdf, file: &HandFile, fingers: &mut [Finger]) -> Result<()> {
+    let mut todo: Vec<(usize, usize)> = vec![];
+    for (fi, f) in file.fingers.iter().enumerate() {
+        let ft = &file.finger_types[&f.finger_type];
+        todo.extend((0..ft.coupling.len()).filter(|&k| ft.coupling[k].mimic).map(|k| (fi, k)));
+    }
+    while !todo.is_empty() {
+        let mut rest = vec![];
+        for &(fi, k) in &todo {
+            let (fname, ji) = (fingers[fi].name.clone(), fingers[fi].joints[k]);
+            let j = &urdf.joints[ji];
+            let bad = |m: String| Err(Error::Hand(format!("finger {fname}: joint {}: {m}", j.name)));
+            let Some(m) = &j.mimic else {
+                let t = &file.fingers[fi].finger_type;
+                return bad(format!(
+                    "its coupling curve (finger type {t}, curve {k}) is {{\"mimic\": true}}, but the URDF gives the joint no <mimic>: write its curve (a finger type shared by several fingers seeds each finger's joints from their own <mimic>s)"
+                ));
+            };
+            let li = urdf.joint_index(&m.joint)?;
+            let Some((lf, lk)) = driven(fingers, li) else {
+                return bad(format!(
+                    "its <mimic> follows joint {}, which no finger drives: give that joint a finger with a curve, or write this joint's curve",
+                    m.joint
+                ));
+            };
+            let leader = &fingers[lf].coupling[lk];
+            if leader.g.is_empty() {
+                rest.push((fi, k)); // the leader is seeded first
+                continue;
+            }
+            let curve = mimicked(leader, fingers[lf].prismatic[lk], fingers[fi].prismatic[k], m);
+            if let Some((v, lo, hi, unit)) = outside_limits(&curve, j) {
+                let values = curve.values.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", ");
+                return bad(format!(
+                    "the curve its <mimic> gives (joint {} x {} + {}: [{values}] {unit}) reaches {v:.4} {unit}, outside its limits [{lo:.4}, {hi:.4}] {unit}: write its curve, or correct the <mimic> or the limits",
+                    m.joint,
+                    bounds::num(m.multiplier),
+                    bounds::num(m.offset)
+                ));
+            }
+            fingers[fi].coupling[k] = curve;
+        }
+        if rest.len() == todo.len() {
+            // cannot happen: the URDF reader refuses <mimic> loops
+            return Err(Error::Hand("the <mimic> chains of the fingers' joints do not reach a written curve".into()));
+        }
+        todo = rest;
+    }
+    Ok(())
+}
+
+/// A report for each written curve of a joint whose URDF `<mimic>` follows a joint driven by a
+/// finger, where the curve differs from what the `<mimic>` gives (by more than 0.01 deg or
+/// 1e-5 m at some g): one of the two is wrong.
+fn mimic_mismatches(urdf: &Urdf, file: &HandFile, fingers: &[Finger]) -> Vec<String> {
+    let mut out = vec![];
+    for (fi, f) in fingers.iter().enumerate() {
+        let ft = &file.finger_types[&file.fingers[fi].finger_type];
+        for (k, &ji) in f.joints.iter().enumerate() {
+            let j = &urdf.joints[ji];
+            let (Some(m), false) = (&j.mimic, ft.coupling[k].mimic) else { continue };
+            let Some((lf, lk)) = urdf.joint_index(&m.joint).ok().and_then(|li| driven(fingers, li)) else { continue };
+            let implied = mimicked(&fingers[lf].coupling[lk], fingers[lf].prismatic[lk], f.prismatic[k], m);
+            let written = &f.coupling[k];
+            let at = |c: &Curve, g: f64| interp(g, &c.g, &c.values);
+            let worst = implied
+                .g
+                .iter()
+                .chain(written.g.iter())
+                .map(|&g| (g, (at(written, g) - at(&implied, g)).abs()))
+                .fold((0.0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+            let (tol, unit) = if f.prismatic[k] { (1e-5, "m") } else { (0.01, "deg") };
+            if worst.1 > tol {
+                out.push(format!(
+                    "finger {}: joint {}: its written curve differs by {:.4} {unit} at g = {} from what its URDF <mimic> of joint {} gives: write {{\"mimic\": true}} to follow the URDF, or keep the curve if the <mimic> is wrong",
+                    f.name,
+                    j.name,
+                    worst.1,
+                    bounds::num(worst.0),
+                    m.joint
+                ));
+            }
+        }
+    }
+    out
 }
 
 /// The posture joints of the file: (joint, factor), checked.
@@ -283,12 +408,14 @@ impl HandModel {
         let params = file.params();
         let palm = urdf.link_index(&params.palm_link)?;
         let (parent_joint, order) = tree(&urdf, palm)?;
-        let fingers = file.fingers.iter().map(|f| finger(&urdf, &file, f)).collect::<Result<Vec<_>>>()?;
+        let mut fingers = file.fingers.iter().map(|f| finger(&urdf, &file, f)).collect::<Result<Vec<_>>>()?;
         for (i, f) in fingers.iter().enumerate() {
             if let Some(o) = fingers[..i].iter().find(|o| o.joints.iter().any(|j| f.joints.contains(j))) {
                 return Err(Error::Hand(format!("fingers {} and {} share a joint", o.name, f.name)));
             }
         }
+        seed_mimics(&urdf, &file, &mut fingers)?;
+        let mimic_mismatches = mimic_mismatches(&urdf, &file, &fingers);
         let posture = posture(&urdf, &file, &fingers)?;
         let (posture_name, posture_default) = file.posture.as_ref().map_or((String::new(), 0.0), |p| (p.name.clone(), p.default));
         let mut hand = HandModel {
@@ -302,6 +429,7 @@ impl HandModel {
             posture_default,
             urdf_text: urdf_text.to_string(),
             actuation_text: actuation_text.to_string(),
+            mimic_mismatches,
             parent_joint,
             order,
             open: vec![],
@@ -514,6 +642,98 @@ mod tests {
             assert!(h.radius() > 0.05 && h.radius() < 0.4, "{name}: radius {}", h.radius());
         }
         assert!(HandModel::shipped("nope").unwrap_err().to_string().contains("robotiq_2f85"));
+    }
+
+    /// The shipped 2F-85 with `<mimic>`s: its left tip follows the left knuckle x -1, the right
+    /// knuckle the left knuckle (a finger's leader in another finger), the right tip the right
+    /// knuckle x -1 (a chain); `multiplier` is the right knuckle's.
+    fn mimicking_2f85(multiplier: f64) -> String {
+        let urdf = SHIPPED[1].1;
+        let mut out = urdf.to_string();
+        for (joint, mimic) in [
+            ("left_tip", r#"<mimic joint="left_knuckle" multiplier="-1"/>"#.to_string()),
+            ("right_knuckle", format!(r#"<mimic joint="left_knuckle" multiplier="{multiplier}"/>"#)),
+            ("right_tip", r#"<mimic joint="right_knuckle" multiplier="-1" offset="0"/>"#.to_string()),
+        ] {
+            let at = out.find(&format!("<joint name=\"{joint}\"")).unwrap();
+            let end = at + out[at..].find("</joint>").unwrap();
+            out.insert_str(end, &mimic);
+        }
+        assert_eq!(out.matches("<mimic").count(), 3);
+        out
+    }
+
+    /// The shipped 2F-85's actuation file with the finger types and fingers replaced.
+    fn with_fingers(types: serde_json::Value, fingers: serde_json::Value) -> String {
+        let mut v: serde_json::Value = serde_json::from_str(SHIPPED[1].2).unwrap();
+        v["finger_types"] = types;
+        v["fingers"] = fingers;
+        v.to_string()
+    }
+
+    #[test]
+    fn mimic_entries_take_their_curves_from_the_urdf() {
+        use serde_json::json;
+        let shipped = HandModel::shipped("robotiq_2f85").unwrap();
+        let rule = json!({"kind": "breakaway", "after_deg_per_g": [null, 0.35]});
+        let types = json!({
+            "driver": {"coupling": [{"g": [0, 255], "deg": [0.0, 46.1]}, {"mimic": true}], "rule": rule},
+            "follower": {"coupling": [{"mimic": true}, {"mimic": true}], "rule": rule},
+        });
+        let fingers = json!([
+            {"name": "left", "type": "driver", "joints": ["left_knuckle", "left_tip"]},
+            {"name": "right", "type": "follower", "joints": ["right_knuckle", "right_tip"]},
+        ]);
+        let h = HandModel::from_text(&mimicking_2f85(1.0), &with_fingers(types.clone(), fingers.clone())).unwrap();
+        for (a, b) in h.fingers.iter().zip(&shipped.fingers) {
+            assert_eq!(a.coupling, b.coupling, "finger {}", a.name);
+        }
+        assert_eq!(h.open_boxes(), shipped.open_boxes());
+        assert_eq!(h.closed_boxes(), shipped.closed_boxes());
+        assert!(h.mimic_mismatches.is_empty() && shipped.mimic_mismatches.is_empty());
+        // an offset in rad, and a multiplier, on the follower's curve in deg
+        let offset = mimicking_2f85(0.5).replace(r#"multiplier="-1" offset="0""#, r#"multiplier="-1" offset="0.1""#);
+        let h = HandModel::from_text(&offset, &with_fingers(types.clone(), fingers.clone())).unwrap();
+        let want = [0.1f64.to_degrees(), -23.05 + 0.1f64.to_degrees()];
+        for (got, want) in h.fingers[1].coupling[1].values.iter().zip(want) {
+            assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        }
+        // refusals say what to do
+        let on_leader = with_fingers(
+            types.clone(),
+            json!([
+                {"name": "left", "type": "follower", "joints": ["left_knuckle", "left_tip"]},
+                {"name": "right", "type": "driver", "joints": ["right_knuckle", "right_tip"]},
+            ]),
+        );
+        let undriven =
+            with_fingers(types.clone(), json!([{"name": "right", "type": "follower", "joints": ["right_knuckle", "right_tip"]}]));
+        let mut both = types.clone();
+        both["follower"]["coupling"][0] = json!({"mimic": true, "g": [0, 255], "deg": [0, 1]});
+        let cases = [
+            (mimicking_2f85(1.0), on_leader, "finger left: joint left_knuckle: its coupling curve (finger type follower, curve 0) is {\"mimic\": true}, but the URDF gives the joint no <mimic>: write its curve"),
+            (mimicking_2f85(1.0), undriven, "finger right: joint right_knuckle: its <mimic> follows joint left_knuckle, which no finger drives"),
+            (
+                mimicking_2f85(2.0),
+                with_fingers(types.clone(), fingers.clone()),
+                "finger right: joint right_knuckle: the curve its <mimic> gives (joint left_knuckle x 2 + 0: [0.0000, 92.2000] deg) reaches 92.2000 deg, outside its limits [0.0000, 50.1739] deg: write its curve, or correct the <mimic> or the limits",
+            ),
+            (mimicking_2f85(1.0), with_fingers(both, fingers.clone()), "coupling curve of joint right_knuckle: {\"mimic\": true} takes the curve from the URDF's <mimic>: give no \"g\""),
+        ];
+        for (urdf, act, want) in cases {
+            let e = HandModel::from_text(&urdf, &act).unwrap_err().to_string();
+            assert!(e.contains(want), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_written_curve_that_contradicts_its_mimic_is_reported() {
+        // the shipped file writes every curve; the right knuckle's <mimic> says half the left's
+        let h = HandModel::from_text(&mimicking_2f85(0.5), SHIPPED[1].2).unwrap();
+        // (the tips' <mimic>s, -1 x their knuckles' written curves, agree with theirs)
+        assert_eq!(h.mimic_mismatches.len(), 1, "{:?}", h.mimic_mismatches);
+        assert!(h.mimic_mismatches[0].contains("finger right: joint right_knuckle: its written curve differs by 23.0500 deg at g = 255 from what its URDF <mimic> of joint left_knuckle gives: write {\"mimic\": true}"), "{:?}", h.mimic_mismatches);
+        assert!(HandModel::from_text(&mimicking_2f85(1.0), SHIPPED[1].2).unwrap().mimic_mismatches.is_empty());
     }
 
     #[test]
