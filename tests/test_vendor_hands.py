@@ -218,3 +218,78 @@ def test_the_command_line_finds_package_meshes_in_package_dirs(meshed_jaw, capsy
     assert 'package "jaw_description" not found' in capsys.readouterr().err
     assert main([*hand, "--package-dir", str(meshed_jaw / "packages")]) == 0
     assert "open span" in capsys.readouterr().out
+
+
+#: The curves each vendor file wrote by hand before its followers took theirs from the URDF's
+#: `<mimic>` ({"mimic": true}): finger type -> curves.
+HAND_WRITTEN = {
+    "robotiq_2f85_airo": {
+        "driver": [{"g": [0, 255], "deg": [0.0, 45.8366]}, {"g": [0, 255], "deg": [0.0, -45.8366]}],
+        "follower": [{"g": [0, 255], "deg": [0.0, 45.8366]}, {"g": [0, 255], "deg": [0.0, -45.8366]}],
+        "knuckle": [{"g": [0, 255], "deg": [0.0, 45.8366]}],
+    },
+    "franka_hand": {"mimic_jaw": [{"g": [0, 255], "m": [0.04, 0.0]}]},
+}
+
+
+@pytest.mark.parametrize("name", sorted(HAND_WRITTEN))
+def test_curves_seeded_from_the_urdf_mimic_are_the_hand_written_ones(name, tmp_path):
+    urdf = vendor_urdf(name)
+    actuation = json.loads((VENDOR_ACTUATION / f"{name}.hand.json").read_text())
+    assert any(c.get("mimic") for t in actuation["finger_types"].values() for c in t["coupling"])
+    for finger_type, curves in HAND_WRITTEN[name].items():
+        actuation["finger_types"][finger_type]["coupling"] = curves
+    written = tmp_path / "written.hand.json"
+    written.write_text(json.dumps(actuation))
+    seeded, by_hand = grasp6d.Hand.load(urdf, VENDOR_ACTUATION / f"{name}.hand.json"), grasp6d.Hand.load(urdf, written)
+    assert by_hand.core.mimic_mismatches == [], "the hand-written curves are what the <mimic>s say"
+    for f in range(len(seeded.finger_names)):
+        for g in np.linspace(0.0, seeded.core.command_max, 18):
+            a, b = seeded.core.unobstructed_angles(g, f), by_hand.core.unobstructed_angles(g, f)
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    for state in ("open", "closed"):
+        np.testing.assert_array_equal(seeded.boxes(seeded.state(state))[0], by_hand.boxes(by_hand.state(state))[0])
+
+
+def test_a_mimic_entry_the_urdf_cannot_seed_is_refused_with_what_to_do(tmp_path):
+    urdf = vendor_urdf("franka_hand")
+    actuation = VENDOR_ACTUATION / "franka_hand.hand.json"
+    text = urdf.read_text()
+    mimic = '<mimic joint="panda_finger_joint1"/>'
+    assert text.count(mimic) == 1
+    cases = {
+        "": r"joint panda_finger_joint2: its coupling curve \(finger type mimic_jaw, curve 0\) is \{\"mimic\": true\}, "
+        r"but the URDF gives the joint no <mimic>: write its curve",
+        '<mimic joint="panda_finger_joint1" multiplier="2"/>': r"reaches 0\.0800 m, outside its limits \[0\.0000, "
+        r"0\.0400\] m: write its curve, or correct the <mimic> or the limits",
+        '<mimic joint="panda_joint7"/>': r"that joint is not below the palm link \(not part of the hand\)",
+    }
+    for edit, want in cases.items():
+        (tmp_path / "panda.urdf").write_text(text.replace(mimic, edit))
+        with pytest.raises(ValueError, match=want):
+            grasp6d.Hand.load(tmp_path / "panda.urdf", actuation, package_dirs=[VENDOR_DIR])
+    # a written curve that contradicts the <mimic> loads, and is reported
+    (tmp_path / "panda.urdf").write_text(text.replace(mimic, '<mimic joint="panda_finger_joint1" multiplier="0.5"/>'))
+    written = json.loads(actuation.read_text())
+    written["finger_types"]["mimic_jaw"]["coupling"] = HAND_WRITTEN["franka_hand"]["mimic_jaw"]
+    (tmp_path / "written.hand.json").write_text(json.dumps(written))
+    hand = grasp6d.Hand.load(tmp_path / "panda.urdf", tmp_path / "written.hand.json", package_dirs=[VENDOR_DIR])
+    (report,) = hand.core.mimic_mismatches
+    assert "finger right: joint panda_finger_joint2: its written curve differs by 0.0200 m at g = 0" in report
+
+
+def test_hands_whose_files_are_unchanged_keep_their_digests():
+    """Reading `<mimic>` changes no hand whose actuation file does not ask for it: the shipped
+    hands' digests are those their shipped models recorded, and those hands rebuild from the
+    records (the shipped files carry no `<mimic>`)."""
+    fixtures = HERE.parent / "fixtures"
+    for name in ("robotiq_2f85", "barrett_bh8_282"):
+        record = json.loads((fixtures / f"model_{name}" / "model.json").read_text())["config"]["hand"]
+        hand = grasp6d.Hand.shipped(name)
+        assert hand.sha256 == record["sha256"] and grasp6d.Hand.from_record(record).sha256 == record["sha256"]
+        assert "<mimic" not in hand.core.urdf_text and hand.core.mimic_mismatches == []
+    assert grasp6d.Hand.shipped("robotiq_3f").sha256.startswith(ROBOTIQ_3F_DIGEST)
+
+
+#: The shipped RobotiQ 3-finger's description digest (its shipped model records no hand: the default).
+ROBOTIQ_3F_DIGEST = "a440cd36184791ec"

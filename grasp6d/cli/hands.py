@@ -67,15 +67,16 @@ def test_box(hand: Hand, report: dict) -> tuple[np.ndarray, np.ndarray]:
 def plausibility(hand: Hand, test_grasps: bool = True) -> dict:
     """What `hand`'s description implies (`_core.Hand.plausibility`: free-closing time, open span,
     levers and pad forces at the default grip force), the test grasps' labels (`TEST_OFFSETS`),
-    and the warnings: a joint that presses its pad with more than `PAD_FORCE_RATIO` times the
-    grip force, test grasps that fail or blow up."""
+    and the warnings: a written coupling curve that contradicts its joint's URDF `<mimic>`, a
+    joint that presses its pad with more than `PAD_FORCE_RATIO` times the grip force, test grasps
+    that fail or blow up."""
     import trimesh  # cost: only the report's test grasps need it
 
     from ..objects.mesh import Object  # cost: the simulation's imports, for the test grasps only
     from ..simulation import INVALID_NAMES, LABEL_NAMES, simulate  # cost: as above
 
     report = hand.core.plausibility()
-    warnings = []
+    warnings = list(hand.core.mimic_mismatches)
     grip = report["grip_force_n"]
     for f in report["fingers"]:
         for j in f["joints"]:

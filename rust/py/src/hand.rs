@@ -146,6 +146,13 @@ impl PyHand {
         self.inner.actuation_text.clone()
     }
 
+    /// Written coupling curves that differ from what their joints' URDF `<mimic>`s give, one
+    /// message each (`grasp6d hands` warns of them).
+    #[getter]
+    fn mimic_mismatches(&self) -> Vec<String> {
+        self.inner.mimic_mismatches.clone()
+    }
+
     /// Name of the posture held during a grasp (e.g. the RobotiQ's "scissor"; empty if none) and its default.
     #[getter]
     fn posture(&self) -> (String, f64) {
