@@ -276,6 +276,9 @@ def test_a_mimic_entry_the_urdf_cannot_seed_is_refused_with_what_to_do(tmp_path)
     hand = grasp6d.Hand.load(tmp_path / "panda.urdf", tmp_path / "written.hand.json", package_dirs=[VENDOR_DIR])
     (report,) = hand.core.mimic_mismatches
     assert "finger right: joint panda_finger_joint2: its written curve differs by 0.0200 m at g = 0" in report
+    from grasp6d.cli.hands import plausibility
+
+    assert report in plausibility(hand, test_grasps=False)["warnings"], "grasp6d hands warns of it"
 
 
 def test_hands_whose_files_are_unchanged_keep_their_digests():
