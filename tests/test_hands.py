@@ -207,3 +207,27 @@ def test_the_report_warns_when_the_test_grasps_fail(jaw_files, tmp_path):
     assert "robust" not in report["test_grasps"], report["test_grasps"]
     assert any("mostly not robust" in w for w in report["warnings"]), report["warnings"]
     assert grasp6d.cli.hands.plausibility(grasp6d.Hand.load(jaw_files))["warnings"] == []
+
+
+def test_a_jaw_sliding_on_the_palm_never_turns(tmp_path, box_object):
+    """A jaw on a prismatic joint from the palm cannot turn, whatever its inertia: here each jaw's
+    mass is put at its base with a small inertia (as the Franka hand's URDF has its fingers), and
+    the 70 N grip at its pad, 3 cm above, leaves it unturned through the close and the shakes."""
+    from grasp6d.simulation import ROBUST, replay
+
+    inertial = '<inertial><origin xyz="0 0 0.03"/><mass value="0.05"/><inertia ixx="1.2e-5" iyy="1.1e-5" izz="2e-6"/>'
+    assert JAW_URDF.count(inertial) == 2
+    urdf = tmp_path / "my_jaw.urdf"
+    urdf.write_text(
+        JAW_URDF.replace(inertial, '<inertial><mass value="0.015"/><inertia ixx="2e-6" iyy="2e-6" izz="7e-7"/>')
+    )
+    (tmp_path / "my_jaw.hand.json").write_text(json.dumps(JAW_ACTUATION))
+    hand = grasp6d.Hand.load(urdf)
+    pose = np.eye(4)
+    pose[2, 3] = -0.045  # the box's lower face 5 mm above the palm
+    run = replay(hand, box_object, pose, shakes=2, grip_force=70.0)
+    assert run.outcome.labels[0] == ROBUST, run.outcome.invalid_reason
+    links = np.asarray(run.links)
+    for name in ("left", "right"):
+        turns = np.linalg.inv(links[:, 0, :3, :3]) @ links[:, hand.link_names.index(name), :3, :3]
+        np.testing.assert_allclose(turns, np.broadcast_to(np.eye(3), turns.shape), atol=1e-6)

@@ -42,3 +42,41 @@ def test_the_2f85_pinches_a_small_cube(refined):
     cube = grasp6d.Object.from_trimesh(trimesh.creation.box((0.03, 0.03, 0.03)))
     got = labels(hand, cube, object_on_axis([0.11, 0.13]), refined)
     assert got.tolist() == [grasp6d.simulation.ROBUST] * 2, got
+
+
+def vendor(name):
+    """A vendor hand as its vendor ships it, with the project's actuation file (skips, with the
+    command that fetches it, when the download is absent)."""
+    from test_vendor_hands import VENDOR_ACTUATION, vendor_urdf
+
+    return grasp6d.Hand.load(vendor_urdf(name), VENDOR_ACTUATION / f"{name}.hand.json")
+
+
+#: The Allegro's ball grasp at the default step: loose at most of these poses (the ball rattles out
+#: of the closed hand while shaken), robust once refined. Its fingers are chains of four light
+#: links, which the default three solver iterations do not converge (the label is the integrator's).
+ALLEGRO_DEFAULT = pytest.mark.xfail(
+    strict=True, reason="the default step does not converge the Allegro's four-link fingers: see docs/hands.md"
+)
+
+
+@pytest.mark.parametrize("refined", [pytest.param(False, marks=ALLEGRO_DEFAULT), True], ids=["default", "refined"])
+def test_the_allegro_holds_a_ball_in_a_power_grasp(refined):
+    """A real Allegro takes a 6.5 cm ball in a power grasp: the ball 4.5 mm above the palm face,
+    at the fingers' roots, the fingers wrapping over it and the thumb opposing them."""
+    hand = vendor("allegro_right_hand")
+    ball = grasp6d.Object.from_trimesh(trimesh.creation.icosphere(subdivisions=3, radius=0.0325))
+    poses = object_on_axis([0.037] * 4)
+    poses[:, :2, 3] = -np.array([[0.005, 0.0], [0.005, 0.005], [0.01, 0.0], [0.01, 0.005]])
+    got = labels(hand, ball, poses, refined)
+    assert got.tolist() == [grasp6d.simulation.ROBUST] * 4, got
+
+
+@pytest.mark.parametrize("refined", [False, True], ids=["default", "refined"])
+def test_the_franka_hand_holds_a_4cm_cube(refined):
+    """A real Franka hand holds a 4 cm cube between its rubber tips (their centres 103.6 mm above
+    the hand's origin), and a little lower and higher."""
+    hand = vendor("franka_hand")
+    cube = grasp6d.Object.from_trimesh(trimesh.creation.box((0.04, 0.04, 0.04)))
+    got = labels(hand, cube, object_on_axis([0.095, 0.1, 0.105]), refined)
+    assert got.tolist() == [grasp6d.simulation.ROBUST] * 3, got

@@ -11,7 +11,8 @@
 //! Fingers. Each phalanx is a dynamic body with the URDF mass and inertia, held to its parent
 //! by an impulse revolute joint with the URDF limits and a position motor. (Reduced-coordinate
 //! multibody chains were tried: exact joints, but about 3 times slower per step here and no
-//! better converged.) Links that the URDF attaches rigidly to the palm at the simulated posture
+//! better converged.) A jaw that slides on the palm cannot turn: its rotations are locked
+//! (`slides_on_palm`). Links that the URDF attaches rigidly to the palm at the simulated posture
 //! (the RobotiQ's link_0) are merged into the palm. Hand colliders do not collide with each
 //! other (the thumb interleaves fingers 1 and 2 when closing empty), only with the object.
 //!
@@ -204,7 +205,11 @@ fn link_bodies(hand: &HandModel, poses: &[Pose], palm: RigidBodyHandle, bodies: 
             if link.mass.is_nan() || link.mass <= 0.0 {
                 return Err(Error::Hand(format!("phalanx {} needs a positive mass to be simulated", link.name)));
             }
-            let b = bodies.insert(RigidBodyBuilder::dynamic().pose(poses[li]).additional_mass_properties(mp).can_sleep(false));
+            let mut body = RigidBodyBuilder::dynamic().pose(poses[li]).additional_mass_properties(mp).can_sleep(false);
+            if slides_on_palm(hand, li)? {
+                body = body.lock_rotations();
+            }
+            let b = bodies.insert(body);
             link_body[li] = (b, Pose::IDENTITY);
         } else {
             let mut l = li;
@@ -220,6 +225,25 @@ fn link_bodies(hand: &HandModel, poses: &[Pose], palm: RigidBodyHandle, bodies: 
         }
     }
     Ok(link_body)
+}
+
+/// Whether phalanx `li` slides on a prismatic joint whose parent is the palm (or a link merged
+/// into it): such a jaw cannot turn in the palm's frame, the world's, so its rotations are locked,
+/// exactly. Held by the impulse joint alone, a jaw whose URDF puts its mass at its base with a
+/// small inertia (the Franka hand's fingers: 15 g at the slider, the rubber tip 45 mm above)
+/// rocks by degrees under a grip at its tip, and the solver, however refined, lets the tip's
+/// edge dig into the object and squeeze it out.
+fn slides_on_palm(hand: &HandModel, li: usize) -> Result<bool> {
+    let urdf = &hand.urdf;
+    let Some(ji) = urdf.joints.iter().position(|j| j.child == urdf.links[li].name) else {
+        return Ok(false);
+    };
+    let j = &urdf.joints[ji];
+    if j.kind != JointKind::Prismatic {
+        return Ok(false);
+    }
+    let parent = urdf.link_index(&j.parent)?;
+    Ok(!hand.fingers.iter().any(|f| f.links.contains(&parent)))
 }
 
 /// Every collision box of the hand on its body; hand colliders touch only the object.
