@@ -91,6 +91,35 @@ def hands_figure(hands, path, fractions=(0.0, 0.5, 1.0)) -> Path:
     return save_figure(fig, path)
 
 
+def closed_joint_angles(hand, result, i: int) -> np.ndarray:
+    """The joint angles of grasp `i` of a `simulate` result after closing: each finger's joints
+    as the simulation left them, the others (a posture, fixed frames) as the open hand has them."""
+    q = np.array(hand.joint_angles(0.0), dtype=float)
+    for f, joints in enumerate(hand.finger_joints):
+        q[joints] = result.finger_angles[i, f, : len(joints)]
+    return q
+
+
+def closed_grasps_figure(panels, path, cols: int = 2) -> Path:
+    """Writes a PNG: for each panel `(hand, obj, result, i, title, (elev, azim))`, grasp `i` of
+    the `simulate` result as it closed (the hand's joint angles and the object's pose after
+    closing), the approach axis up, the hand half transparent so that the object shows."""
+    plt = pyplot()
+    cols = min(cols, len(panels))
+    rows = int(np.ceil(len(panels) / cols))
+    fig = plt.figure(figsize=(4 * cols, 4 * rows), dpi=100)
+    for k, (hand, obj, result, i, title, (elev, azim)) in enumerate(panels):
+        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        om = obj.mesh.copy()
+        om.apply_transform(result.object_after_closing[i])  # in the hand's frame
+        hm = hand.mesh(q=closed_joint_angles(hand, result, i))
+        draw_meshes(ax, [(om, (0.95, 0.6, 0.2), 1.0), (hm, (0.35, 0.5, 0.85), 0.55)])
+        _frame(ax, np.vstack([om.vertices, hm.vertices]))
+        ax.view_init(elev=elev, azim=azim)
+        ax.set_title(title, fontsize=9)
+    return save_figure(fig, path)
+
+
 def draw_depth(ax, depth, title: str | None = None, background: float | None = None) -> None:
     """A depth image (metres) with a colour bar; `background` pixels are shown white."""
     img = np.ma.masked_where(depth == background, depth) if background is not None else depth

@@ -1,0 +1,95 @@
+"""Draws docs/figures/vendor-hands.png: the four vendor hands of tests/hands/vendor/, as their
+vendors ship them, each closed on the object of its test (tests/test_real_hands.py,
+tests/test_vendor_hands.py), simulated, its label in the title. The downloads come from
+scripts/fetch-hands.sh (GRASP6D_HANDS, default ~/.cache/grasp6d/hands).
+
+    python scripts/vendor-hands-figure.py [OUT.png]
+"""
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+import grasp6d
+from grasp6d.simulation import LABEL_NAMES, default_params, simulate
+from grasp6d.viz.figures import closed_grasps_figure
+
+ROOT = Path(__file__).resolve().parent.parent
+ACTUATION = ROOT / "tests" / "hands" / "vendor"
+HANDS = Path(os.environ.get("GRASP6D_HANDS", Path.home() / ".cache" / "grasp6d" / "hands"))
+
+
+def box(x, y, z):
+    return grasp6d.Object.from_trimesh(trimesh.creation.box((x, y, z)))
+
+
+def at(x, y, z):
+    """The hand's pose in the object's frame with the object's centre at (x, y, z) in the hand's."""
+    pose = np.eye(4)
+    pose[:3, 3] = -np.array([x, y, z])
+    return pose
+
+
+def panels():
+    ball = grasp6d.Object.from_trimesh(trimesh.creation.icosphere(subdivisions=3, radius=0.0325))
+    # (actuation, URDF under HANDS, label, object, its centre in the hand frame, refined, view)
+    cases = [
+        (
+            "barrett_bhand_dexsuite",
+            "dexsuite/barrett/bhand_model.urdf",
+            "Barrett BH8-282 (dexsuite), 3 cm cube",
+            box(0.03, 0.03, 0.03),
+            None,
+            False,
+            (5, -60),
+        ),
+        (
+            "robotiq_2f85_airo",
+            "airo-models/robotiq_2f_85/urdf/robotiq_2f_85.urdf",
+            "Robotiq 2F-85 (airo-models), 3 cm cube",
+            box(0.03, 0.03, 0.03),
+            (0.0, 0.0, 0.13),
+            False,
+            (10, -80),
+        ),
+        (
+            "franka_hand",
+            "example-robot-data/robots/panda_description/urdf/panda.urdf",
+            "Franka hand (example-robot-data), 4 cm cube",
+            box(0.04, 0.04, 0.04),
+            (0.0, 0.0, 0.1),
+            False,
+            (10, -80),
+        ),
+        (
+            "allegro_right_hand",
+            "example-robot-data/robots/allegro_hand_description/urdf/allegro_right_hand.urdf",
+            "Allegro (example-robot-data), 6.5 cm ball",
+            ball,
+            (0.005, 0.0, 0.037),
+            True,
+            (10, 75),
+        ),
+    ]
+    out = []
+    for name, rel, label, obj, place, refined, view in cases:
+        urdf = HANDS / rel
+        if not urdf.is_file():
+            sys.exit(f"{urdf} is missing: run scripts/fetch-hands.sh")
+        hand = grasp6d.Hand.load(urdf, ACTUATION / f"{name}.hand.json")
+        centre = hand.grasp_center() if place is None else place
+        d = default_params(hand)
+        kw = {"dt": d["dt"] / 2, "solver_iterations": 2 * d["solver_iterations"]} if refined else {}
+        result = simulate(hand, obj, at(*centre)[None], shakes=10, seed=0, **kw)
+        step = "refined step" if refined else "default step"
+        out.append((hand, obj, result, 0, f"{label}:\n{LABEL_NAMES[result.labels[0]]} ({step})", view))
+        print(name, LABEL_NAMES[result.labels[0]], result.invalid_reason[0])
+    return out
+
+
+if __name__ == "__main__":
+    path = sys.argv[1] if len(sys.argv) > 1 else ROOT / "docs" / "figures" / "vendor-hands.png"
+    print(closed_grasps_figure(panels(), path))
