@@ -231,3 +231,23 @@ def test_a_jaw_sliding_on_the_palm_never_turns(tmp_path, box_object):
     for name in ("left", "right"):
         turns = np.linalg.inv(links[:, 0, :3, :3]) @ links[:, hand.link_names.index(name), :3, :3]
         np.testing.assert_allclose(turns, np.broadcast_to(np.eye(3), turns.shape), atol=1e-6)
+
+
+def test_a_closed_grasp_is_drawn_as_the_simulation_left_it(jaw_files, tmp_path, box_object):
+    """The picture of a closed grasp puts each finger's joints where the simulation left them
+    (the jaws on the box's faces, 3 cm from the axis) and the rest of the hand as it is open."""
+    from PIL import Image
+
+    from grasp6d.simulation import simulate
+    from grasp6d.viz.figures import closed_grasps_figure, closed_joint_angles
+
+    hand = grasp6d.Hand.load(jaw_files)
+    pose = np.eye(4)
+    pose[2, 3] = -0.045
+    result = simulate(hand, box_object, pose[None], shakes=0)
+    q = closed_joint_angles(hand, result, 0)
+    for f, joints in enumerate(hand.finger_joints):
+        np.testing.assert_array_equal(q[joints], result.finger_angles[0, f, : len(joints)])
+    np.testing.assert_allclose(q, 0.06 - 0.03 - 0.005, atol=2e-3)  # each pad's inner face on the box
+    path = closed_grasps_figure([(hand, box_object, result, 0, "my_jaw", (20, -60))] * 2, tmp_path / "closed.png")
+    assert Image.open(path).size == (800, 400)
