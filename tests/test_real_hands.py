@@ -53,10 +53,11 @@ def vendor(name):
 
 
 #: The Allegro's ball grasp at the default step: loose at most of these poses (the ball rattles out
-#: of the closed hand while shaken), robust once refined. Its fingers are chains of four light
-#: links, which the default three solver iterations do not converge (the label is the integrator's).
+#: of the closed hand while shaken), robust once refined. Each finger hangs from the palm by a light
+#: abduction link (12 g, before the 65 g proximal link): the default three solver iterations do not
+#: converge such a chain (the label is the integrator's).
 ALLEGRO_DEFAULT = pytest.mark.xfail(
-    strict=True, reason="the default step does not converge the Allegro's four-link fingers: see docs/hands.md"
+    strict=True, reason="the default step does not converge the Allegro's fingers: see docs/hands.md"
 )
 
 
