@@ -9,6 +9,7 @@ import pytest
 
 import grasp6d
 import grasp6d.cli
+import grasp6d.cli.hands
 import grasp6d.planning
 from grasp6d.dataset import DatasetFolder
 from grasp6d.dataset.generate import GenerateConfig
