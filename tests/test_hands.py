@@ -201,7 +201,7 @@ def test_the_plausibility_report_of_each_shipped_hand(capsys):
 
 
 def test_the_report_warns_when_the_test_grasps_fail(jaw_files, tmp_path):
-    slippery = dict(JAW_ACTUATION, contact=dict(JAW_ACTUATION["contact"], friction=0.01))
+    slippery = dict(JAW_ACTUATION, contact=dict(JAW_ACTUATION["contact"], friction=0.001))
     (tmp_path / "slippery.json").write_text(json.dumps(slippery))
     hand = grasp6d.Hand.load(jaw_files, tmp_path / "slippery.json")
     report = grasp6d.cli.hands.plausibility(hand)
