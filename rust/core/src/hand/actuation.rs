@@ -100,12 +100,28 @@ pub struct SamplerFile {
     pub closing: Vec<f64>,
 }
 
-/// A kind of finger: the curves of its joints and its rule.
+/// What stops a closing finger before `command_max` (docs/hands.md, "Rules").
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum StopRule {
+    /// Its last phalanx blocked by the object, or a motor at its force limit (Klamp't's
+    /// emulator, which senses the phalanges' contacts).
+    #[default]
+    DistalBlocked,
+    /// A motor at its force limit only: the last phalanx is never blocked, so a touching
+    /// fingertip pushes on until the drive stalls at the grip force (a hand that senses no
+    /// contact, such as the Barrett, whose motors close until they stall).
+    ForceLimit,
+}
+
+/// A kind of finger: the curves of its joints, its rule and what stops it.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct FingerTypeFile {
     pub coupling: Vec<CurveFile>,
     pub rule: Rule,
+    #[serde(default)]
+    pub stop: StopRule,
 }
 
 /// Where a finger's pad (its grasping face) is, in the frame of `link` (default: the finger's last

@@ -12,7 +12,7 @@ mod conventions;
 pub mod pad;
 pub mod plausibility;
 
-pub use actuation::{ContactParams, Curve, GripForce, HandParams, Rule};
+pub use actuation::{ContactParams, Curve, GripForce, HandParams, Rule, StopRule};
 
 use crate::error::{Error, Result};
 use crate::math::interp;
@@ -55,6 +55,8 @@ pub struct Finger {
     /// One curve per joint, in the controller's units.
     pub coupling: Vec<Curve>,
     pub rule: Rule,
+    /// What stops it before `command_max`.
+    pub stop: StopRule,
     /// Its pad, on its last phalanx (`pad`).
     pub pad: pad::Pad,
 }
@@ -232,7 +234,7 @@ fn finger(urdf: &Urdf, file: &HandFile, f: &actuation::FingerFile) -> Result<Fin
     }
     ft.rule.check(&f.name, &prismatic, file.command_max)?;
     let pad = pad::resolve(urdf, &f.name, *links.last().expect("a finger has joints"), f.pad.as_ref())?;
-    Ok(Finger { name: f.name.clone(), joints, links, prismatic, coupling, rule: ft.rule.clone(), pad })
+    Ok(Finger { name: f.name.clone(), joints, links, prismatic, coupling, rule: ft.rule.clone(), stop: ft.stop, pad })
 }
 
 /// The posture joints of the file: (joint, factor), checked.

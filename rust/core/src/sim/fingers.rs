@@ -11,9 +11,10 @@
 //!    `block_torque_fraction` of that joint's torque limit (mean over the last `block_window`
 //!    seconds) becomes *blocked* at the current g: Klamp't's link that "locks on contact", the
 //!    force read from the contact instead of from the motor's lag;
-//! 2. the finger stops when its last phalanx is blocked, or when one of its joint motors has been
-//!    at its torque limit (the drive force reached the grip-force setting) for `saturation_time`
-//!    seconds, or when g reaches its maximum;
+//! 2. the finger stops when its last phalanx is blocked (unless its finger type's `stop` is
+//!    `force_limit`: then the last phalanx is never blocked), or when one of its joint motors has
+//!    been at its torque limit (the drive force reached the grip-force setting) for
+//!    `saturation_time` seconds, or when g reaches its maximum;
 //! 3. otherwise g advances at the closing speed and the targets follow the finger's rule.
 //!
 //! Values are in the controller's units: degrees for revolute joints, metres for prismatic ones.
@@ -39,7 +40,7 @@
 //! (it is the frozen theta1, at most 70), and the stray factor in the scissor command (the
 //! scissor is fixed here).
 
-use crate::hand::{HandModel, Rule};
+use crate::hand::{HandModel, Rule, StopRule};
 
 /// Why a finger no longer advances its command.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -63,6 +64,8 @@ pub struct Coupling {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
     pub rule: Rule,
+    /// What stops the finger before `command_max`.
+    pub stop: StopRule,
     pub command_max: f64,
 }
 
@@ -81,6 +84,7 @@ impl Coupling {
             lower: (0..n).map(|k| limit(k, false)).collect(),
             upper: (0..n).map(|k| limit(k, true)).collect(),
             rule: fing.rule.clone(),
+            stop: fing.stop,
             command_max: hand.params.command_max,
         }
     }
@@ -299,8 +303,10 @@ impl FingerController {
             m.push(r);
         }
         let last = self.coupling.len() - 1;
+        // with a force-limit stop the last phalanx is never blocked: it pushes on until a motor stalls
+        let blockable = if self.coupling.stop == StopRule::ForceLimit { last } else { last + 1 };
         if self.running() {
-            for i in 0..=last {
+            for i in 0..blockable {
                 if self.blocked_at[i].is_none() && sense.contact[i] && self.resistance[i].mean() >= rules.block_torque_fraction {
                     self.block(i, &before);
                 }
@@ -473,11 +479,16 @@ mod tests {
     /// A two-joint finger with a breakaway clutch: 0 -> 60 deg and 0 -> 20 deg over the command,
     /// the distal flexing on at 0.5 deg per unit of g once the proximal is blocked.
     fn breakaway() -> FingerController {
+        breakaway_stopping_at(StopRule::DistalBlocked)
+    }
+
+    fn breakaway_stopping_at(stop: StopRule) -> FingerController {
         let coupling = Coupling {
             table: vec![(vec![0.0, 255.0], vec![0.0, 60.0]), (vec![0.0, 255.0], vec![0.0, 20.0])],
             lower: vec![0.0, 0.0],
             upper: vec![90.0, 60.0],
             rule: Rule::Breakaway { after_per_g: vec![None, Some(0.5)] },
+            stop,
             command_max: 255.0,
         };
         FingerController::new(coupling, 1)
@@ -505,5 +516,35 @@ mod tests {
         }
         assert_eq!(f.stop, FingerStop::DistalBlocked);
         assert!((f.command()[1] - (d0 + 0.5 * 70.0)).abs() < 1e-9, "{:?}", f.command());
+    }
+
+    #[test]
+    fn with_a_force_limit_stop_a_loaded_fingertip_pushes_on_until_its_motor_stalls() {
+        // the distal touches and resists from g = 120 (enough to block it), the proximal never:
+        // the finger goes on closing on its curves, then stops when a motor has been saturated
+        // for the saturation time
+        let mut f = breakaway_stopping_at(StopRule::ForceLimit);
+        let sense = |g: f64, stalled: bool| FingerSense {
+            contact: vec![false, g >= 120.0],
+            resistance: vec![0.0, if g >= 120.0 { 0.5 } else { 0.0 }],
+            saturated: vec![false, stalled],
+        };
+        while f.running() && f.g < 150.0 {
+            f.tick(1.0, &RULES, &sense(f.g, false));
+        }
+        assert_eq!(f.stop, FingerStop::Running, "not stopped by the loaded fingertip");
+        assert_eq!(f.blocked_at, vec![None, None]);
+        let c = f.command();
+        assert!((c[0] - 60.0 * 150.0 / 255.0).abs() < 1e-9 && (c[1] - 20.0 * 150.0 / 255.0).abs() < 1e-9, "{c:?}");
+        f.tick(0.02, &RULES, &sense(f.g, true));
+        assert_eq!(f.stop, FingerStop::Running);
+        f.tick(0.02, &RULES, &sense(f.g, true));
+        assert_eq!(f.stop, FingerStop::ForceLimit, "saturated for 0.04 s");
+        // the default stops at the block
+        let mut d = breakaway();
+        while d.running() && d.g < 150.0 {
+            d.tick(1.0, &RULES, &sense(d.g, false));
+        }
+        assert_eq!((d.stop, d.blocked_at[1]), (FingerStop::DistalBlocked, Some(120.0)));
     }
 }
