@@ -252,3 +252,34 @@ def test_a_closed_grasp_is_drawn_as_the_simulation_left_it(jaw_files, tmp_path, 
     np.testing.assert_allclose(q, 0.06 - 0.03 - 0.005, atol=2e-3)  # each pad's inner face on the box
     path = closed_grasps_figure([(hand, box_object, result, 0, "my_jaw", (20, -60))] * 2, tmp_path / "closed.png")
     assert Image.open(path).size == (800, 400)
+
+
+def test_the_barretts_fingers_push_on_to_their_force_limit_when_a_fingertip_touches_first():
+    """The Barrett's outer links meet a box first: with `stop` "force_limit" its fingers close on
+    until their motors stall and hold it, with the default time step and refined; stopped at the
+    touch (`stop` "distal_blocked", the default of the format and of the shipped description, whose
+    model predates the change), the same fingers stop around the box with almost no grip, and it
+    is lost (docs/hands.md, What stops a finger)."""
+    import trimesh
+    from scipy.spatial.transform import Rotation
+
+    hand = grasp6d.Hand(
+        grasp6d._core.Hand.from_text(*_edited("barrett_bh8_282", finger_types__bh_finger__stop="force_limit"))
+    )
+    box = grasp6d.Object.from_trimesh(trimesh.creation.box((0.05, 0.05, 0.08)))
+    # the box on the approach axis, 6 and 7 cm above the palm's origin, turned 30 deg about x
+    T = np.tile(np.eye(4), (2, 1, 1))
+    T[:, :3, :3] = Rotation.from_euler("x", 30, degrees=True).as_matrix()
+    T[:, 2, 3] = [0.06, 0.07]
+    poses = np.linalg.inv(T)
+    d = grasp6d.simulation.default_params(hand)
+    for kw in [{}, {"dt": d["dt"] / 2, "solver_iterations": 2 * d["solver_iterations"]}]:
+        res = grasp6d.simulate(hand, box, poses, shakes=10, seed=0, **kw)
+        assert res.labels.tolist() == [grasp6d.simulation.ROBUST] * 2, (kw, res.names)
+        stops = {grasp6d.simulation.FINGER_STOP_NAMES[s] for s in res.finger_stop.ravel()}
+        assert stops == {"force_limit"} and np.isnan(res.blocked_at[:, :, 1]).all(), stops
+    res = grasp6d.simulate(grasp6d.Hand.shipped("barrett_bh8_282"), box, poses, shakes=10, seed=0)  # distal_blocked
+    at_touch = grasp6d.simulation.FINGER_STOP_NAMES.index("distal_blocked")
+    assert (res.labels != grasp6d.simulation.ROBUST).all() and (res.finger_stop == at_touch).all(), res.names
+    with pytest.raises(ValueError, match="distal_blocked"):
+        grasp6d._core.Hand.from_text(*_edited("barrett_bh8_282", finger_types__bh_finger__stop="stall"))
