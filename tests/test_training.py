@@ -499,6 +499,8 @@ def test_evaluate_classifier_table_json_and_figure(data_dir, trained_run, tmp_pa
     assert "Table I" in text and "(88.9)" in text and "(88.7)" in text and "paper 83.3 %" in text
     res = json.loads(out.read_text())
     assert res["mode"] == "training splits" and res["paper"] == PAPER_CLASSIFIER
+    swap = res["parts"]["unseen"]["image_swap"]  # the unseen objects' images swapped between them
+    assert swap["pairs"] == 0 or (0.0 <= swap["mean_abs_dp"] <= 1.0 and 0.0 <= swap["accuracy_swapped"] <= 1.0)
     assert (out.parent / res["figure"]).read_bytes()[:4] == b"\x89PNG"  # relative to the JSON's folder
     # no path of this machine: the run's folder and file, the dataset's folder name
     assert res["model"] == f"{Path(cfg.out).name}/model.safetensors" and res["data"] == data_dir.name

@@ -112,7 +112,16 @@ def classifier(argv=None) -> int:
         path, model, data = _open(a.model, a.data, a.device)
         splits, mode = table_i.classifier_splits(a.model, model, data)
         parts = table_i.evaluate_classifier(
-            model, data, splits, a.images, a.grasps_per_image, a.batch, a.seed, a.device, progress=not a.no_progress
+            model,
+            data,
+            splits,
+            a.images,
+            a.grasps_per_image,
+            a.batch,
+            a.seed,
+            a.device,
+            progress=not a.no_progress,
+            image_swap=True,
         )
         mix = label_mix(model, data, splits.unseen, a.mix_images, a.seed, a.device) if a.mix_images > 0 else None
     except (ValueError, FileNotFoundError, RuntimeError) as e:

@@ -53,8 +53,10 @@ def evaluate_classifier(
     seed: int = 0,
     device: str = "cpu",
     progress: bool = False,
+    image_swap: bool = False,
 ) -> dict:
-    """Table I and the unseen-object accuracy for `model` on `data` with `splits`: {part: metrics}."""
+    """Table I and the unseen-object accuracy for `model` on `data` with `splits`: {part: metrics};
+    with `image_swap`, the unseen part's `image_reliance` too."""
     bar = None
     if progress:
         total = sum(min(len(part_pairs(data, splits, p)[0]), images or 10**18) for p in PARTS)
@@ -69,6 +71,7 @@ def evaluate_classifier(
             m["images"] = r["images"]
             if part == "unseen" and m["n"]:
                 m["by_object"] = per_object(r["p"], r["y"], r["object"], [data.key(i) for i in range(len(data))])
+            if part == "unseen" and m["n"] and image_swap:
                 m["image_swap"] = image_reliance(model, data, splits, part, images, batch, seed, device)
             m["paper_accuracy"] = TABLE_I[part] / 100
             out[part] = m
