@@ -2,12 +2,22 @@
 so when the time step is halved and the solver's iterations doubled (a label that changes under
 refinement would be the integrator's, not the hand's)."""
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 import trimesh
 
 import grasp6d
 from grasp6d.simulation import default_params, simulate
+
+#: The Robotiq 2F-85 as airo-models ships it, fetched by scripts/fetch-hands.sh, and its actuation file.
+AIRO_2F85 = (
+    Path(os.environ.get("GRASP6D_HANDS", Path.home() / ".cache" / "grasp6d" / "hands"))
+    / "airo-models/robotiq_2f_85/urdf/robotiq_2f_85.urdf"
+)
+AIRO_2F85_ACTUATION = Path(__file__).resolve().parent / "hands" / "vendor" / "robotiq_2f85_airo.hand.json"
 
 
 def object_on_axis(heights):
@@ -39,6 +49,23 @@ def test_the_2f85_pinches_a_small_cube(refined):
     """A real 2F-85 pinches a 3 cm cube between its pads (the distal pads' centres are 13 cm above
     the palm's origin), and holds it a little deeper too."""
     hand = grasp6d.Hand.shipped("robotiq_2f85")
+    cube = grasp6d.Object.from_trimesh(trimesh.creation.box((0.03, 0.03, 0.03)))
+    got = labels(hand, cube, object_on_axis([0.11, 0.13]), refined)
+    assert got.tolist() == [grasp6d.simulation.ROBUST] * 2, got
+
+
+@pytest.mark.parametrize("refined", [False, True], ids=["default", "refined"])
+def test_the_vendor_2f85_pinches_a_small_cube_at_its_stated_step(refined):
+    """The 2F-85 as its vendor ships it pinches the same cube. Its links are lighter than the
+    shipped 2F-85's under the same grip, so its actuation file states a smaller step and more
+    substeps (`simulation`): the defaults are those, and refined halves and doubles them."""
+    if not AIRO_2F85.is_file():
+        pytest.skip(
+            f"the vendor hand robotiq_2f85_airo is not fetched: run scripts/fetch-hands.sh (it writes {AIRO_2F85})"
+        )
+    hand = grasp6d.Hand.load(AIRO_2F85, AIRO_2F85_ACTUATION)
+    d = default_params(hand)
+    assert (d["dt"], d["solver_iterations"]) == (pytest.approx(1 / 480), 8), "the file's step is the hand's default"
     cube = grasp6d.Object.from_trimesh(trimesh.creation.box((0.03, 0.03, 0.03)))
     got = labels(hand, cube, object_on_axis([0.11, 0.13]), refined)
     assert got.tolist() == [grasp6d.simulation.ROBUST] * 2, got

@@ -8,6 +8,7 @@ a few test grasps of a box that fits the open hand, with a warning if they fail 
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,26 @@ def describe(hand: Hand) -> dict:
 #: Test grasps of the plausibility report: offsets (m) of the box from its place along the span,
 #: across it and along the approach (away from the palm).
 TEST_OFFSETS = ((0.0, 0.0, 0.0), (0.005, 0.0, 0.0), (-0.005, 0.0, 0.0), (0.0, 0.005, 0.0), (0.0, 0.0, 0.01))
+#: The steps the report tries when the test grasps blow up, coarsest first: each halves the step and
+#: doubles the substeps (docs/hands.md, "simulation").
+FINER_STEPS = tuple({"dt": 1 / f, "solver_iterations": n} for f, n in ((240, 4), (480, 8), (960, 16)))
+#: The simulation parameters an actuation file's `simulation` may state.
+SOLVER_PARAMS = ("dt", "solver_iterations", "pgs_iterations", "stabilization_iterations")
+#: Invalid codes that are not a blow-up.
+_NOT_BLOWN = ("valid", "open_hand_intersects")
+
+
+def _step(params: dict) -> str:
+    """A step and its substeps as a person reads them: 1/480 s x 8."""
+    return f"1/{1 / params['dt']:.4g} s x {params['solver_iterations']}"
+
+
+def _section(params: dict) -> str:
+    """The actuation file's `simulation` section that states `params`' solver settings."""
+    kept = {k: (float(f"{v:.9g}") if k == "dt" else v) for k, v in params.items() if k in SOLVER_PARAMS}
+    return json.dumps({"simulation": kept})[1:-1]
+
+
 #: A joint pressing its pad with more than this times the grip force at its torque limit pushes
 #: the pad mostly across its normal: the pad, or the lever, is likely wrong.
 PAD_FORCE_RATIO = 2.0
@@ -73,7 +94,7 @@ def plausibility(hand: Hand, test_grasps: bool = True) -> dict:
     import trimesh  # cost: only the report's test grasps need it
 
     from ..objects.mesh import Object  # cost: the simulation's imports, for the test grasps only
-    from ..simulation import INVALID_NAMES, LABEL_NAMES, simulate  # cost: as above
+    from ..simulation import INVALID_NAMES, LABEL_NAMES, default_params, simulate  # cost: as above
 
     report = hand.core.plausibility()
     warnings = list(hand.core.mimic_mismatches)
@@ -87,6 +108,7 @@ def plausibility(hand: Hand, test_grasps: bool = True) -> dict:
                     "(is the pad the grasping face?)"
                 )
     report["test_grasps"] = []
+    report["simulation_notes"] = []
     if test_grasps:
         extents, box_in_hand = test_box(hand, report)
         box = Object.from_trimesh(trimesh.creation.box(extents=extents), name="test box")
@@ -95,21 +117,41 @@ def plausibility(hand: Hand, test_grasps: bool = True) -> dict:
             moved = box_in_hand.copy()
             moved[:3, 3] += box_in_hand[:3, :3] @ np.asarray(offset)
             poses.append(np.linalg.inv(moved))
-        r = simulate(hand, box, np.stack(poses), shakes=10, seed=0, threads=1)
-        names = [LABEL_NAMES[k] for k in r.labels]
+
+        def run(**step):
+            """The test grasps' labels, invalid codes and blow-ups (reasons) at `step` (else the hand's)."""
+            r = simulate(hand, box, np.stack(poses), shakes=10, seed=0, threads=1, **step)
+            codes = [INVALID_NAMES[k] for k in r.invalid_code]
+            blown = {why for why, code in zip(r.invalid_reason, codes, strict=True) if code not in _NOT_BLOWN}
+            return [LABEL_NAMES[k] for k in r.labels], codes, sorted(blown)
+
+        names, codes, blown = run()
         report["test_box_m"] = extents.tolist()
         report["test_grasps"] = names
         size = " x ".join(f"{1e3 * e:.0f}" for e in extents)
-        codes = [INVALID_NAMES[k] for k in r.invalid_code]
-        blown = sorted(
-            {
-                why
-                for why, code in zip(r.invalid_reason, codes, strict=True)
-                if code not in ("valid", "open_hand_intersects")
-            }
-        )
+        ours = default_params(hand)
+        stated = hand.core.simulation_defaults
         if blown:
-            warnings.append(f"test grasps of a {size} mm box blow up: {'; '.join(blown)}")
+            warnings.append(f"test grasps of a {size} mm box blow up at {_step(ours)}: {'; '.join(blown)}")
+            finer = next((s for s in FINER_STEPS if s["dt"] < ours["dt"] and not run(**s)[2]), None)
+            if finer is not None:
+                warnings.append(
+                    f"at {_step(finer)} they do not blow up: the links may be too light for the grip at this step; "
+                    f'write {_section(finer)} in the actuation file (docs/hands.md, "simulation")'
+                )
+            else:
+                warnings.append(
+                    f"they blow up at {_step(FINER_STEPS[-1])} too: not a matter of the step "
+                    "(check the links' masses and inertias, the joint limits and the pads)"
+                )
+        elif stated:
+            glob = {k: v for k, v in default_params().items() if k in SOLVER_PARAMS}
+            if any(glob[k] != ours[k] for k in glob):
+                at_global = run(**glob)[2]
+                report["simulation_notes"].append(
+                    f"the hand's step {_step(ours)} ({_section(stated)}); at the default {_step(glob)} the test grasps "
+                    + ("blow up: the hand needs its step" if at_global else "do not blow up either")
+                )
         if "open_hand_intersects" in codes:
             warnings.append(
                 f"the open hand intersects the test box ({size} mm) in {codes.count('open_hand_intersects')} of {len(codes)} test grasps"
@@ -144,6 +186,7 @@ def report_lines(report: dict) -> list[str]:
     if report["test_grasps"]:
         size = " x ".join(f"{1e3 * e:.0f}" for e in report["test_box_m"])
         lines.append(f"test grasps of a {size} mm box at the grasp centre: {', '.join(report['test_grasps'])}")
+    lines += [f"simulation: {n}" for n in report.get("simulation_notes", [])]
     lines += [f"warning: {w}" for w in report["warnings"]]
     return lines
 

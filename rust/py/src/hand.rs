@@ -153,6 +153,28 @@ impl PyHand {
         self.inner.mimic_mismatches.clone()
     }
 
+    /// The simulation parameters the actuation file's `simulation` states (dt, solver_iterations,
+    /// pgs_iterations, stabilization_iterations; empty without it): the hand's defaults for them.
+    #[getter]
+    fn simulation_defaults<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let s = &self.inner.params.simulation;
+        let d = pyo3::types::PyDict::new(py);
+        if let Some(dt) = s.dt {
+            // as the simulation reads it (f32), by its shortest decimal
+            d.set_item("dt", (dt as f32).to_string().parse::<f64>().unwrap_or(dt))?;
+        }
+        for (k, v) in [
+            ("solver_iterations", s.solver_iterations),
+            ("pgs_iterations", s.pgs_iterations),
+            ("stabilization_iterations", s.stabilization_iterations),
+        ] {
+            if let Some(v) = v {
+                d.set_item(k, v)?;
+            }
+        }
+        Ok(d)
+    }
+
     /// Name of the posture held during a grasp (e.g. the RobotiQ's "scissor"; empty if none) and its default.
     #[getter]
     fn posture(&self) -> (String, f64) {

@@ -104,6 +104,27 @@ pub struct SamplerFile {
     pub closing: Vec<f64>,
 }
 
+/// The hand's defaults for the simulation's numerics (docs/hands.md, "simulation"): the step and
+/// the solver iterations its links need (light links under a strong grip need a smaller step).
+/// Each one given replaces the global default (`SimParams::for_hand`); a parameter the user gives
+/// replaces it in turn. Only these four: the rest of the protocol is the same for every hand.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationFile {
+    /// The physics step (s), in `bounds::DT`.
+    #[serde(default)]
+    pub dt: Option<f64>,
+    /// Solver substeps per step, in `bounds::SOLVER_ITERATIONS` (refinement may double it twice).
+    #[serde(default)]
+    pub solver_iterations: Option<usize>,
+    /// PGS iterations per substep, in `bounds::PGS_ITERATIONS`.
+    #[serde(default)]
+    pub pgs_iterations: Option<usize>,
+    /// Stabilization iterations per substep, in `bounds::STABILIZATION_ITERATIONS`.
+    #[serde(default)]
+    pub stabilization_iterations: Option<usize>,
+}
+
 /// A kind of finger: the curves of its joints and its rule.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -174,6 +195,8 @@ pub struct HandFile {
     pub posture: Option<PostureFile>,
     #[serde(default)]
     pub sampler: Option<SamplerFile>,
+    #[serde(default)]
+    pub simulation: Option<SimulationFile>,
     pub finger_types: BTreeMap<String, FingerTypeFile>,
     pub fingers: Vec<FingerFile>,
 }
@@ -191,6 +214,8 @@ pub struct HandParams {
     pub saturation_error_m: f64,
     /// The sampler's closing commands.
     pub sampler_closing: Vec<f64>,
+    /// The hand's simulation defaults (all None without the file's `simulation`).
+    pub simulation: SimulationFile,
 }
 
 /// Drops every key starting with `_` (comments), at any depth.
@@ -313,6 +338,9 @@ impl HandFile {
                 return bad(format!("sampler.closing must be commands in [0, {}], got {:?}", self.command_max, s.closing));
             }
         }
+        if let Some(s) = &self.simulation {
+            s.check()?;
+        }
         if self.fingers.is_empty() {
             return bad("the hand needs at least one finger".into());
         }
@@ -375,7 +403,28 @@ impl HandFile {
             contact: self.contact.clone(),
             saturation_error_m: self.saturation_error_m.unwrap_or(0.002),
             sampler_closing: closing,
+            simulation: self.simulation.clone().unwrap_or_default(),
         }
+    }
+}
+
+impl SimulationFile {
+    /// Each value given within its range (`bounds`).
+    fn check(&self) -> Result<()> {
+        if let Some(dt) = self.dt {
+            check_in("simulation.dt", dt, bounds::DT)?;
+        }
+        let counts = [
+            ("solver_iterations", self.solver_iterations, bounds::SOLVER_ITERATIONS),
+            ("pgs_iterations", self.pgs_iterations, bounds::PGS_ITERATIONS),
+            ("stabilization_iterations", self.stabilization_iterations, bounds::STABILIZATION_ITERATIONS),
+        ];
+        for (key, v, (lo, hi)) in counts {
+            if let Some(v) = v.filter(|v| !(lo..=hi).contains(v)) {
+                return Err(Error::Hand(format!("simulation.{key} = {v}: must be in {lo}..={hi}")));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -529,6 +578,12 @@ pub(crate) mod tests {
                 "coupling curve 0 has g = 2550: must be in [0, command_max = 255]",
             ),
             ("/finger_types/2f85_finger/rule/after_deg_per_g/1", json!(10.0), "breakaway rate 1 = 10 deg per unit of g"),
+            ("/simulation", json!({"dt": 0.05}), "simulation.dt = 0.05: must be in (0, 0.02] s"),
+            ("/simulation", json!({"dt": 0.0}), "simulation.dt = 0: must be in (0, 0.02] s"),
+            ("/simulation", json!({"solver_iterations": 100}), "simulation.solver_iterations = 100: must be in 1..=64"),
+            ("/simulation", json!({"pgs_iterations": 0}), "simulation.pgs_iterations = 0: must be in 1..=64"),
+            ("/simulation", json!({"stabilization_iterations": 65}), "simulation.stabilization_iterations = 65: must be in 0..=64"),
+            ("/simulation", json!({"friction": 2.0}), "unknown field `friction`"),
         ];
         for (path, value, want) in cases {
             let e = HandModel::from_text(urdf, &edited(path, value.clone())).unwrap_err().to_string();

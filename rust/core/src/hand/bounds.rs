@@ -79,6 +79,15 @@ pub const REACH: Range = Range::within(0.0, 1.0, "m");
 pub const UNIT_TOLERANCE: f64 = 1e-6;
 /// The least angle between the palm's x axis and its approach.
 pub const X_AXIS_MIN_ANGLE_DEG: f64 = 10.0;
+/// The physics step: at most 1/50 s (a free close of 0.01 s takes at least a step).
+pub const DT: Range = Range::above(0.0, 0.02, "s");
+/// Solver substeps per step, a hand's default: refinement doubles them up to twice
+/// (`SimParams::max_refinements`), and the simulation takes at most 256.
+pub const SOLVER_ITERATIONS: (usize, usize) = (1, 64);
+/// PGS iterations per substep.
+pub const PGS_ITERATIONS: (usize, usize) = (1, 64);
+/// Stabilization iterations per substep (0: rapier's position correction by the velocity pass).
+pub const STABILIZATION_ITERATIONS: (usize, usize) = (0, 64);
 /// A posture joint's factor.
 pub const POSTURE_FACTOR: Range = Range::within(-10.0, 10.0, "");
 /// How far a rule may turn a joint over the whole stroke (a rate x `command_max`): two turns.

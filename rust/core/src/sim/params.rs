@@ -8,7 +8,8 @@ use crate::hand::HandModel;
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimParams {
     // --- physics ---
-    /// Physics time step (s), also the control tick of the fingers. Default 1/120; in (0, 0.02].
+    /// Physics time step (s), also the control tick of the fingers. Default 1/120, or the hand
+    /// file's `simulation.dt` (as the three solver settings below); in (0, 0.02].
     ///
     /// The solver settings (`dt`, `solver_iterations`, `pgs_iterations`,
     /// `stabilization_iterations`, `simplified_friction`) are chosen by label agreement with
@@ -138,14 +139,16 @@ pub struct SimParams {
 }
 
 impl SimParams {
-    /// The defaults for `hand` (grip force, friction, thresholds and speed from its file).
+    /// The defaults for `hand`: grip force, friction, thresholds and speed from its file, and the
+    /// step and solver iterations its file's `simulation` states (else the global defaults).
     pub fn for_hand(hand: &HandModel) -> Self {
         let p = &hand.params;
+        let s = &p.simulation;
         SimParams {
-            dt: 1.0 / 120.0,
-            solver_iterations: 3,
-            pgs_iterations: 2,
-            stabilization_iterations: 1,
+            dt: s.dt.map_or(1.0 / 120.0, |dt| dt as f32),
+            solver_iterations: s.solver_iterations.unwrap_or(3),
+            pgs_iterations: s.pgs_iterations.unwrap_or(2),
+            stabilization_iterations: s.stabilization_iterations.unwrap_or(1),
             contact_stiffness: p.contact.stiffness_n_per_m,
             contact_damping_ratio: 1.0,
             friction: p.contact.friction as f32,
@@ -189,9 +192,7 @@ impl SimParams {
 
     /// The step, the solver and the contacts.
     fn validate_solver(&self) -> Result<()> {
-        if !(pos(self.dt as f64) && self.dt <= 0.02) {
-            return bad("dt", self.dt, "in (0, 0.02] s");
-        }
+        within32("dt", self.dt, bounds::DT)?;
         if !(1..=256).contains(&self.solver_iterations) {
             return bad("solver_iterations", self.solver_iterations, "in 1..=256");
         }
@@ -326,7 +327,28 @@ fn pos(x: f64) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::hand::actuation::tests::edited;
     use crate::hand::SHIPPED;
+    use serde_json::json;
+
+    #[test]
+    fn a_hand_file_states_its_step_and_iterations_and_nothing_else_changes() {
+        let h = HandModel::shipped("robotiq_2f85").unwrap();
+        let d = SimParams::for_hand(&h);
+        let (dt, it, pgs, stab) = (d.dt, d.solver_iterations, d.pgs_iterations, d.stabilization_iterations);
+        assert_eq!((dt, it, pgs, stab), (1.0 / 120.0, 3, 2, 1), "without the section: the global defaults");
+        let only_dt = HandModel::from_text(SHIPPED[1].1, &edited("/simulation", json!({"dt": 0.002}))).unwrap();
+        assert_eq!(SimParams::for_hand(&only_dt), SimParams { dt: 0.002, ..d.clone() });
+        let all = json!({"dt": 1.0 / 480.0, "solver_iterations": 8, "pgs_iterations": 3, "stabilization_iterations": 0});
+        let s = HandModel::from_text(SHIPPED[1].1, &edited("/simulation", all)).unwrap();
+        let p = SimParams::for_hand(&s);
+        let want = SimParams { dt: 1.0 / 480.0, solver_iterations: 8, pgs_iterations: 3, stabilization_iterations: 0, ..d };
+        assert_eq!(p, want);
+        p.validate(&s).unwrap();
+        // the largest a file may state still validates once refined (x 2^max_refinements)
+        let most = HandModel::from_text(SHIPPED[1].1, &edited("/simulation", json!({"solver_iterations": 64}))).unwrap();
+        SimParams::for_hand(&most).validate(&most).unwrap();
+    }
 
     #[test]
     fn every_default_is_valid_and_each_parameter_outside_its_range_is_refused_with_it() {
