@@ -9,6 +9,7 @@ import pytest
 
 import grasp6d
 import grasp6d.cli
+import grasp6d.cli.hands
 import grasp6d.planning
 from grasp6d.dataset import DatasetFolder
 from grasp6d.dataset.generate import GenerateConfig
@@ -207,3 +208,27 @@ def test_the_report_warns_when_the_test_grasps_fail(jaw_files, tmp_path):
     assert "robust" not in report["test_grasps"], report["test_grasps"]
     assert any("mostly not robust" in w for w in report["warnings"]), report["warnings"]
     assert grasp6d.cli.hands.plausibility(grasp6d.Hand.load(jaw_files))["warnings"] == []
+
+
+def test_the_report_names_the_step_that_keeps_light_links_from_blowing_up():
+    """Jaws of half a gram under a 100 N grip blow up the test grasps at the default step but not
+    at 1/240 s x 4: the report says to write that, and once written, that the hand needs it."""
+    light = '<mass value="0.0005"/><inertia ixx="1.2e-7" iyy="1.1e-7" izz="2e-8"/>'
+    urdf = JAW_URDF.replace('<mass value="0.05"/><inertia ixx="1.2e-5" iyy="1.1e-5" izz="2e-6"/>', light)
+    assert urdf.count(light) == 2
+    act = dict(JAW_ACTUATION, grip_force_n={"default": 100.0, "min": 5.0, "max": 100.0})
+    report = grasp6d.cli.hands.plausibility(grasp6d.Hand(grasp6d._core.Hand.from_text(urdf, json.dumps(act))))
+    assert "invalid" in report["test_grasps"], report["test_grasps"]
+    advice = [w for w in report["warnings"] if "they do not blow up" in w]
+    section = '"simulation": {"dt": 0.00416666667, "solver_iterations": 4}'
+    assert len(advice) == 1 and section in advice[0], report["warnings"]
+    stated = dict(act, **json.loads("{" + section + "}"))
+    hand = grasp6d.Hand(grasp6d._core.Hand.from_text(urdf, json.dumps(stated)))
+    assert grasp6d.simulation.default_params(hand)["dt"] == pytest.approx(1 / 240)
+    report = grasp6d.cli.hands.plausibility(hand)
+    assert "invalid" not in report["test_grasps"], report
+    assert not any("blow up" in w for w in report["warnings"]), report["warnings"]
+    assert report["simulation_notes"] == [
+        'the hand\'s step 1/240 s x 4 ("simulation": {"dt": 0.004166667, "solver_iterations": 4}); '
+        "at the default 1/120 s x 3 the test grasps blow up: the hand needs its step"
+    ]

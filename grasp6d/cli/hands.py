@@ -43,7 +43,7 @@ def describe(hand: Hand) -> dict:
 #: across it and along the approach (away from the palm).
 TEST_OFFSETS = ((0.0, 0.0, 0.0), (0.005, 0.0, 0.0), (-0.005, 0.0, 0.0), (0.0, 0.005, 0.0), (0.0, 0.0, 0.01))
 #: The steps the report tries when the test grasps blow up, coarsest first: each halves the step and
-#: doubles the substeps (docs/hands.md, "simulation").
+#: doubles the substeps (docs/hands.md, "Simulation step").
 FINER_STEPS = tuple({"dt": 1 / f, "solver_iterations": n} for f, n in ((240, 4), (480, 8), (960, 16)))
 #: The simulation parameters an actuation file's `simulation` may state.
 SOLVER_PARAMS = ("dt", "solver_iterations", "pgs_iterations", "stabilization_iterations")
@@ -137,7 +137,7 @@ def plausibility(hand: Hand, test_grasps: bool = True) -> dict:
             if finer is not None:
                 warnings.append(
                     f"at {_step(finer)} they do not blow up: the links may be too light for the grip at this step; "
-                    f'write {_section(finer)} in the actuation file (docs/hands.md, "simulation")'
+                    f'write {_section(finer)} in the actuation file (docs/hands.md, "Simulation step")'
                 )
             else:
                 warnings.append(
