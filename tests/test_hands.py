@@ -232,3 +232,18 @@ def test_the_report_names_the_step_that_keeps_light_links_from_blowing_up():
         'the hand\'s step 1/240 s x 4 ("simulation": {"dt": 0.004166667, "solver_iterations": 4}); '
         "at the default 1/120 s x 3 the test grasps blow up: the hand needs its step"
     ]
+
+
+def test_a_hands_stated_step_is_its_default_below_the_users_and_the_manifest_records_it(jaw_files):
+    """The actuation file's `simulation` replaces the global defaults it names, an explicit
+    parameter replaces it, and a dataset's configuration holds the values used."""
+    stated = dict(JAW_ACTUATION, simulation={"dt": 1 / 240, "solver_iterations": 6})
+    hand = grasp6d.Hand(grasp6d._core.Hand.from_text(JAW_URDF, json.dumps(stated)))
+    plain = grasp6d.simulation.default_params(grasp6d.Hand.load(jaw_files))
+    ours = grasp6d.simulation.default_params(hand)
+    assert (plain["dt"], plain["solver_iterations"]) == (pytest.approx(1 / 120), 3)
+    assert ours == {**plain, "dt": pytest.approx(1 / 240), "solver_iterations": 6}
+    sim = GenerateConfig(objects="procedural:1", hand=hand.record()).to_dict()["simulation"]
+    assert (sim["dt"], sim["solver_iterations"], sim["pgs_iterations"]) == (pytest.approx(1 / 240), 6, 2)
+    mine = GenerateConfig(objects="procedural:1", hand=hand.record(), simulation={"dt": 1 / 120}).to_dict()
+    assert (mine["simulation"]["dt"], mine["simulation"]["solver_iterations"]) == (1 / 120, 6)
