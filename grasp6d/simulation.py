@@ -56,7 +56,9 @@ __all__ = [
 
 
 def default_params(hand=None) -> dict:
-    """Every simulation parameter with its default (SI units; see rust/core/src/sim/params.rs)."""
+    """Every simulation parameter with its default for `hand` (SI units; see
+    rust/core/src/sim/params.rs): grip force, friction, speed and posture from its actuation file,
+    and the step and solver iterations its `simulation` states, if any (docs/hands.md)."""
     return dict(_core.sim_default_params(core_hand(hand if hand is not None else Hand.default())))
 
 
@@ -206,8 +208,8 @@ def simulate(
     `hand`: a `grasp6d.Hand` (or `_core.Hand`); `obj`: a `grasp6d.Object` (or `_core.ObjectShape`);
     `poses`: (n, 4, 4) hand poses in the object frame (a (4, 4) is one grasp). `shakes`: number of
     shakes; `seed`: the shakes' randomness (grasp i uses (seed, i)). Keyword `params` override the
-    simulation's defaults (`default_params()`: dt, grip_force, friction, object_density,
-    shake_amplitude, ...). `decomposition`: VHACD parameters of the object's convex parts
+    simulation's defaults for the hand (`default_params(hand)`: dt, grip_force, friction,
+    object_density, shake_amplitude, ...), the hand's own among them. `decomposition`: VHACD parameters of the object's convex parts
     (`decomposition_defaults()`), computed once per object and kept in memory; with `cache_dir`
     they are also saved there and read back by later runs. `threads`: None for every core.
     """
