@@ -247,3 +247,47 @@ def test_a_hands_stated_step_is_its_default_below_the_users_and_the_manifest_rec
     assert (sim["dt"], sim["solver_iterations"], sim["pgs_iterations"]) == (pytest.approx(1 / 240), 6, 2)
     mine = GenerateConfig(objects="procedural:1", hand=hand.record(), simulation={"dt": 1 / 120}).to_dict()
     assert (mine["simulation"]["dt"], mine["simulation"]["solver_iterations"]) == (1 / 120, 6)
+
+
+def test_a_jaw_sliding_on_the_palm_never_turns(tmp_path, box_object):
+    """A jaw on a prismatic joint from the palm cannot turn, whatever its inertia: here each jaw's
+    mass is put at its base with a small inertia (as the Franka hand's URDF has its fingers), and
+    the 70 N grip at its pad, 3 cm above, leaves it unturned through the close and the shakes."""
+    from grasp6d.simulation import ROBUST, replay
+
+    inertial = '<inertial><origin xyz="0 0 0.03"/><mass value="0.05"/><inertia ixx="1.2e-5" iyy="1.1e-5" izz="2e-6"/>'
+    assert JAW_URDF.count(inertial) == 2
+    urdf = tmp_path / "my_jaw.urdf"
+    urdf.write_text(
+        JAW_URDF.replace(inertial, '<inertial><mass value="0.015"/><inertia ixx="2e-6" iyy="2e-6" izz="7e-7"/>')
+    )
+    (tmp_path / "my_jaw.hand.json").write_text(json.dumps(JAW_ACTUATION))
+    hand = grasp6d.Hand.load(urdf)
+    pose = np.eye(4)
+    pose[2, 3] = -0.045  # the box's lower face 5 mm above the palm
+    run = replay(hand, box_object, pose, shakes=2, grip_force=70.0)
+    assert run.outcome.labels[0] == ROBUST, run.outcome.invalid_reason
+    links = np.asarray(run.links)
+    for name in ("left", "right"):
+        turns = np.linalg.inv(links[:, 0, :3, :3]) @ links[:, hand.link_names.index(name), :3, :3]
+        np.testing.assert_allclose(turns, np.broadcast_to(np.eye(3), turns.shape), atol=1e-6)
+
+
+def test_a_closed_grasp_is_drawn_as_the_simulation_left_it(jaw_files, tmp_path, box_object):
+    """The picture of a closed grasp puts each finger's joints where the simulation left them
+    (the jaws on the box's faces, 3 cm from the axis) and the rest of the hand as it is open."""
+    from PIL import Image
+
+    from grasp6d.simulation import simulate
+    from grasp6d.viz.figures import closed_grasps_figure, closed_joint_angles
+
+    hand = grasp6d.Hand.load(jaw_files)
+    pose = np.eye(4)
+    pose[2, 3] = -0.045
+    result = simulate(hand, box_object, pose[None], shakes=0)
+    q = closed_joint_angles(hand, result, 0)
+    for f, joints in enumerate(hand.finger_joints):
+        np.testing.assert_array_equal(q[joints], result.finger_angles[0, f, : len(joints)])
+    np.testing.assert_allclose(q, 0.06 - 0.03 - 0.005, atol=2e-3)  # each pad's inner face on the box
+    path = closed_grasps_figure([(hand, box_object, result, 0, "my_jaw", (20, -60))] * 2, tmp_path / "closed.png")
+    assert Image.open(path).size == (800, 400)
