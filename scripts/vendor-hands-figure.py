@@ -33,6 +33,11 @@ def at(x, y, z):
     return pose
 
 
+def _step(params):
+    """The step as a person reads it: 1/480 s x 8."""
+    return f"1/{1 / params['dt']:.0f} s x {params['solver_iterations']}"
+
+
 def panels():
     ball = grasp6d.Object.from_trimesh(trimesh.creation.icosphere(subdivisions=3, radius=0.0325))
     # (actuation, URDF under HANDS, label, object, its centre in the hand frame, refined, view)
@@ -84,7 +89,8 @@ def panels():
         d = default_params(hand)
         kw = {"dt": d["dt"] / 2, "solver_iterations": 2 * d["solver_iterations"]} if refined else {}
         result = simulate(hand, obj, at(*centre)[None], shakes=10, seed=0, **kw)
-        step = "refined step" if refined else "default step"
+        stated = hand.core.simulation_defaults
+        step = "refined step" if refined else ("its step, " + _step(d) if stated else "default step")
         out.append((hand, obj, result, 0, f"{label}:\n{LABEL_NAMES[result.labels[0]]} ({step})", view))
         print(name, LABEL_NAMES[result.labels[0]], result.invalid_reason[0])
     return out
