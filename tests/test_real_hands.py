@@ -52,6 +52,19 @@ def vendor(name):
     return grasp6d.Hand.load(vendor_urdf(name), VENDOR_ACTUATION / f"{name}.hand.json")
 
 
+@pytest.mark.parametrize("refined", [False, True], ids=["default", "refined"])
+def test_the_vendor_2f85_pinches_a_small_cube_at_its_stated_step(refined):
+    """The 2F-85 as its vendor ships it pinches the same cube. Its links are lighter than the
+    shipped 2F-85's under the same grip, so its actuation file states a smaller step and more
+    substeps (`simulation`): the defaults are those, and refined halves and doubles them."""
+    hand = vendor("robotiq_2f85_airo")
+    d = default_params(hand)
+    assert (d["dt"], d["solver_iterations"]) == (pytest.approx(1 / 480), 8), "the file's step is the hand's default"
+    cube = grasp6d.Object.from_trimesh(trimesh.creation.box((0.03, 0.03, 0.03)))
+    got = labels(hand, cube, object_on_axis([0.11, 0.13]), refined)
+    assert got.tolist() == [grasp6d.simulation.ROBUST] * 2, got
+
+
 #: The Allegro's ball grasp at the default step: loose at most of these poses (the ball rattles out
 #: of the closed hand while shaken), robust once refined. Each finger hangs from the palm by a light
 #: abduction link (12 g, before the 65 g proximal link): the default three solver iterations do not
