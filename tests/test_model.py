@@ -209,13 +209,17 @@ def test_image_reliance_is_zero_for_a_network_blind_to_the_image():
 
 
 def test_batch_normalised_features_standardise_a_batch_and_round_trip(tmp_path):
-    """With feature_norm, training-mode features have mean 0 and variance 1 over the batch (each
-    feature); the running statistics travel with the weights, so a loaded model scores alike."""
+    """With feature_norm, the features start silent (the normalisation's scale is 0), and once
+    scaled by 1 they have mean 0 and variance 1 over a training batch (each feature); the running
+    statistics travel with the weights, so a loaded model scores alike."""
     from grasp6d.model.network import initialise
 
     torch.manual_seed(0)
     m = initialise(MixinCNN(ModelConfig.from_camera(Camera(), encoding="quat", feature_norm=True)), "he")
     depth, pose = random_batch(16, seed=4, d=7)
+    assert float(m.train().features(depth).detach().abs().max()) == 0.0
+    with torch.no_grad():
+        m.feature_batchnorm.weight.fill_(1.0)
     f = m.train().features(depth)
     with torch.no_grad():  # BatchNorm's eps (1e-5) holds down the features that hardly vary
         varying = m.conv(m.normalise_depth(depth)).flatten(1).var(0, unbiased=False) > 1e-3

@@ -99,8 +99,9 @@ class ModelConfig:
     fc_hidden: list[int] = field(default_factory=lambda: [1000, 100])
     activation: str = "relu"
     dropout: float = 0.0  #: dropout before each hidden FC layer (the paper: none)
-    #: batch-normalise the conv features before the pose joins them (not in the paper): the
-    #: features that tell images apart then weigh as much as the pose beside them
+    #: batch-normalise the conv features before the pose joins them (not in the paper), with the
+    #: normalisation's scale starting at 0: the network learns the pose first, as with the paper's
+    #: network, while the convolutions cannot die (their features reach the FC layers standardised)
     feature_norm: bool = False
     depth_offset: float | None = None  #: None: from `camera` (see the module docstring)
     depth_scale: float | None = None
@@ -231,7 +232,10 @@ class MixinCNN(nn.Module):
             layers += [nn.Conv2d(cin, cout, k), act(), nn.MaxPool2d(2)]
             cin = cout
         self.conv = nn.Sequential(*layers)
-        self.feature_batchnorm: nn.Module = nn.BatchNorm1d(c.feature_dim) if c.feature_norm else nn.Identity()
+        self.feature_batchnorm: nn.Module = nn.Identity()
+        if c.feature_norm:  # its scale starts at 0: the pose is learned first, then the image let in
+            self.feature_batchnorm = nn.BatchNorm1d(c.feature_dim)
+            nn.init.zeros_(self.feature_batchnorm.weight)
         fc: list[nn.Module] = []
         nin = c.feature_dim + c.pose_dim
         for nout in c.fc_hidden:
