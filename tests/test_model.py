@@ -153,51 +153,23 @@ def test_clear_errors(tmp_path, paper_model):
         load_model(tmp_path / "junk.safetensors")
 
 
-def _fixture_images(n_per_object=4):
-    import numpy as np
-    from conftest import FIXTURE_DATA
-
-    from grasp6d.dataset.reader import DatasetFolder
-
-    d = DatasetFolder(FIXTURE_DATA)
-    return d, torch.from_numpy(np.concatenate([d.depths(i, range(n_per_object)) for i in range(len(d))]))
-
-
-def test_he_initialisation_keeps_the_images_features_alive():
-    """He et al.'s draw of the convolutions: weight variance 2 / fan-in and zero biases, so each block keeps the
-    image's second moment; PyTorch's default loses most of it over four blocks, and the features
-    that differ from image to image are then far smaller than the pose inputs beside them."""
-    from grasp6d.model.network import initialise
-
-    data, images = _fixture_images()
-    spread = {}
-    for scheme in ("torch", "he"):
-        torch.manual_seed(0)
-        m = initialise(MixinCNN(ModelConfig.from_camera(data.camera, encoding="quat")), scheme)
-        with torch.no_grad():
-            spread[scheme] = float(m.features(images).std(0).mean())
-        if scheme == "he":
-            for layer in m.conv:
-                if isinstance(layer, torch.nn.Conv2d):
-                    fan_in = layer.weight[0].numel()
-                    assert float(layer.weight.detach().var()) == pytest.approx(2 / fan_in, rel=0.15)
-                    assert float(layer.bias.detach().abs().max()) == 0.0
-    assert spread["he"] > 10 * spread["torch"], spread
-    with pytest.raises(ValueError, match="unknown weight initialisation"):
-        initialise(MixinCNN(ModelConfig()), "xavier")
-
-
 def test_image_reliance_is_zero_for_a_network_blind_to_the_image():
     """Swapping each image for another object's changes nothing when the conv stage's output is
     the same for every image, and changes P(robust) when the features depend on the image."""
+    from conftest import FIXTURE_DATA
+
+    from grasp6d.dataset.reader import DatasetFolder
     from grasp6d.dataset.splits import make_splits
     from grasp6d.model.measure import image_reliance
-    from grasp6d.model.network import initialise
 
-    data, _ = _fixture_images()
+    data = DatasetFolder(FIXTURE_DATA)
     splits = make_splits(data, seed=0, min_robust=1, object_test=0.0)
     torch.manual_seed(0)
-    m = initialise(MixinCNN(ModelConfig.from_camera(data.camera, encoding="quat")), "he")
+    m = MixinCNN(ModelConfig.from_camera(data.camera, encoding="quat"))
+    for layer in m.conv:  # He et al.'s draw: the image's signal kept through the four blocks
+        if isinstance(layer, torch.nn.Conv2d):
+            torch.nn.init.kaiming_normal_(layer.weight, nonlinearity="relu")
+            torch.nn.init.zeros_(layer.bias)
     seeing = image_reliance(m, data, splits, part="train", images=20)
     assert seeing["objects"] >= 2 and seeing["pairs"] > 0
     assert seeing["mean_abs_dp"] > 1e-3
@@ -206,30 +178,3 @@ def test_image_reliance_is_zero_for_a_network_blind_to_the_image():
         last.weight.zero_()  # every image gives the same features: relu(bias)
     blind = image_reliance(m, data, splits, part="train", images=20)
     assert blind["mean_abs_dp"] == 0.0 and blind["accuracy_swapped"] == blind["accuracy"]
-
-
-def test_batch_normalised_features_standardise_a_batch_and_round_trip(tmp_path):
-    """With feature_norm, the features start silent (the normalisation's scale is 0), and once
-    scaled by 1 they have mean 0 and variance 1 over a training batch (each feature); the running
-    statistics travel with the weights, so a loaded model scores alike."""
-    from grasp6d.model.network import initialise
-
-    torch.manual_seed(0)
-    m = initialise(MixinCNN(ModelConfig.from_camera(Camera(), encoding="quat", feature_norm=True)), "he")
-    depth, pose = random_batch(16, seed=4, d=7)
-    assert float(m.train().features(depth).detach().abs().max()) == 0.0
-    with torch.no_grad():
-        m.feature_batchnorm.weight.fill_(1.0)
-    f = m.train().features(depth)
-    with torch.no_grad():  # BatchNorm's eps (1e-5) holds down the features that hardly vary
-        varying = m.conv(m.normalise_depth(depth)).flatten(1).var(0, unbiased=False) > 1e-3
-    assert varying.sum() > 100
-    assert float(f.detach().mean(0).abs().max()) < 1e-4
-    assert torch.allclose(f.detach()[:, varying].var(0, unbiased=False), torch.ones(int(varying.sum())), atol=0.05)
-    m.eval()
-    loaded = load_model(save_model(m, tmp_path / "bn.safetensors"))
-    assert loaded.config.feature_norm
-    with torch.no_grad():
-        assert torch.equal(loaded(depth, pose), m(depth, pose))
-    old = MixinCNN(ModelConfig.from_camera(Camera(), encoding="quat"))  # the paper's: no extra tensors
-    assert not any("batchnorm" in k for k in old.state_dict())

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from ..model.network import ACTIVATIONS
 from ..poses import ENCODINGS
-from ..training.config import NEGATIVES, TARGETS, WEIGHT_INITS, TrainConfig, default_workers
+from ..training.config import NEGATIVES, TARGETS, TrainConfig, default_workers
 from ..training.loop import train
 from .options import fail, int_list, parser
 
@@ -60,19 +60,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--activation", choices=tuple(ACTIVATIONS), default=d.activation)
     ap.add_argument("--dropout", type=float, default=d.dropout)
-    ap.add_argument(
-        "--feature-norm",
-        action="store_true",
-        help="batch-normalise the conv features before the pose joins them (not in the paper), so the "
-        "features that tell images apart weigh as much as the pose",
-    )
-    ap.add_argument(
-        "--weight-init",
-        choices=WEIGHT_INITS,
-        default=d.weight_init,
-        help="how the weights start: torch (PyTorch's default) or he (He et al. 2015, which keeps the "
-        "image's features alive through the four convolutions); default %(default)s",
-    )
     ap.add_argument(
         "--conv-channels",
         type=int_list,

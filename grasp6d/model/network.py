@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import TypeVar, cast
+from typing import cast
 
 import torch
 from torch import nn
@@ -34,7 +34,6 @@ from ..geometry.hand import Hand, core_hand
 from ..labels import FAILED_CLASS, ROBUST_CLASS
 from ..poses import ENCODINGS
 
-M = TypeVar("M", bound=nn.Module)
 ACTIVATIONS = {"relu": nn.ReLU, "elu": nn.ELU, "softplus": nn.Softplus}
 _DEFAULT_CAMERA = Camera()
 
@@ -63,25 +62,6 @@ def _pose_normalisation(encoding: str, distance: float, half_width: float) -> tu
     return offset, scale
 
 
-def initialise(model: M, scheme: str) -> M:
-    """Re-draws the weights of `model`'s convolutions (in place, from torch's global generator).
-    "torch" keeps PyTorch's default (uniform, a third of the variance a ReLU needs, so each conv
-    block shrinks the image's signal and the features that differ from image to image end far
-    smaller than the pose inputs beside them); "he" draws the convolutions by He et al. (2015):
-    normal, fan-in, the ReLU gain, zero biases, which keeps the image's signal through the four
-    blocks. The fully connected layers keep PyTorch's default either way."""
-    if scheme == "torch":
-        return model
-    if scheme != "he":
-        raise ValueError(f"unknown weight initialisation {scheme!r}; known: 'torch', 'he'")
-    for layer in model.modules():
-        if isinstance(layer, nn.Conv2d):
-            nn.init.kaiming_normal_(layer.weight, nonlinearity="relu")
-            if layer.bias is not None:
-                nn.init.zeros_(layer.bias)
-    return model
-
-
 @dataclass
 class ModelConfig:
     """Architecture, input normalisation and provenance of a `MixinCNN` (JSON-able).
@@ -99,10 +79,6 @@ class ModelConfig:
     fc_hidden: list[int] = field(default_factory=lambda: [1000, 100])
     activation: str = "relu"
     dropout: float = 0.0  #: dropout before each hidden FC layer (the paper: none)
-    #: batch-normalise the conv features before the pose joins them (not in the paper), with the
-    #: normalisation's scale starting at 0: the network learns the pose first, as with the paper's
-    #: network, while the convolutions cannot die (their features reach the FC layers standardised)
-    feature_norm: bool = False
     depth_offset: float | None = None  #: None: from `camera` (see the module docstring)
     depth_scale: float | None = None
     pose_offset: list[float] | None = None
@@ -232,10 +208,6 @@ class MixinCNN(nn.Module):
             layers += [nn.Conv2d(cin, cout, k), act(), nn.MaxPool2d(2)]
             cin = cout
         self.conv = nn.Sequential(*layers)
-        self.feature_batchnorm: nn.Module = nn.Identity()
-        if c.feature_norm:  # its scale starts at 0: the pose is learned first, then the image let in
-            self.feature_batchnorm = nn.BatchNorm1d(c.feature_dim)
-            nn.init.zeros_(self.feature_batchnorm.weight)
         fc: list[nn.Module] = []
         nin = c.feature_dim + c.pose_dim
         for nout in c.fc_hidden:
@@ -290,7 +262,7 @@ class MixinCNN(nn.Module):
         x = self.normalise_depth(depth.to(self.pose_offset.dtype))
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
-        return self.feature_batchnorm(self.conv(x).flatten(1))
+        return self.conv(x).flatten(1)
 
     def head(self, features: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
         """The pose stage: features (B, F) (or (F,) / (1, F), shared by every pose) and poses
@@ -332,7 +304,7 @@ def model_summary(model: MixinCNN) -> str:
     n = sum(p.numel() for p in model.parameters())
     conv = ", ".join(f"{ch}@{k}x{k}" for ch, k in zip(c.conv_channels, c.conv_kernels, strict=True))
     return (
-        f"mix-in CNN {c.image_height}x{c.image_width} depth: conv {conv} (2x2 max-pool each) -> {model.feature_dim} features{' (batch-normalised)' if c.feature_norm else ''}; "
+        f"mix-in CNN {c.image_height}x{c.image_width} depth: conv {conv} (2x2 max-pool each) -> {model.feature_dim} features; "
         f"+ {c.pose_dim} pose ({c.encoding}) = {model.fc_input_dim} -> FC {' -> '.join(map(str, c.fc_hidden))} -> 2; "
         f"{c.activation}; {n / 1e6:.2f} M parameters"
     )

@@ -21,8 +21,6 @@ TARGETS = ("single", "soft")  #: what the network learns (`grasp6d.dataset.soft`
 #: the grasps a single-label run learns robust against: the paper's failed ones, or failed and
 #: loose ones together (`grasp6d.dataset.splits`, grasp_train_loose)
 NEGATIVES = ("failed", "failed+loose")
-#: how a run's weights start (`grasp6d.model.network.initialise`)
-WEIGHT_INITS = ("torch", "he")
 
 
 @dataclass
@@ -46,7 +44,6 @@ class TrainConfig:
     negatives: str = "failed"  #: see NEGATIVES
     activation: str = "relu"
     dropout: float = 0.0
-    feature_norm: bool = False  #: batch-normalised conv features (`ModelConfig.feature_norm`; not in the paper)
     conv_channels: list[int] | None = None  #: None: the paper's [50, 50, 50, 50] (smaller: tests, ablations)
     fc_hidden: list[int] | None = None  #: None: the paper's [1000, 100]
     samples_per_epoch: int | None = None  #: None: one pass over the training grasps
@@ -64,8 +61,6 @@ class TrainConfig:
     #: a model (file or folder) whose weights start the run instead of `seed`'s initialisation:
     #: fine-tuning, or more epochs for a model whose checkpoint is gone (a resume checks its digest)
     init: str | None = None
-    #: how the weights start when `init` is None: "torch" (PyTorch's default) or "he" (He et al. 2015)
-    weight_init: str = "torch"
 
     RESULT_FIELDS = (
         "batch",
@@ -87,8 +82,6 @@ class TrainConfig:
         "grasps_per_image",
         "target",
         "negatives",
-        "weight_init",
-        "feature_norm",
     )
 
     def validate(self) -> None:
@@ -106,8 +99,6 @@ class TrainConfig:
             raise ValueError(f"target must be one of {TARGETS}, got {self.target!r}")
         if self.negatives not in NEGATIVES:
             raise ValueError(f"negatives must be one of {NEGATIVES}, got {self.negatives!r}")
-        if self.weight_init not in WEIGHT_INITS:
-            raise ValueError(f"weight_init must be one of {WEIGHT_INITS}, got {self.weight_init!r}")
         if self.negatives != "failed" and self.target == "soft":
             raise ValueError("soft labels cover robust and failed grasps only: use negatives='failed' with them")
         if self.samples_per_epoch is not None and self.samples_per_epoch < 1:

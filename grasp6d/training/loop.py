@@ -44,7 +44,7 @@ from ..dataset.splits import PARTS, Splits, make_splits
 from ..labels import ROBUST_CLASS
 from ..model.files import load_model, model_path, save_model, weights_digest
 from ..model.measure import predict_part, roc_auc
-from ..model.network import MixinCNN, ModelConfig, initialise, model_summary
+from ..model.network import MixinCNN, ModelConfig, model_summary
 from .checkpoint import CHECKPOINT, load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from .config import TrainConfig, default_workers
 from .metrics import Tensorboard, write_metrics
@@ -271,7 +271,6 @@ def _build_model(cfg: TrainConfig, data: DatasetFolder, run: Path, device: torch
         encoding=cfg.encoding,
         activation=cfg.activation,
         dropout=cfg.dropout,
-        feature_norm=cfg.feature_norm,
         **arch,
         # the folders by name only: the weights travel, this machine's paths must not
         provenance={
@@ -283,7 +282,7 @@ def _build_model(cfg: TrainConfig, data: DatasetFolder, run: Path, device: torch
             "run": Path(run).resolve().name,
         },
     )
-    model = initialise(MixinCNN(mcfg), cfg.weight_init)
+    model = MixinCNN(mcfg)
     if cfg.init is not None:  # the provenance keeps its digest: `_init_digest`
         model.config.provenance["init"] = _init_from(cfg, model, data)
     if cfg.channels_last:
@@ -300,7 +299,6 @@ _INIT_MUST_MATCH = (
     "conv_kernels",
     "fc_hidden",
     "activation",
-    "feature_norm",
     "depth_offset",
     "depth_scale",
     "pose_offset",
