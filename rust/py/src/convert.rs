@@ -2,10 +2,12 @@
 
 use grasp6d_core::math::{pose_to_rows, poses_from_rows};
 use grasp6d_core::rapier3d::math::Pose;
+use grasp6d_core::sim::DecompositionParams;
 use grasp6d_core::Error;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 /// Core error -> ValueError (bad input) with its message.
 pub fn to_py(e: Error) -> PyErr {
@@ -53,4 +55,28 @@ pub fn poses_in(name: &str, a: &PyReadonlyArrayDyn<'_, f64>) -> PyResult<Vec<Pos
 pub fn poses_out<'py>(py: Python<'py>, poses: &[Pose]) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
     let flat: Vec<f64> = poses.iter().flat_map(pose_to_rows).collect();
     PyArray1::from_vec(py, flat).reshape([poses.len(), 4, 4])
+}
+
+/// The `decomposition=` dict of a simulation or hand call -> checked parameters (defaults for what
+/// it leaves out).
+pub(crate) fn decomposition_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<DecompositionParams> {
+    let mut p = DecompositionParams::default();
+    let Some(d) = d else { return Ok(p) };
+    for (k, v) in d.iter() {
+        let key: String = k.extract()?;
+        let e = |e: PyErr| PyValueError::new_err(format!("decomposition parameter {key}: {e}"));
+        match key.as_str() {
+            "resolution" => p.resolution = v.extract().map_err(e)?,
+            "concavity" => p.concavity = v.extract().map_err(e)?,
+            "max_hulls" => p.max_hulls = v.extract().map_err(e)?,
+            "convex_tolerance" => p.convex_tolerance = v.extract().map_err(e)?,
+            _ => {
+                return Err(PyValueError::new_err(format!(
+                    "unknown decomposition parameter {key:?}; known: resolution, concavity, max_hulls, convex_tolerance"
+                )))
+            }
+        }
+    }
+    p.validate().map_err(to_py)?;
+    Ok(p)
 }

@@ -75,7 +75,7 @@ impl PyHand {
             package_dirs,
             bytes: mesh_bytes.unwrap_or_default(),
             cache_dir,
-            decomposition: crate::sim::decomposition_from(decomposition)?,
+            decomposition: crate::convert::decomposition_from(decomposition)?,
         };
         Ok(PyHand { inner: Arc::new(guard(|| HandModel::from_text_with(urdf, actuation, &options))?) })
     }

@@ -2,7 +2,7 @@
 //! replay, the parameters and their defaults, and the object's convex decomposition (cached in
 //! memory; its parts can be read out and put back, for a cache on disk).
 
-use crate::convert::{guard, poses_in, poses_out};
+use crate::convert::{decomposition_from, guard, poses_in, poses_out};
 use crate::hand::PyHand;
 use crate::object::PyObjectShape;
 use grasp6d_core::hand::HandModel;
@@ -82,28 +82,6 @@ fn params_from(hand: &HandModel, d: Option<&Bound<'_, PyDict>>) -> PyResult<SimP
         }
     }
     p.validate(hand).map_err(crate::convert::to_py)?;
-    Ok(p)
-}
-
-pub(crate) fn decomposition_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<DecompositionParams> {
-    let mut p = DecompositionParams::default();
-    let Some(d) = d else { return Ok(p) };
-    for (k, v) in d.iter() {
-        let key: String = k.extract()?;
-        let e = |e: PyErr| PyValueError::new_err(format!("decomposition parameter {key}: {e}"));
-        match key.as_str() {
-            "resolution" => p.resolution = v.extract().map_err(e)?,
-            "concavity" => p.concavity = v.extract().map_err(e)?,
-            "max_hulls" => p.max_hulls = v.extract().map_err(e)?,
-            "convex_tolerance" => p.convex_tolerance = v.extract().map_err(e)?,
-            _ => {
-                return Err(PyValueError::new_err(format!(
-                    "unknown decomposition parameter {key:?}; known: resolution, concavity, max_hulls, convex_tolerance"
-                )))
-            }
-        }
-    }
-    p.validate().map_err(crate::convert::to_py)?;
     Ok(p)
 }
 
