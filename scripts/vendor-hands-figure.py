@@ -75,7 +75,7 @@ def panels():
             "Allegro (example-robot-data), 6.5 cm ball",
             ball,
             (0.005, 0.0, 0.037),
-            True,
+            False,
             (10, 75),
         ),
     ]

@@ -65,16 +65,7 @@ def test_the_vendor_2f85_pinches_a_small_cube_at_its_stated_step(refined):
     assert got.tolist() == [grasp6d.simulation.ROBUST] * 2, got
 
 
-#: The Allegro's ball grasp at the default step: loose at most of these poses (the ball rattles out
-#: of the closed hand while shaken), robust once refined. Each finger hangs from the palm by a light
-#: abduction link (12 g, before the 65 g proximal link): the default three solver iterations do not
-#: converge such a chain (the label is the integrator's).
-ALLEGRO_DEFAULT = pytest.mark.xfail(
-    strict=True, reason="the default step does not converge the Allegro's fingers: see docs/hands.md"
-)
-
-
-@pytest.mark.parametrize("refined", [pytest.param(False, marks=ALLEGRO_DEFAULT), True], ids=["default", "refined"])
+@pytest.mark.parametrize("refined", [False, True], ids=["default", "refined"])
 def test_the_allegro_holds_a_ball_in_a_power_grasp(refined):
     """A real Allegro takes a 6.5 cm ball in a power grasp: the ball 4.5 mm above the palm face,
     at the fingers' roots, the fingers wrapping over it and the thumb opposing them."""
