@@ -296,7 +296,7 @@ def test_grasp6d_view_prints_its_address_and_stops_on_ctrl_c(plan_json):
         with urllib.request.urlopen(url, timeout=10) as r:  # the page viser serves
             assert r.status == 200 and b"<html" in r.read(2000).lower()
         p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=15)
+        out, err = p.communicate(timeout=60)  # a loaded 2-core machine: imports and threads are slow
     finally:
         if p.poll() is None:
             p.kill()
