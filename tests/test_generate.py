@@ -195,6 +195,59 @@ def test_killed_run_resumes_to_the_same_dataset(small_dataset, tmp_path):
     assert_same(shard_contents(small_dataset), shard_contents(tmp_path))
 
 
+def _children(pid: int) -> list[int]:
+    out = []
+    for status in Path("/proc").glob("[0-9]*/status"):
+        try:
+            fields = dict(line.split(":\t", 1) for line in status.read_text().splitlines() if ":\t" in line)
+        except OSError:
+            continue
+        if fields.get("PPid", "").strip() == str(pid):
+            out.append(int(status.parent.name))
+    return out
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text()
+    except OSError:
+        return ""
+
+
+def _running(pid: int) -> bool:
+    """Whether process `pid` exists and is not a zombie (a killed orphan waits there for a reaper)."""
+    try:
+        state = next(l for l in Path(f"/proc/{pid}/status").read_text().splitlines() if l.startswith("State:"))
+    except (OSError, StopIteration):
+        return False
+    return "Z" not in state.split()[1]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG and /proc are Linux's")
+def test_a_killed_generator_leaves_no_worker_running(tmp_path):
+    """SIGKILL gives the generator no clean-up: its worker processes end with it, not simulating on."""
+    cmd = [sys.executable, "-m", "grasp6d.cli", "generate", "--objects", "procedural:6", "--out", str(tmp_path)]
+    cmd += ["--workers", "2", "--grasps-per-object", "200", "--images-per-object", "4", "--no-progress"]
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 120
+        workers: list[int] = []
+        while len(workers) < 2 and time.time() < deadline and p.poll() is None:
+            time.sleep(0.5)
+            workers = [c for c in _children(p.pid) if "spawn_main" in _cmdline(c)]
+        assert len(workers) >= 2, "the generator started no workers"
+        time.sleep(2.0)  # into their first unit
+        p.send_signal(signal.SIGKILL)
+        p.wait(timeout=30)
+        deadline = time.time() + 20
+        while any(_running(w) for w in workers) and time.time() < deadline:
+            time.sleep(0.2)
+        assert not [w for w in workers if _running(w)], "workers outlived the killed generator"
+    finally:
+        if p.poll() is None:
+            p.kill()
+
+
 def test_half_written_or_corrupt_shards_are_redone(small_dataset, tmp_path):
     import shutil
 

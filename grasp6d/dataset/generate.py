@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import signal
 import sys
 import time
 from collections.abc import Callable
@@ -380,8 +381,24 @@ def generate(
     return build_manifest(out, cfg, refs, mix, former)
 
 
+def _die_with_parent(parent: int) -> None:
+    """A worker's initializer: the worker ends with the generator. Killed (SIGKILL, SIGTERM), the
+    generator runs no clean-up, and its workers would go on simulating units whose results nobody
+    collects; on Linux the kernel kills them when it dies (PR_SET_PDEATHSIG), elsewhere a killed
+    run leaves them to finish their unit."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
+    if os.getppid() != parent:  # it died before the line above
+        os._exit(1)
+
+
 def _run_processes(units: list[_Unit], done: Callable[[dict], None], workers: int, threads: int | None) -> None:
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_die_with_parent, initargs=(os.getpid(),)
+    ) as pool:
         futures = {pool.submit(run_unit, *unit, threads) for unit in units}
         while futures:
             finished, futures = wait(futures, return_when=FIRST_COMPLETED)
