@@ -288,6 +288,12 @@ def test_grasp6d_view_prints_its_address_and_stops_on_ctrl_c(plan_json):
 
     _need_viser()
     cmd = [sys.executable, "-m", "grasp6d.cli", "view", str(plan_json), "--port", "0", "--no-replay"]
+    # Ctrl-C as from a terminal: a shell without job control starts background commands with
+    # SIGINT ignored, and a Python started so never raises KeyboardInterrupt
+    ctrl_c = (
+        "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); from grasp6d.cli import main"
+    )
+    cmd = [sys.executable, "-c", ctrl_c + "; sys.exit(main(sys.argv[1:]))", *cmd[3:]]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = p.stdout.readline()
@@ -296,7 +302,7 @@ def test_grasp6d_view_prints_its_address_and_stops_on_ctrl_c(plan_json):
         with urllib.request.urlopen(url, timeout=10) as r:  # the page viser serves
             assert r.status == 200 and b"<html" in r.read(2000).lower()
         p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=60)  # a loaded 2-core machine: imports and threads are slow
+        out, err = p.communicate(timeout=30)
     finally:
         if p.poll() is None:
             p.kill()

@@ -11,6 +11,7 @@ after every unit.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import multiprocessing as mp
 import os
@@ -387,8 +388,6 @@ def _die_with_parent(parent: int) -> None:
     collects; on Linux the kernel kills them when it dies (PR_SET_PDEATHSIG), elsewhere a killed
     run leaves them to finish their unit."""
     if sys.platform.startswith("linux"):
-        import ctypes
-
         pr_set_pdeathsig = 1
         ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
     if os.getppid() != parent:  # it died before the line above
