@@ -287,13 +287,11 @@ def test_grasp6d_view_prints_its_address_and_stops_on_ctrl_c(plan_json):
     import urllib.request
 
     _need_viser()
-    cmd = [sys.executable, "-m", "grasp6d.cli", "view", str(plan_json), "--port", "0", "--no-replay"]
-    # Ctrl-C as from a terminal: a shell without job control starts background commands with
-    # SIGINT ignored, and a Python started so never raises KeyboardInterrupt
-    ctrl_c = (
-        "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); from grasp6d.cli import main"
-    )
-    cmd = [sys.executable, "-c", ctrl_c + "; sys.exit(main(sys.argv[1:]))", *cmd[3:]]
+    # `grasp6d view`, with Ctrl-C as from a terminal: a shell without job control starts background
+    # commands with SIGINT ignored, and a Python started so never raises KeyboardInterrupt
+    run = "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); from grasp6d.cli import main"
+    cmd = [sys.executable, "-c", run + "; sys.exit(main(sys.argv[1:]))"]
+    cmd += ["view", str(plan_json), "--port", "0", "--no-replay"]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = p.stdout.readline()
