@@ -35,6 +35,16 @@ from ..poses import encode
 from .network import MixinCNN
 
 
+def _drawn_pairs(data: DatasetFolder, splits: Splits, part: str, images: int, seed: int, stream: str):
+    """A part's (object, image) pairs, `images` of them drawn at random from `stream` (all if
+    fewer, or with 0), each object's grasps of the part, and the generator for further draws."""
+    pairs, gr = part_pairs(data, splits, part)
+    rng = seeds.rng(seed, stream, list(PARTS).index(part))
+    if images and len(pairs) > images:
+        pairs = [pairs[k] for k in np.sort(rng.choice(len(pairs), size=images, replace=False))]
+    return pairs, gr, rng
+
+
 def predict_part(
     model: MixinCNN,
     data: DatasetFolder,
@@ -49,10 +59,7 @@ def predict_part(
 ) -> dict:
     """P(robust), labels, image ids and objects of the drawn pairs of one part (see the module
     docstring)."""
-    pairs, gr = part_pairs(data, splits, part)
-    rng = seeds.rng(seed, "part-draws", list(PARTS).index(part))
-    if images and len(pairs) > images:
-        pairs = [pairs[k] for k in np.sort(rng.choice(len(pairs), size=images, replace=False))]
+    pairs, gr, rng = _drawn_pairs(data, splits, part, images, seed, "part-draws")
     robust = data.label_code(LABEL_NAMES[ROBUST])
     probs, labels, groups, objects = [], [], [], []
     model.eval()
@@ -105,10 +112,7 @@ def image_reliance(
     then with that image swapped for an image of another object (same grasps, same poses in the
     camera), and the mean |change in P(robust)|. A network that scores from the pose alone loses
     nothing to the swap; one that reads the object's shape does."""
-    pairs, gr = part_pairs(data, splits, part)
-    rng = seeds.rng(seed, "image-reliance", list(PARTS).index(part))
-    if images and len(pairs) > images:
-        pairs = [pairs[k] for k in np.sort(rng.choice(len(pairs), size=images, replace=False))]
+    pairs, gr, _ = _drawn_pairs(data, splits, part, images, seed, "image-reliance")
     n_obj = len({i for i, _ in pairs})
     if n_obj < 2:
         return {"pairs": 0, "objects": n_obj}
