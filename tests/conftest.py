@@ -21,6 +21,14 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 FIXTURE_DATA = Path(__file__).resolve().parent.parent / "fixtures" / "data"
 
 
+def refined_step(hand) -> dict:
+    """Half the hand's step and twice its substeps: the refinement a physical label must survive."""
+    from grasp6d.simulation import default_params
+
+    d = default_params(hand)
+    return {"dt": d["dt"] / 2, "solver_iterations": 2 * d["solver_iterations"]}
+
+
 def installed(distribution: str) -> bool:
     """Whether a distribution is installed (not merely a folder of that name on sys.path, such as
     Ray's own /tmp/ray seen from a test run in /tmp)."""

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import refined_step
 
 import grasp6d
 import grasp6d.cli
@@ -311,8 +312,7 @@ def test_the_barretts_fingers_push_on_to_their_force_limit_when_a_fingertip_touc
     T[:, :3, :3] = Rotation.from_euler("x", 30, degrees=True).as_matrix()
     T[:, 2, 3] = [0.06, 0.07]
     poses = np.linalg.inv(T)
-    d = grasp6d.simulation.default_params(hand)
-    for kw in [{}, {"dt": d["dt"] / 2, "solver_iterations": 2 * d["solver_iterations"]}]:
+    for kw in [{}, refined_step(hand)]:
         res = grasp6d.simulate(hand, box, poses, shakes=10, seed=0, **kw)
         assert res.labels.tolist() == [grasp6d.simulation.ROBUST] * 2, (kw, res.names)
         stops = {grasp6d.simulation.FINGER_STOP_NAMES[s] for s in res.finger_stop.ravel()}

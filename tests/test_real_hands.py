@@ -5,6 +5,7 @@ refinement would be the integrator's, not the hand's)."""
 import numpy as np
 import pytest
 import trimesh
+from conftest import refined_step
 
 import grasp6d
 from grasp6d.simulation import default_params, simulate
@@ -19,9 +20,7 @@ def object_on_axis(heights):
 
 
 def labels(hand, obj, poses, refined: bool):
-    d = default_params(hand)
-    kw = {"dt": d["dt"] / 2, "solver_iterations": 2 * d["solver_iterations"]} if refined else {}
-    return simulate(hand, obj, poses, shakes=10, seed=0, **kw).labels
+    return simulate(hand, obj, poses, shakes=10, seed=0, **(refined_step(hand) if refined else {})).labels
 
 
 @pytest.mark.parametrize("refined", [False, True], ids=["default", "refined"])
