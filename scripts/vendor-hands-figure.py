@@ -14,6 +14,7 @@ import numpy as np
 import trimesh
 
 import grasp6d
+from grasp6d.cli.hands import step_text
 from grasp6d.simulation import LABEL_NAMES, default_params, simulate
 from grasp6d.viz.figures import closed_grasps_figure
 
@@ -33,14 +34,9 @@ def at(x, y, z):
     return pose
 
 
-def _step(params):
-    """The step as a person reads it: 1/480 s x 8."""
-    return f"1/{1 / params['dt']:.0f} s x {params['solver_iterations']}"
-
-
 def panels():
     ball = grasp6d.Object.from_trimesh(trimesh.creation.icosphere(subdivisions=3, radius=0.0325))
-    # (actuation, URDF under HANDS, label, object, its centre in the hand frame, refined, view)
+    # (actuation, URDF under HANDS, label, object, its centre in the hand frame, view)
     cases = [
         (
             "barrett_bhand_dexsuite",
@@ -48,7 +44,6 @@ def panels():
             "Barrett BH8-282 (dexsuite), 3 cm cube",
             box(0.03, 0.03, 0.03),
             None,
-            False,
             (5, -60),
         ),
         (
@@ -57,7 +52,6 @@ def panels():
             "Robotiq 2F-85 (airo-models), 3 cm cube",
             box(0.03, 0.03, 0.03),
             (0.0, 0.0, 0.13),
-            False,
             (10, -80),
         ),
         (
@@ -66,7 +60,6 @@ def panels():
             "Franka hand (example-robot-data), 4 cm cube",
             box(0.04, 0.04, 0.04),
             (0.0, 0.0, 0.1),
-            False,
             (10, -80),
         ),
         (
@@ -75,22 +68,18 @@ def panels():
             "Allegro (example-robot-data), 6.5 cm ball",
             ball,
             (0.005, 0.0, 0.037),
-            False,
             (10, 75),
         ),
     ]
     out = []
-    for name, rel, label, obj, place, refined, view in cases:
+    for name, rel, label, obj, place, view in cases:
         urdf = HANDS / rel
         if not urdf.is_file():
             sys.exit(f"{urdf} is missing: run scripts/fetch-hands.sh")
         hand = grasp6d.Hand.load(urdf, ACTUATION / f"{name}.hand.json")
         centre = hand.grasp_center() if place is None else place
-        d = default_params(hand)
-        kw = {"dt": d["dt"] / 2, "solver_iterations": 2 * d["solver_iterations"]} if refined else {}
-        result = simulate(hand, obj, at(*centre)[None], shakes=10, seed=0, **kw)
-        stated = hand.core.simulation_defaults
-        step = "refined step" if refined else ("its step, " + _step(d) if stated else "default step")
+        result = simulate(hand, obj, at(*centre)[None], shakes=10, seed=0)
+        step = "its step, " + step_text(default_params(hand)) if hand.core.simulation_defaults else "default step"
         out.append((hand, obj, result, 0, f"{label}:\n{LABEL_NAMES[result.labels[0]]} ({step})", view))
         print(name, LABEL_NAMES[result.labels[0]], result.invalid_reason[0])
     return out

@@ -51,7 +51,7 @@ SOLVER_PARAMS = ("dt", "solver_iterations", "pgs_iterations", "stabilization_ite
 _NOT_BLOWN = ("valid", "open_hand_intersects")
 
 
-def _step(params: dict) -> str:
+def step_text(params: dict) -> str:
     """A step and its substeps as a person reads them: 1/480 s x 8."""
     return f"1/{1 / params['dt']:.4g} s x {params['solver_iterations']}"
 
@@ -132,16 +132,16 @@ def plausibility(hand: Hand, test_grasps: bool = True) -> dict:
         ours = default_params(hand)
         stated = hand.core.simulation_defaults
         if blown:
-            warnings.append(f"test grasps of a {size} mm box blow up at {_step(ours)}: {'; '.join(blown)}")
+            warnings.append(f"test grasps of a {size} mm box blow up at {step_text(ours)}: {'; '.join(blown)}")
             finer = next((s for s in FINER_STEPS if s["dt"] < ours["dt"] and not run(**s)[2]), None)
             if finer is not None:
                 warnings.append(
-                    f"at {_step(finer)} they do not blow up: the links may be too light for the grip at this step; "
+                    f"at {step_text(finer)} they do not blow up: the links may be too light for the grip at this step; "
                     f'write {_section(finer)} in the actuation file (docs/hands.md, "Simulation step")'
                 )
             else:
                 warnings.append(
-                    f"they blow up at {_step(FINER_STEPS[-1])} too: not a matter of the step "
+                    f"they blow up at {step_text(FINER_STEPS[-1])} too: not a matter of the step "
                     "(check the links' masses and inertias, the joint limits and the pads)"
                 )
         elif stated:
@@ -149,7 +149,7 @@ def plausibility(hand: Hand, test_grasps: bool = True) -> dict:
             if any(glob[k] != ours[k] for k in glob):
                 at_global = run(**glob)[2]
                 report["simulation_notes"].append(
-                    f"the hand's step {_step(ours)} ({_section(stated)}); at the default {_step(glob)} the test grasps "
+                    f"the hand's step {step_text(ours)} ({_section(stated)}); at the default {step_text(glob)} the test grasps "
                     + ("blow up: the hand needs its step" if at_global else "do not blow up either")
                 )
         if "open_hand_intersects" in codes:
