@@ -61,6 +61,8 @@ class Hand:
     @staticmethod
     def shipped_names() -> list[str]: ...
     @staticmethod
+    def shipped_mesh_bytes(name: str) -> dict[str, bytes]: ...
+    @staticmethod
     def from_text(
         urdf: str,
         actuation: str,

@@ -1,6 +1,7 @@
-"""Draws docs/figures/vendor-hands.png: the four vendor hands of tests/hands/vendor/, as their
-vendors ship them, each closed on the object of its test (tests/test_real_hands.py,
-tests/test_vendor_hands.py), simulated, its label in the title. The downloads come from
+"""Draws docs/figures/vendor-hands.png: the four vendor hands as their vendors ship them (their
+actuation files in tests/hands/vendor/, and fixtures/hand/ for the two the project ships), each
+closed on the object of its test (tests/test_real_hands.py, tests/test_vendor_hands.py),
+simulated, its label in the title. The downloads come from
 scripts/fetch-hands.sh (GRASP6D_HANDS, default ~/.cache/grasp6d/hands).
 
     python scripts/vendor-hands-figure.py [OUT.png]
@@ -20,6 +21,7 @@ from grasp6d.viz.figures import closed_grasps_figure
 
 ROOT = Path(__file__).resolve().parent.parent
 ACTUATION = ROOT / "tests" / "hands" / "vendor"
+SHIPPED = ROOT / "fixtures" / "hand"  # the actuation files of the vendor hands the project ships
 HANDS = Path(os.environ.get("GRASP6D_HANDS", Path.home() / ".cache" / "grasp6d" / "hands"))
 
 
@@ -76,7 +78,8 @@ def panels():
         urdf = HANDS / rel
         if not urdf.is_file():
             sys.exit(f"{urdf} is missing: run scripts/fetch-hands.sh")
-        hand = grasp6d.Hand.load(urdf, ACTUATION / f"{name}.hand.json")
+        actuation = next(p for p in (SHIPPED / f"{name}.hand.json", ACTUATION / f"{name}.hand.json") if p.is_file())
+        hand = grasp6d.Hand.load(urdf, actuation)
         centre = hand.grasp_center() if place is None else place
         result = simulate(hand, obj, at(*centre)[None], shakes=10, seed=0)
         step = "its step, " + step_text(default_params(hand)) if hand.core.simulation_defaults else "default step"

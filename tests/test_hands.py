@@ -31,16 +31,16 @@ def jaw_files(tmp_path):
     return urdf
 
 
-def test_three_hands_ship_and_are_listed(capsys):
+def test_five_hands_ship_and_are_listed(capsys):
     names = grasp6d.Hand.names()
-    assert names == ["robotiq_3f", "robotiq_2f85", "barrett_bh8_282"]
+    assert names == ["robotiq_3f", "robotiq_2f85", "barrett_bh8_282", "franka_hand", "allegro_right_hand"]
     for n in names:
         h = grasp6d.Hand.shipped(n)
         assert h.name == n and h.same_as(grasp6d.Hand.resolve(n))
     assert grasp6d.Hand.resolve(None).is_default and not grasp6d.Hand.shipped("robotiq_2f85").is_default
     assert grasp6d.cli.main(["hands"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert len(out) == 4 and all(any(line.startswith(n) for line in out) for n in names)
+    assert len(out) == 6 and all(any(line.startswith(n) for line in out) for n in names)
 
 
 def test_a_hand_record_round_trips_and_its_digest_is_checked():
@@ -187,12 +187,24 @@ def test_a_wrong_pad_a_flipped_axis_and_a_reversed_approach_are_refused_by_finge
 def test_the_plausibility_report_of_each_shipped_hand(capsys):
     """`grasp6d hands --hand NAME`: free close, open span, levers and pad forces, and test grasps
     of a box that fits the open hand, which hold (no warning)."""
-    want = {"robotiq_3f": (1.0, 175.3), "robotiq_2f85": (0.567, 85.0), "barrett_bh8_282": (1.0, 262.3)}
+    want = {
+        "robotiq_3f": (1.0, 175.3),
+        "robotiq_2f85": (0.567, 85.0),
+        "barrett_bh8_282": (1.0, 262.3),
+        "franka_hand": (0.797, 80.0),
+    }
     for name, (close_s, span_mm) in want.items():
         assert grasp6d.cli.main(["hands", "--hand", name]) == 0
         out = capsys.readouterr().out
         assert f"free close: {close_s:.3g} s" in out and f"open span: {span_mm:.1f} mm" in out, out
         assert "test grasps of a" in out and "warning" not in out, out
+    # the Allegro's thumb opposes by turning its pad across its normal (joint_12.0, joint_13.0), and
+    # a box at its grasp centre, far in front of the palm, is reached by the fingertips alone: the
+    # report says so (its power grasp of a ball is tests/test_real_hands.py)
+    assert grasp6d.cli.main(["hands", "--hand", "allegro_right_hand"]) == 0
+    out = capsys.readouterr().out
+    assert "free close: 1 s" in out and "open span: 297.3 mm" in out, out
+    assert "finger thumb: joint joint_12.0 presses its pad" in out, out
     report = grasp6d.cli.hands.plausibility(grasp6d.Hand.shipped("robotiq_2f85"), test_grasps=False)
     lever = report["fingers"][0]["joints"][0]
     assert lever["lever_m"] == pytest.approx(0.0751, abs=5e-4) and lever["limit"] == pytest.approx(
@@ -295,17 +307,15 @@ def test_a_closed_grasp_is_drawn_as_the_simulation_left_it(jaw_files, tmp_path, 
 
 
 def test_the_barretts_fingers_push_on_to_their_force_limit_when_a_fingertip_touches_first():
-    """The Barrett's outer links meet a box first: with `stop` "force_limit" its fingers close on
-    until their motors stall and hold it, with the default time step and refined; stopped at the
-    touch (`stop` "distal_blocked", the default of the format and of the shipped description, whose
-    model predates the change), the same fingers stop around the box with almost no grip, and it
-    is lost (docs/hands.md, What stops a finger)."""
+    """The Barrett's outer links meet a box first: with `stop` "force_limit" (the shipped
+    description's) its fingers close on until their motors stall and hold it, with the default
+    time step and refined; stopped at the touch (`stop` "distal_blocked", the format's default), the
+    same fingers stop around the box with almost no grip, and it is lost (docs/hands.md, What
+    stops a finger)."""
     import trimesh
     from scipy.spatial.transform import Rotation
 
-    hand = grasp6d.Hand(
-        grasp6d._core.Hand.from_text(*_edited("barrett_bh8_282", finger_types__bh_finger__stop="force_limit"))
-    )
+    hand = grasp6d.Hand.shipped("barrett_bh8_282")
     box = grasp6d.Object.from_trimesh(trimesh.creation.box((0.05, 0.05, 0.08)))
     # the box on the approach axis, 6 and 7 cm above the palm's origin, turned 30 deg about x
     T = np.tile(np.eye(4), (2, 1, 1))
@@ -317,8 +327,11 @@ def test_the_barretts_fingers_push_on_to_their_force_limit_when_a_fingertip_touc
         assert res.labels.tolist() == [grasp6d.simulation.ROBUST] * 2, (kw, res.names)
         stops = {grasp6d.simulation.FINGER_STOP_NAMES[s] for s in res.finger_stop.ravel()}
         assert stops == {"force_limit"} and np.isnan(res.blocked_at[:, :, 1]).all(), stops
-    res = grasp6d.simulate(grasp6d.Hand.shipped("barrett_bh8_282"), box, poses, shakes=10, seed=0)  # distal_blocked
-    at_touch = grasp6d.simulation.FINGER_STOP_NAMES.index("distal_blocked")
-    assert (res.labels != grasp6d.simulation.ROBUST).all() and (res.finger_stop == at_touch).all(), res.names
+    at_touch = grasp6d.Hand(
+        grasp6d._core.Hand.from_text(*_edited("barrett_bh8_282", finger_types__bh_finger__stop="distal_blocked"))
+    )
+    res = grasp6d.simulate(at_touch, box, poses, shakes=10, seed=0)
+    stopped = grasp6d.simulation.FINGER_STOP_NAMES.index("distal_blocked")
+    assert (res.labels != grasp6d.simulation.ROBUST).all() and (res.finger_stop == stopped).all(), res.names
     with pytest.raises(ValueError, match="distal_blocked"):
         grasp6d._core.Hand.from_text(*_edited("barrett_bh8_282", finger_types__bh_finger__stop="stall"))

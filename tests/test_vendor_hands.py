@@ -1,7 +1,8 @@
 """Vendor hands as their vendors ship them: URDFs with collision meshes (found by relative,
 `file://` and `package://` paths, reduced to convex pieces and cached), fixed links, undeclared
 XML namespaces and full inertia tensors, each loaded unedited with an actuation file of this
-project's (tests/hands/vendor/). The vendor files come from PyPI packages, outside git: the tests
+project's (fixtures/hand/ for the two it ships, the Franka hand and the Allegro, whose URDFs are
+these same files; tests/hands/vendor/ for the others). The vendor files come from PyPI packages, outside git: the tests
 that need them skip with the command that fetches them."""
 
 import base64
@@ -19,6 +20,7 @@ from grasp6d.simulation import ROBUST, simulate
 HERE = Path(__file__).resolve().parent
 JAW_DIR = HERE / "hands"
 VENDOR_ACTUATION = JAW_DIR / "vendor"
+SHIPPED_ACTUATION = HERE.parent / "fixtures" / "hand"
 VENDOR_DIR = Path(os.environ.get("GRASP6D_HANDS", Path.home() / ".cache" / "grasp6d" / "hands"))
 FETCH = "scripts/fetch-hands.sh"
 
@@ -39,6 +41,12 @@ VENDOR = {
 }
 #: Vendor hands whose collision geometry has no meshes (the Allegro's is boxes and spheres).
 NO_MESHES = {"allegro_right_hand"}
+
+
+def vendor_actuation(name: str) -> Path:
+    """The project's actuation file for a vendor hand: the shipped one's, or its own."""
+    shipped = SHIPPED_ACTUATION / f"{name}.hand.json"
+    return shipped if shipped.is_file() else VENDOR_ACTUATION / f"{name}.hand.json"
 
 
 def vendor_urdf(name: str) -> Path:
@@ -106,7 +114,7 @@ def test_a_mesh_that_cannot_be_read_is_refused_by_name(meshed_jaw):
 @pytest.mark.parametrize("name", sorted(VENDOR))
 def test_a_vendor_urdf_loads_unedited(name):
     urdf = vendor_urdf(name)
-    actuation = VENDOR_ACTUATION / f"{name}.hand.json"
+    actuation = vendor_actuation(name)
     hand = grasp6d.Hand.load(urdf, actuation)
     _, fingers, merged = VENDOR[name]
     assert hand.name == name and hand.finger_names == fingers
@@ -132,7 +140,7 @@ def test_the_command_line_accepts_each_vendor_hand(name, capsys):
     from grasp6d.cli import main
 
     urdf = vendor_urdf(name)
-    args = ["hands", "--hand", str(urdf), "--actuation", str(VENDOR_ACTUATION / f"{name}.hand.json")]
+    args = ["hands", "--hand", str(urdf), "--actuation", str(vendor_actuation(name))]
     assert main([*args, "--no-test-grasp"]) == 0
     out = capsys.readouterr().out
     assert name in out and "open span" in out
@@ -141,7 +149,7 @@ def test_the_command_line_accepts_each_vendor_hand(name, capsys):
 def test_the_2f85_collada_meshes_are_its_obj_meshes(tmp_path):
     # the vendor ships both (the OBJs converted from the DAEs): the same pieces, whichever is read
     urdf = vendor_urdf("robotiq_2f85_airo")
-    actuation = VENDOR_ACTUATION / "robotiq_2f85_airo.hand.json"
+    actuation = vendor_actuation("robotiq_2f85_airo")
     text = urdf.read_text()
     meshes = (urdf.parent / ".." / "meshes" / "collision").resolve()
     for part in ("inner_finger", "inner_knuckle", "outer_finger", "outer_knuckle"):
@@ -160,9 +168,7 @@ def test_the_2f85_collada_meshes_are_its_obj_meshes(tmp_path):
 
 
 def test_the_vendor_barrett_holds_a_3cm_cube_at_its_grasp_centre():
-    hand = grasp6d.Hand.load(
-        vendor_urdf("barrett_bhand_dexsuite"), VENDOR_ACTUATION / "barrett_bhand_dexsuite.hand.json"
-    )
+    hand = grasp6d.Hand.load(vendor_urdf("barrett_bhand_dexsuite"), vendor_actuation("barrett_bhand_dexsuite"))
     cube = grasp6d.Object.from_trimesh(trimesh.creation.box(extents=[0.03, 0.03, 0.03]))
     pose = np.eye(4)
     pose[:3, 3] = -np.asarray(hand.core.grasp_center())
@@ -172,8 +178,20 @@ def test_the_vendor_barrett_holds_a_3cm_cube_at_its_grasp_centre():
 
 def test_the_vendor_actuation_files_are_valid_json_naming_their_urdf():
     for name, (rel, _, _) in VENDOR.items():
-        data = json.loads((VENDOR_ACTUATION / f"{name}.hand.json").read_text())
-        assert data["name"] == name and data["urdf"] == Path(rel).name
+        data = json.loads((vendor_actuation(name)).read_text())
+        shipped = name in grasp6d.Hand.names()
+        assert data["name"] == name and data["urdf"] == (f"{name}.urdf" if shipped else Path(rel).name)
+
+
+@pytest.mark.parametrize("name", ["franka_hand", "allegro_right_hand"])
+def test_the_shipped_vendor_hands_are_their_vendors_files_unedited(name):
+    """The shipped Franka hand and Allegro are the downloaded package's URDF and collision meshes,
+    byte for byte, and load from the download exactly as shipped."""
+    urdf = vendor_urdf(name)
+    shipped = grasp6d.Hand.shipped(name)
+    assert shipped.core.urdf_text == urdf.read_text()
+    loaded = grasp6d.Hand.load(urdf, vendor_actuation(name))
+    assert loaded.mesh_bytes == shipped.mesh_bytes and loaded.same_as(shipped)
 
 
 def test_the_pictures_draw_a_mesh_piece_as_itself(meshed_jaw):
@@ -258,13 +276,13 @@ HAND_WRITTEN = {
 @pytest.mark.parametrize("name", sorted(HAND_WRITTEN))
 def test_curves_seeded_from_the_urdf_mimic_are_the_hand_written_ones(name, tmp_path):
     urdf = vendor_urdf(name)
-    actuation = json.loads((VENDOR_ACTUATION / f"{name}.hand.json").read_text())
+    actuation = json.loads((vendor_actuation(name)).read_text())
     assert any(c.get("mimic") for t in actuation["finger_types"].values() for c in t["coupling"])
     for finger_type, curves in HAND_WRITTEN[name].items():
         actuation["finger_types"][finger_type]["coupling"] = curves
     written = tmp_path / "written.hand.json"
     written.write_text(json.dumps(actuation))
-    seeded, by_hand = grasp6d.Hand.load(urdf, VENDOR_ACTUATION / f"{name}.hand.json"), grasp6d.Hand.load(urdf, written)
+    seeded, by_hand = grasp6d.Hand.load(urdf, vendor_actuation(name)), grasp6d.Hand.load(urdf, written)
     assert by_hand.core.mimic_mismatches == [], "the hand-written curves are what the <mimic>s say"
     for f in range(len(seeded.finger_names)):
         for g in np.linspace(0.0, seeded.core.command_max, 18):
@@ -276,7 +294,7 @@ def test_curves_seeded_from_the_urdf_mimic_are_the_hand_written_ones(name, tmp_p
 
 def test_a_mimic_entry_the_urdf_cannot_seed_is_refused_with_what_to_do(tmp_path):
     urdf = vendor_urdf("franka_hand")
-    actuation = VENDOR_ACTUATION / "franka_hand.hand.json"
+    actuation = vendor_actuation("franka_hand")
     text = urdf.read_text()
     mimic = '<mimic joint="panda_finger_joint1"/>'
     assert text.count(mimic) == 1

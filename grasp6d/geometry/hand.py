@@ -64,7 +64,7 @@ class Hand:
     @classmethod
     def shipped(cls, name: str) -> Hand:
         """A shipped hand by name (`Hand.names()`)."""
-        return cls(_core.Hand.shipped(name))
+        return cls(_core.Hand.shipped(name), _core.Hand.shipped_mesh_bytes(name))
 
     @classmethod
     def load(

@@ -5,7 +5,7 @@ use grasp6d_core::hand::{HandModel, SHIPPED};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBytes, PyDict, PyList};
 use std::sync::Arc;
 
 /// A convex piece's hull: vertices and triangles.
@@ -52,7 +52,21 @@ impl PyHand {
     /// The names of the shipped hands, the default first.
     #[staticmethod]
     fn shipped_names() -> Vec<&'static str> {
-        SHIPPED.iter().map(|s| s.0).collect()
+        SHIPPED.iter().map(|s| s.name).collect()
+    }
+
+    /// A shipped hand's collision-mesh bytes by filename as its URDF writes them (empty for a
+    /// hand of boxes, cylinders and spheres): what its record carries.
+    #[staticmethod]
+    fn shipped_mesh_bytes<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+        let Some(s) = SHIPPED.iter().find(|s| s.name == name) else {
+            return Err(PyValueError::new_err(format!("no shipped hand called {name:?}")));
+        };
+        let out = PyDict::new(py);
+        for (file, bytes) in s.meshes {
+            out.set_item(file, PyBytes::new(py, bytes))?;
+        }
+        Ok(out)
     }
 
     /// A hand from URDF text and actuation-file (JSON) text. Its `<mesh>`es are read from

@@ -552,7 +552,7 @@ pub(crate) mod tests {
 
     /// The shipped 2F-85's actuation file with `path` (a JSON pointer) set to `value`.
     pub(crate) fn edited(path: &str, value: Value) -> String {
-        let mut v: Value = serde_json::from_str(SHIPPED[1].2).unwrap();
+        let mut v: Value = serde_json::from_str(SHIPPED[1].actuation).unwrap();
         let (parent, key) = path.rsplit_once('/').unwrap();
         match v.pointer_mut(parent).unwrap_or_else(|| panic!("no {parent}")) {
             Value::Array(a) => a[key.parse::<usize>().unwrap()] = value,
@@ -565,7 +565,7 @@ pub(crate) mod tests {
 
     #[test]
     fn values_outside_their_physical_range_are_refused_with_the_range() {
-        let urdf = SHIPPED[1].1;
+        let urdf = SHIPPED[1].urdf;
         let cases: &[(&str, Value, &str)] = &[
             ("/command_max", json!(1e308), "command_max = 1e308: must be in (0, 1e4]"),
             ("/command_max", json!(0.0), "command_max = 0: must be in (0, 1e4]"),
@@ -607,7 +607,7 @@ pub(crate) mod tests {
         }
         let sat = edited("/command_max", json!(255.0)).replacen('{', "{\"saturation_error_m\": 0.5, ", 1);
         assert!(HandModel::from_text(urdf, &sat).unwrap_err().to_string().contains("saturation_error_m = 0.5: must be in (0, 0.01] m"));
-        let (u3, a3) = (SHIPPED[0].1, SHIPPED[0].2);
+        let (u3, a3) = (SHIPPED[0].urdf, SHIPPED[0].actuation);
         let mut v: Value = serde_json::from_str(a3).unwrap();
         v["posture"]["joints"]["finger_1_joint_0"] = json!(100.0);
         let e = HandModel::from_text(u3, &v.to_string()).unwrap_err().to_string();
@@ -617,8 +617,8 @@ pub(crate) mod tests {
         let e = HandModel::from_text(u3, &v.to_string()).unwrap_err().to_string();
         assert!(e.contains("distal_gain_deg = 1000: must be in [0, 360] deg"), "{e}");
         // the shipped files, and the bounds' edges, load
-        for (_, u, a) in SHIPPED {
-            HandModel::from_text(u, a).unwrap();
+        for s in SHIPPED {
+            HandModel::shipped(s.name).unwrap();
         }
         HandModel::from_text(urdf, &edited("/contact/friction", json!(10.0))).unwrap();
         HandModel::from_text(urdf, &edited("/block_torque_fraction", json!(1.0))).unwrap();
@@ -626,7 +626,7 @@ pub(crate) mod tests {
 
     #[test]
     fn a_pad_is_a_point_and_normal_or_a_face_and_nothing_else() {
-        let urdf = SHIPPED[1].1;
+        let urdf = SHIPPED[1].urdf;
         let cases: &[(Value, &str)] = &[
             (json!({"face": "+w"}), "finger left: pad: face \"+w\": must be one of"),
             (json!({"point": [0, 0, 0]}), "give either \"point\" and \"normal\", or \"face\""),

@@ -135,7 +135,7 @@ mod tests {
 
     #[test]
     fn a_flipped_joint_axis_a_pad_on_the_back_and_a_reversed_approach_are_refused_by_finger() {
-        let (urdf, act) = (SHIPPED[1].1, SHIPPED[1].2);
+        let (urdf, act) = (SHIPPED[1].urdf, SHIPPED[1].actuation);
         let flipped = urdf.replacen(r#"<axis xyz="0 0 1"/>"#, r#"<axis xyz="0 0 -1"/>"#, 1);
         assert_ne!(flipped, urdf);
         let e = refused(&flipped, act);
@@ -156,7 +156,7 @@ mod tests {
 
     #[test]
     fn a_pad_on_a_fixed_link_that_the_reader_merged_is_placed_in_that_links_frame() {
-        let (urdf, act) = (SHIPPED[1].1, SHIPPED[1].2);
+        let (urdf, act) = (SHIPPED[1].urdf, SHIPPED[1].actuation);
         let shipped = HandModel::from_text(urdf, act).unwrap();
         let pad = shipped.fingers[0].pad;
         // a vendor-style pad frame: a fixed link at the pad's centre, turned 90 deg about z
@@ -191,7 +191,7 @@ mod tests {
 
     #[test]
     fn the_verdict_does_not_hang_on_where_the_palm_origin_is_put() {
-        let (urdf, _) = (SHIPPED[1].1, SHIPPED[1].2);
+        let (urdf, _) = (SHIPPED[1].urdf, SHIPPED[1].actuation);
         for x in [-0.035, 0.035] {
             HandModel::from_text(urdf, &edited("/palm/origin", json!([x, 0.0, 0.0]))).unwrap();
         }

@@ -22,24 +22,59 @@ use rapier3d::glamx::DVec3;
 use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::parry::shape::{Ball, Cuboid, Cylinder, Shape};
 
-/// The shipped hands: (name, URDF text, actuation-file text), embedded so that they work from any
-/// install. The first is the default (the paper's).
-pub const SHIPPED: [(&str, &str, &str); 3] = [
-    (
-        "robotiq_3f",
-        include_str!("../../../../fixtures/hand/robotiq_3f.urdf"),
-        include_str!("../../../../fixtures/hand/robotiq_3f.hand.json"),
-    ),
-    (
-        "robotiq_2f85",
-        include_str!("../../../../fixtures/hand/robotiq_2f85.urdf"),
-        include_str!("../../../../fixtures/hand/robotiq_2f85.hand.json"),
-    ),
-    (
-        "barrett_bh8_282",
-        include_str!("../../../../fixtures/hand/barrett_bh8_282.urdf"),
-        include_str!("../../../../fixtures/hand/barrett_bh8_282.hand.json"),
-    ),
+/// A shipped hand, embedded so that it works from any install: its name, its URDF and
+/// actuation-file texts, and the bytes of each collision mesh its URDF names.
+#[derive(Clone, Copy, Debug)]
+pub struct ShippedHand {
+    pub name: &'static str,
+    pub urdf: &'static str,
+    pub actuation: &'static str,
+    /// (filename as the URDF writes it, the file's bytes) for each `<mesh>`.
+    pub meshes: &'static [(&'static str, &'static [u8])],
+}
+
+macro_rules! fixture {
+    ($file:literal) => {
+        concat!("../../../../fixtures/hand/", $file)
+    };
+}
+
+/// The shipped hands, the default (the paper's) first. The Franka hand and the Allegro are their
+/// vendors' URDFs, unedited (fixtures/hand/LICENSES.md).
+pub const SHIPPED: [ShippedHand; 5] = [
+    ShippedHand {
+        name: "robotiq_3f",
+        urdf: include_str!(fixture!("robotiq_3f.urdf")),
+        actuation: include_str!(fixture!("robotiq_3f.hand.json")),
+        meshes: &[],
+    },
+    ShippedHand {
+        name: "robotiq_2f85",
+        urdf: include_str!(fixture!("robotiq_2f85.urdf")),
+        actuation: include_str!(fixture!("robotiq_2f85.hand.json")),
+        meshes: &[],
+    },
+    ShippedHand {
+        name: "barrett_bh8_282",
+        urdf: include_str!(fixture!("barrett_bh8_282.urdf")),
+        actuation: include_str!(fixture!("barrett_bh8_282.hand.json")),
+        meshes: &[],
+    },
+    ShippedHand {
+        name: "franka_hand",
+        urdf: include_str!(fixture!("franka_hand.urdf")),
+        actuation: include_str!(fixture!("franka_hand.hand.json")),
+        meshes: &[(
+            "package://example-robot-data/robots/panda_description/meshes/collision/hand.stl",
+            include_bytes!(fixture!("meshes/franka_hand/hand.stl")),
+        )],
+    },
+    ShippedHand {
+        name: "allegro_right_hand",
+        urdf: include_str!(fixture!("allegro_right_hand.urdf")),
+        actuation: include_str!(fixture!("allegro_right_hand.hand.json")),
+        meshes: &[],
+    },
 ];
 
 /// A finger resolved against the URDF.
@@ -383,18 +418,20 @@ fn posture(urdf: &Urdf, file: &HandFile, fingers: &[Finger]) -> Result<Vec<(usiz
 /// The default hand: the shipped RobotiQ 3-finger of the paper (`SHIPPED`'s first).
 impl Default for HandModel {
     fn default() -> Self {
-        Self::shipped(SHIPPED[0].0).expect("the shipped hand description is valid")
+        Self::shipped(SHIPPED[0].name).expect("the shipped hand description is valid")
     }
 }
 
 impl HandModel {
     /// A shipped hand by name (`SHIPPED`).
     pub fn shipped(name: &str) -> Result<Self> {
-        let Some((_, urdf, act)) = SHIPPED.iter().find(|(n, _, _)| *n == name) else {
-            let names: Vec<&str> = SHIPPED.iter().map(|s| s.0).collect();
+        let Some(s) = SHIPPED.iter().find(|s| s.name == name) else {
+            let names: Vec<&str> = SHIPPED.iter().map(|s| s.name).collect();
             return Err(Error::Hand(format!("no shipped hand called {name:?}; the shipped hands are {names:?}")));
         };
-        Self::from_text(urdf, act)
+        let meshes =
+            crate::mesh::MeshOptions { bytes: s.meshes.iter().map(|(f, b)| (f.to_string(), b.to_vec())).collect(), ..Default::default() };
+        Self::from_text_with(s.urdf, s.actuation, &meshes)
     }
 
     /// A hand from URDF text and actuation-file (JSON) text.
@@ -638,7 +675,7 @@ mod tests {
 
     #[test]
     fn every_shipped_hand_loads_under_its_own_name() {
-        for (name, _, _) in SHIPPED {
+        for ShippedHand { name, .. } in SHIPPED {
             let h = HandModel::shipped(name).unwrap();
             assert_eq!(h.name(), name);
             assert!(h.radius() > 0.05 && h.radius() < 0.4, "{name}: radius {}", h.radius());
@@ -650,7 +687,7 @@ mod tests {
     /// knuckle the left knuckle (a finger's leader in another finger), the right tip the right
     /// knuckle x -1 (a chain); `multiplier` is the right knuckle's.
     fn mimicking_2f85(multiplier: f64) -> String {
-        let urdf = SHIPPED[1].1;
+        let urdf = SHIPPED[1].urdf;
         let mut out = urdf.to_string();
         for (joint, mimic) in [
             ("left_tip", r#"<mimic joint="left_knuckle" multiplier="-1"/>"#.to_string()),
@@ -667,7 +704,7 @@ mod tests {
 
     /// The shipped 2F-85's actuation file with the finger types and fingers replaced.
     fn with_fingers(types: serde_json::Value, fingers: serde_json::Value) -> String {
-        let mut v: serde_json::Value = serde_json::from_str(SHIPPED[1].2).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(SHIPPED[1].actuation).unwrap();
         v["finger_types"] = types;
         v["fingers"] = fingers;
         v.to_string()
@@ -731,16 +768,16 @@ mod tests {
     #[test]
     fn a_written_curve_that_contradicts_its_mimic_is_reported() {
         // the shipped file writes every curve; the right knuckle's <mimic> says half the left's
-        let h = HandModel::from_text(&mimicking_2f85(0.5), SHIPPED[1].2).unwrap();
+        let h = HandModel::from_text(&mimicking_2f85(0.5), SHIPPED[1].actuation).unwrap();
         // (the tips' <mimic>s, -1 x their knuckles' written curves, agree with theirs)
         assert_eq!(h.mimic_mismatches.len(), 1, "{:?}", h.mimic_mismatches);
         assert!(h.mimic_mismatches[0].contains("finger right: joint right_knuckle: its written curve differs by 23.0500 deg at g = 255 from what its URDF <mimic> of joint left_knuckle gives: write {\"mimic\": true}"), "{:?}", h.mimic_mismatches);
-        assert!(HandModel::from_text(&mimicking_2f85(1.0), SHIPPED[1].2).unwrap().mimic_mismatches.is_empty());
+        assert!(HandModel::from_text(&mimicking_2f85(1.0), SHIPPED[1].actuation).unwrap().mimic_mismatches.is_empty());
     }
 
     #[test]
     fn bad_descriptions_are_refused() {
-        let (_, urdf, act) = SHIPPED[0];
+        let (urdf, act) = (SHIPPED[0].urdf, SHIPPED[0].actuation);
         assert!(HandModel::from_text(urdf, "{}").is_err());
         let p = act.replace("\"thumb_joint_1\"", "\"nope\"");
         let e = HandModel::from_text(urdf, &p).unwrap_err();

@@ -337,16 +337,16 @@ mod tests {
         let d = SimParams::for_hand(&h);
         let (dt, it, pgs, stab) = (d.dt, d.solver_iterations, d.pgs_iterations, d.stabilization_iterations);
         assert_eq!((dt, it, pgs, stab), (1.0 / 120.0, 3, 2, 1), "without the section: the global defaults");
-        let only_dt = HandModel::from_text(SHIPPED[1].1, &edited("/simulation", json!({"dt": 0.002}))).unwrap();
+        let only_dt = HandModel::from_text(SHIPPED[1].urdf, &edited("/simulation", json!({"dt": 0.002}))).unwrap();
         assert_eq!(SimParams::for_hand(&only_dt), SimParams { dt: 0.002, ..d.clone() });
         let all = json!({"dt": 1.0 / 480.0, "solver_iterations": 8, "pgs_iterations": 3, "stabilization_iterations": 0});
-        let s = HandModel::from_text(SHIPPED[1].1, &edited("/simulation", all)).unwrap();
+        let s = HandModel::from_text(SHIPPED[1].urdf, &edited("/simulation", all)).unwrap();
         let p = SimParams::for_hand(&s);
         let want = SimParams { dt: 1.0 / 480.0, solver_iterations: 8, pgs_iterations: 3, stabilization_iterations: 0, ..d };
         assert_eq!(p, want);
         p.validate(&s).unwrap();
         // the largest a file may state still validates once refined (x 2^max_refinements)
-        let most = HandModel::from_text(SHIPPED[1].1, &edited("/simulation", json!({"solver_iterations": 64}))).unwrap();
+        let most = HandModel::from_text(SHIPPED[1].urdf, &edited("/simulation", json!({"solver_iterations": 64}))).unwrap();
         SimParams::for_hand(&most).validate(&most).unwrap();
     }
 
