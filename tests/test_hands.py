@@ -18,7 +18,8 @@ from grasp6d.geometry.hand import finger_commands
 
 #: A parallel jaw on two prismatic joints (pads 1 x 2 x 5 cm, 6 cm off the axis, sliding 5 cm in),
 #: the files the Rust tests use too.
-JAW_DIR = Path(__file__).resolve().parent / "hands"
+ROOT = Path(__file__).resolve().parent.parent
+JAW_DIR = ROOT / "tests" / "hands"
 JAW_URDF = (JAW_DIR / "my_jaw.urdf").read_text()
 JAW_ACTUATION = json.loads((JAW_DIR / "my_jaw.hand.json").read_text())
 
@@ -335,3 +336,11 @@ def test_the_barretts_fingers_push_on_to_their_force_limit_when_a_fingertip_touc
     assert (res.labels != grasp6d.simulation.ROBUST).all() and (res.finger_stop == stopped).all(), res.names
     with pytest.raises(ValueError, match="distal_blocked"):
         grasp6d._core.Hand.from_text(*_edited("barrett_bh8_282", finger_types__bh_finger__stop="stall"))
+
+
+def test_the_complete_example_of_the_docs_is_the_shipped_barretts_file():
+    text = (ROOT / "docs" / "hands.md").read_text()
+    block = text[text.index("### A complete example") :]
+    block = block[block.index("```json\n") + 8 :]
+    block = block[: block.index("```\n")]
+    assert json.loads(block) == json.loads((ROOT / "fixtures" / "hand" / "barrett_bh8_282.hand.json").read_text())
