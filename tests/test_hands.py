@@ -128,7 +128,7 @@ def test_cylinder_and_sphere_links_are_measured_drawn_and_simulated(box_object):
     assert len(res) == 12 and res.finger_angles.shape == (12, 2, 1)
 
 
-@pytest.mark.parametrize("name", ["robotiq_2f85", "barrett_bh8_282", "allegro_right_hand"])
+@pytest.mark.parametrize("name", ["robotiq_2f85", "barrett_bh8_282", "franka_hand", "allegro_right_hand"])
 def test_each_shipped_hand_has_its_model(name):
     from grasp6d.model import load_model
     from grasp6d.model.files import default_model_path

@@ -85,3 +85,22 @@ def test_the_franka_hand_holds_a_4cm_cube(refined):
     cube = grasp6d.Object.from_trimesh(trimesh.creation.box((0.04, 0.04, 0.04)))
     got = labels(hand, cube, object_on_axis([0.095, 0.1, 0.105]), refined)
     assert got.tolist() == [grasp6d.simulation.ROBUST] * 3, got
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known limit (docs/results.md, Hands): at the default step the Franka's 15 g jaws under 70 N "
+    "chatter on a point contact and squeeze the sphere through; 1/1920 s x 16 holds it",
+)
+def test_the_franka_hand_pinches_a_4cm_sphere_at_the_default_step():
+    """A real Franka hand holds a 4 cm ball between its rubber tips' centres."""
+    hand = grasp6d.Hand.shipped("franka_hand")
+    ball = grasp6d.Object.from_trimesh(trimesh.creation.icosphere(subdivisions=3, radius=0.02))
+    assert labels(hand, ball, object_on_axis([0.1036]), refined=False).tolist() == [grasp6d.simulation.ROBUST]
+
+
+def test_the_franka_hand_pinches_a_4cm_sphere_at_a_fine_step():
+    hand = grasp6d.Hand.shipped("franka_hand")
+    ball = grasp6d.Object.from_trimesh(trimesh.creation.icosphere(subdivisions=3, radius=0.02))
+    res = simulate(hand, ball, object_on_axis([0.1036]), shakes=10, seed=0, dt=1 / 1920, solver_iterations=16)
+    assert res.labels.tolist() == [grasp6d.simulation.ROBUST], res.names
