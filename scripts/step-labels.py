@@ -34,14 +34,17 @@ def hand_row(name: str, objects, grasps: int) -> dict:
     for step, params in STEPS.items():
         t = time.perf_counter()
         labels[step] = np.concatenate(
-            [grasp6d.simulate(hand, o, p, shakes=10, seed=0, **params).labels for o, p in zip(objects, poses)]
+            [
+                grasp6d.simulate(hand, o, p, shakes=10, seed=0, **params).labels
+                for o, p in zip(objects, poses, strict=True)
+            ]
         )
         seconds[step] = time.perf_counter() - t
     finest = labels[list(STEPS)[-1]]
     return {
         "hand": name,
-        "grasps": int(len(finest)),
-        "counts": {s: dict(zip(LABEL_NAMES, np.bincount(v, minlength=4).tolist())) for s, v in labels.items()},
+        "grasps": len(finest),
+        "counts": {s: dict(zip(LABEL_NAMES, np.bincount(v, minlength=4).tolist(), strict=True)) for s, v in labels.items()},
         "agree_with_finest": {s: float((v == finest).mean()) for s, v in labels.items()},
         "seconds": seconds,
     }

@@ -122,8 +122,12 @@ mod tests {
 
     #[test]
     fn the_shipped_hands_keep_the_conventions_and_their_default_pads() {
-        for (name, urdf, act) in SHIPPED {
-            let h = HandModel::from_text(urdf, act).unwrap();
+        for s in SHIPPED {
+            let h = HandModel::shipped(s.name).unwrap(); // the conventions checked at load
+            if s.actuation.contains("\"pad\"") {
+                continue; // the vendors' hands name their pads
+            }
+            let name = s.name;
             for f in &h.fingers {
                 // the default pad: the +y face of the last phalanx's first box
                 let b = &h.urdf.links[*f.links.last().unwrap()].boxes[0];

@@ -352,8 +352,8 @@ mod tests {
 
     #[test]
     fn every_default_is_valid_and_each_parameter_outside_its_range_is_refused_with_it() {
-        for (name, _, _) in SHIPPED {
-            let h = HandModel::shipped(name).unwrap();
+        for s in SHIPPED {
+            let h = HandModel::shipped(s.name).unwrap();
             SimParams::for_hand(&h).validate(&h).unwrap();
         }
         let h = HandModel::default();
