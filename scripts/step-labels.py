@@ -20,6 +20,8 @@ from grasp6d.simulation import LABEL_NAMES
 #: The steps compared, the default first and the finest last.
 STEPS = {
     "1/120 s x 3": {},
+    "1/120 s x 8": {"solver_iterations": 8},
+    "1/240 s x 8": {"dt": 1 / 240, "solver_iterations": 8},
     "1/480 s x 8": {"dt": 1 / 480, "solver_iterations": 8},
     "1/1920 s x 16": {"dt": 1 / 1920, "solver_iterations": 16},
 }
@@ -44,7 +46,9 @@ def hand_row(name: str, objects, grasps: int) -> dict:
     return {
         "hand": name,
         "grasps": len(finest),
-        "counts": {s: dict(zip(LABEL_NAMES, np.bincount(v, minlength=4).tolist(), strict=True)) for s, v in labels.items()},
+        "counts": {
+            s: dict(zip(LABEL_NAMES, np.bincount(v, minlength=4).tolist(), strict=True)) for s, v in labels.items()
+        },
         "agree_with_finest": {s: float((v == finest).mean()) for s, v in labels.items()},
         "seconds": seconds,
     }
