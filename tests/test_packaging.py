@@ -148,12 +148,14 @@ def test_fixtures_ship_inside_the_package():
 )
 def test_the_wheel_holds_no_dataset():
     """Datasets stay out of the wheel (the fixture dataset is read from the checkout by the tests):
-    what is installed is the code, the extension, the stubs, the hands, meshes and models."""
+    what is installed is the code, the extension, the stubs, the hands (with the vendors' collision
+    meshes and licenses), object meshes and models."""
     files = [str(f) for f in md.distribution("grasp6d").files or [] if str(f).startswith("grasp6d/")]
     assert files, "the installed distribution lists no files"
     assert not [f for f in files if "/fixtures/data/" in f or f.endswith((".h5", ".partial"))]
     kinds = {Path(f).suffix for f in files}
-    assert kinds <= {".py", ".pyi", ".so", ".typed", ".urdf", ".json", ".ply", ".safetensors", ".md", ".png"}, kinds
+    allowed = {".py", ".pyi", ".so", ".typed", ".urdf", ".json", ".ply", ".stl", ".LICENSE", ".safetensors", ".md"}
+    assert kinds <= allowed | {".png"}, kinds
 
 
 @pytest.mark.skipif(
