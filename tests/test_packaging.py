@@ -154,8 +154,21 @@ def test_the_wheel_holds_no_dataset():
     assert files, "the installed distribution lists no files"
     assert not [f for f in files if "/fixtures/data/" in f or f.endswith((".h5", ".partial"))]
     kinds = {Path(f).suffix for f in files}
-    allowed = {".py", ".pyi", ".so", ".typed", ".urdf", ".json", ".ply", ".stl", ".LICENSE", ".safetensors", ".md"}
-    assert kinds <= allowed | {".png"}, kinds
+    allowed = {
+        ".py",
+        ".pyi",
+        ".so",
+        ".typed",
+        ".urdf",
+        ".json",
+        ".ply",
+        ".stl",
+        ".LICENSE",
+        ".safetensors",
+        ".md",
+        ".png",
+    }
+    assert kinds <= allowed, kinds
 
 
 @pytest.mark.skipif(

@@ -1,7 +1,7 @@
 //! Hand bindings.
 
 use crate::convert::{guard, poses_out, slice};
-use grasp6d_core::hand::{HandModel, SHIPPED};
+use grasp6d_core::hand::{shipped_hand, HandModel, SHIPPED};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -59,9 +59,7 @@ impl PyHand {
     /// hand of boxes, cylinders and spheres): what its record carries.
     #[staticmethod]
     fn shipped_mesh_bytes<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
-        let Some(s) = SHIPPED.iter().find(|s| s.name == name) else {
-            return Err(PyValueError::new_err(format!("no shipped hand called {name:?}")));
-        };
+        let s = guard(|| shipped_hand(name))?;
         let out = PyDict::new(py);
         for (file, bytes) in s.meshes {
             out.set_item(file, PyBytes::new(py, bytes))?;

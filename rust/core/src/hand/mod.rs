@@ -33,49 +33,39 @@ pub struct ShippedHand {
     pub meshes: &'static [(&'static str, &'static [u8])],
 }
 
-macro_rules! fixture {
-    ($file:literal) => {
-        concat!("../../../../fixtures/hand/", $file)
+/// A `ShippedHand` from its name: `fixtures/hand/NAME.urdf` and `NAME.hand.json`, and each mesh
+/// given as (filename as the URDF writes it, path under `fixtures/hand/`).
+macro_rules! shipped {
+    ($name:literal $(, $file:literal => $path:literal)*) => {
+        ShippedHand {
+            name: $name,
+            urdf: include_str!(concat!("../../../../fixtures/hand/", $name, ".urdf")),
+            actuation: include_str!(concat!("../../../../fixtures/hand/", $name, ".hand.json")),
+            meshes: &[$(($file, include_bytes!(concat!("../../../../fixtures/hand/", $path)))),*],
+        }
     };
 }
 
 /// The shipped hands, the default (the paper's) first. The Franka hand and the Allegro are their
 /// vendors' URDFs, unedited (fixtures/hand/LICENSES.md).
 pub const SHIPPED: [ShippedHand; 5] = [
-    ShippedHand {
-        name: "robotiq_3f",
-        urdf: include_str!(fixture!("robotiq_3f.urdf")),
-        actuation: include_str!(fixture!("robotiq_3f.hand.json")),
-        meshes: &[],
-    },
-    ShippedHand {
-        name: "robotiq_2f85",
-        urdf: include_str!(fixture!("robotiq_2f85.urdf")),
-        actuation: include_str!(fixture!("robotiq_2f85.hand.json")),
-        meshes: &[],
-    },
-    ShippedHand {
-        name: "barrett_bh8_282",
-        urdf: include_str!(fixture!("barrett_bh8_282.urdf")),
-        actuation: include_str!(fixture!("barrett_bh8_282.hand.json")),
-        meshes: &[],
-    },
-    ShippedHand {
-        name: "franka_hand",
-        urdf: include_str!(fixture!("franka_hand.urdf")),
-        actuation: include_str!(fixture!("franka_hand.hand.json")),
-        meshes: &[(
-            "package://example-robot-data/robots/panda_description/meshes/collision/hand.stl",
-            include_bytes!(fixture!("meshes/franka_hand/hand.stl")),
-        )],
-    },
-    ShippedHand {
-        name: "allegro_right_hand",
-        urdf: include_str!(fixture!("allegro_right_hand.urdf")),
-        actuation: include_str!(fixture!("allegro_right_hand.hand.json")),
-        meshes: &[],
-    },
+    shipped!("robotiq_3f"),
+    shipped!("robotiq_2f85"),
+    shipped!("barrett_bh8_282"),
+    shipped!(
+        "franka_hand",
+        "package://example-robot-data/robots/panda_description/meshes/collision/hand.stl" => "meshes/franka_hand/hand.stl"
+    ),
+    shipped!("allegro_right_hand"),
 ];
+
+/// The shipped hand called `name` (`SHIPPED`), or an error that lists them.
+pub fn shipped_hand(name: &str) -> Result<&'static ShippedHand> {
+    SHIPPED.iter().find(|s| s.name == name).ok_or_else(|| {
+        let names: Vec<&str> = SHIPPED.iter().map(|s| s.name).collect();
+        Error::Hand(format!("no shipped hand called {name:?}; the shipped hands are {names:?}"))
+    })
+}
 
 /// A finger resolved against the URDF.
 #[derive(Clone, Debug, PartialEq)]
@@ -425,10 +415,7 @@ impl Default for HandModel {
 impl HandModel {
     /// A shipped hand by name (`SHIPPED`).
     pub fn shipped(name: &str) -> Result<Self> {
-        let Some(s) = SHIPPED.iter().find(|s| s.name == name) else {
-            let names: Vec<&str> = SHIPPED.iter().map(|s| s.name).collect();
-            return Err(Error::Hand(format!("no shipped hand called {name:?}; the shipped hands are {names:?}")));
-        };
+        let s = shipped_hand(name)?;
         let meshes =
             crate::mesh::MeshOptions { bytes: s.meshes.iter().map(|(f, b)| (f.to_string(), b.to_vec())).collect(), ..Default::default() };
         Self::from_text_with(s.urdf, s.actuation, &meshes)
