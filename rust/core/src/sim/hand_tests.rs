@@ -33,6 +33,38 @@ fn a_prismatic_parallel_jaw_closes_symmetrically_and_holds_a_box() {
     assert!(out.closing_displacement().length() < 0.002, "the cube stays centred");
 }
 
+/// The test jaw with a small box on each jaw ahead of its pad box in the URDF (below the pad, away
+/// from the object): the pad is then each jaw's second shape.
+fn jaw_with_a_base_box() -> HandModel {
+    let base = r#"<collision><origin xyz="0 0 -0.01"/><geometry><box size="0.01 0.01 0.01"/></geometry></collision>
+    <collision><origin xyz="0 0 0.03"/>"#;
+    let urdf = JAW_URDF.replace(r#"<collision><origin xyz="0 0 0.03"/>"#, base);
+    assert_eq!(urdf.matches("<collision>").count(), 5);
+    let actuation =
+        JAW_ACTUATION.replace(r#""face": "+x""#, r#""box": 1, "face": "+x""#).replace(r#""face": "-x""#, r#""box": 1, "face": "-x""#);
+    HandModel::from_text(&urdf, &actuation).unwrap()
+}
+
+#[test]
+fn a_phalanx_senses_a_touch_on_any_of_its_shapes() {
+    // a finger once sensed only its phalanges' first shapes: a pad listed second was never felt
+    // touching, and its finger ran on past the touch
+    let plain = HandModel::from_text(JAW_URDF, JAW_ACTUATION).unwrap();
+    let cube = cuboid([0.04, 0.04, 0.04]);
+    let at = Pose::from_translation(Vector::new(0.0, 0.0, 0.03));
+    let want = run_obj(&plain, &cube, at, &SimParams::for_hand(&plain));
+    let hand = jaw_with_a_base_box();
+    let out = run_obj(&hand, &cube, at, &SimParams::for_hand(&hand));
+    show("jaw with a base box", &out);
+    assert_eq!(out.label, Label::Robust, "{:?}", out.invalid_reason);
+    assert!(out.finger_stop.iter().all(|&s| s == FingerStop::DistalBlocked), "{:?}", out.finger_stop);
+    assert!(out.touching[1] && out.touching[2], "both pads touch: {:?}", out.touching);
+    for f in 0..2 {
+        let (got, plain) = (out.finger_angles[f][0], want.finger_angles[f][0]);
+        assert!((got - plain).abs() < 1e-4, "jaw {f} at {:.2} mm, {:.2} mm without the base box", got * 1e3, plain * 1e3);
+    }
+}
+
 #[test]
 fn the_jaw_closes_empty_to_its_limit_and_a_reversed_axis_is_refused() {
     let hand = HandModel::from_text(JAW_URDF, JAW_ACTUATION).unwrap();

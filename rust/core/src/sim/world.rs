@@ -95,8 +95,9 @@ impl RigJoint {
 pub struct RigFinger {
     /// From the palm outward.
     pub joints: Vec<RigJoint>,
-    /// The collider of each phalanx (its first box).
-    pub colliders: Vec<ColliderHandle>,
+    /// Every collider of each phalanx (its boxes, cylinders, spheres and mesh pieces): a touch on
+    /// any of them is the phalanx's.
+    pub colliders: Vec<Vec<ColliderHandle>>,
     pub coupling: Coupling,
 }
 
@@ -325,11 +326,11 @@ fn rig_finger(
         rj.push(RigJoint { handle, prismatic, body1: b1, body2: b2, frame1, frame2, lower, upper, torque, stiffness, damping, saturation });
     }
     let col = |k: usize| {
-        boxes
-            .iter()
-            .find(|b| b.link == f.links[k])
-            .map(|b| b.collider)
-            .ok_or_else(|| Error::Hand(format!("phalanx {} has no collision box", urdf.links[f.links[k]].name)))
+        let cs: Vec<ColliderHandle> = boxes.iter().filter(|b| b.link == f.links[k]).map(|b| b.collider).collect();
+        if cs.is_empty() {
+            return Err(Error::Hand(format!("phalanx {} has no collision box", urdf.links[f.links[k]].name)));
+        }
+        Ok(cs)
     };
     let colliders = (0..f.links.len()).map(col).collect::<Result<Vec<_>>>()?;
     Ok(RigFinger { joints: rj, colliders, coupling: Coupling::of(hand, fi) })
@@ -584,7 +585,7 @@ impl<'r> GraspWorld<'r> {
 
     /// Which rig finger and phalanx a hand collider is (None: the palm).
     fn phalanx_of(&self, collider: ColliderHandle) -> Option<(usize, usize)> {
-        self.rig.fingers.iter().enumerate().find_map(|(f, rf)| rf.colliders.iter().position(|&c| c == collider).map(|k| (f, k)))
+        self.rig.fingers.iter().enumerate().find_map(|(f, rf)| rf.colliders.iter().position(|cs| cs.contains(&collider)).map(|k| (f, k)))
     }
 
     /// A rig joint's hinge (or slider) in the world: a point on its axis and the axis (the
@@ -606,9 +607,11 @@ impl<'r> GraspWorld<'r> {
             out[f].contact = rf
                 .colliders
                 .iter()
-                .map(|&c| {
-                    let i = self.rig.boxes.iter().position(|b| b.collider == c).expect("rig collider");
-                    dists[i].is_some_and(|d| d <= within)
+                .map(|cs| {
+                    cs.iter().any(|&c| {
+                        let i = self.rig.boxes.iter().position(|b| b.collider == c).expect("rig collider");
+                        dists[i].is_some_and(|d| d <= within)
+                    })
                 })
                 .collect();
         }
