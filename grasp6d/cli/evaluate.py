@@ -25,7 +25,7 @@ from ..objects.sources import discover, load_objects
 from ..observation.synthetic import SensorModel
 from ..planning import VERIFY_K
 from .options import add_repeat_options, default_of, fail, parser, repeats_of
-from .plan import add_objective_options, add_verify_options, plan_config
+from .plan import add_estimate_option, add_objective_options, add_verify_options, plan_config
 
 CLASSIFIER = """`grasp6d evaluate classifier --model RUN --data DIR`: the paper's Table I (IV.A).
 
@@ -169,9 +169,12 @@ def planner(argv=None) -> int:
         help="plan from synthetic depth frames of each object on a table (no mesh), beside the mesh-aware planner",
     )
     ap.add_argument("--noiseless", action="store_true", help="with --observed: frames without sensor noise")
+    add_estimate_option(ap.add_argument_group("with --observed"))
     ap.add_argument("--json", type=Path)
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
+    if not a.observed and a.estimate is not None:
+        return fail("evaluate planner", ValueError("--estimate is an option of --observed only"))
     if a.observed and a.verify is not None and a.verify < 1:
         return fail(
             "evaluate planner", ValueError(f"--observed reports verified plans: give --verify K >= 1, not {a.verify}")
@@ -220,6 +223,7 @@ def _observed_study(a: argparse.Namespace, model, objects, skipped: dict) -> int
         verify_k=verify_k,
         verify_shakes=a.verify_shakes,
         sensor=sensor,
+        estimate=a.estimate or default_of(evaluate_observed, "estimate"),
     )
     res["skipped_objects"] = skipped
     print(observed_text(res))

@@ -29,6 +29,7 @@ from ..geometry.depth import Camera, random_rotations, render_depth
 from ..geometry.sampling import sample_qualified
 from ..model.files import default_model_path, load_model
 from ..objects.mesh import Object
+from ..observation.completion import ESTIMATES
 from ..observation.frame import Intrinsics, load_depth
 from ..planning import METHODS, SCORES, VERIFY_SHAKES, PlanConfig, Planner, verify
 from ..planning.frame import FramePlan, plan_from_frame
@@ -54,7 +55,10 @@ FRAME_ONLY = [
     ("--depth-scale", "depth_scale"),
     ("--mask", "mask"),
     ("--camera-pose", "camera_pose"),
+    ("--estimate", "estimate"),
 ]
+#: How the summary names each estimate verified planning simulates on.
+ESTIMATE_NAMES = {"solid": "observed solid", "symmetric": "symmetric completion"}
 #: --starts with --object when not given (with --frame: plan_from_frame's default).
 MESH_STARTS = 8
 
@@ -125,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
         ap,
         None,
         "verified planning: simulate the K best distinct plans and return the best that held (with --frame: "
-        f"on the observed solid; default {default_of(plan_from_frame, 'verify_k')}, 0 for none)",
+        f"on --estimate; default {default_of(plan_from_frame, 'verify_k')}, 0 for none)",
     )
     mesh = ap.add_argument_group("with --object")
     mesh.add_argument("--scale", type=float, default=1.0, help="scale the mesh by this (default %(default)s)")
@@ -143,8 +147,20 @@ def build_parser() -> argparse.ArgumentParser:
     mesh.add_argument(
         "--view", action="store_true", help="then serve the plan in the browser, as `grasp6d view OUT` (grasp6d[view])"
     )
-    add_frame_options(ap.add_argument_group("with --frame"))
+    frame = ap.add_argument_group("with --frame")
+    add_frame_options(frame)
+    add_estimate_option(frame)
     return ap
+
+
+def add_estimate_option(group) -> None:
+    """--estimate: the object verified planning simulates on, estimated from the frame."""
+    group.add_argument(
+        "--estimate",
+        choices=ESTIMATES,
+        help="verify on the observed solid (conservative: it holds the object's shadow) or on its symmetric "
+        f"completion (default {default_of(plan_from_frame, 'estimate')})",
+    )
 
 
 def add_frame_options(group) -> None:
@@ -361,6 +377,7 @@ def plan_frame(a: argparse.Namespace) -> int:
             verify_k=default_of(plan_from_frame, "verify_k") if a.verify is None else a.verify,
             seed=a.seed,
             config=plan_config(a, barrier=not a.no_barrier),
+            estimate=a.estimate or default_of(plan_from_frame, "estimate"),
         )
     except (ValueError, OSError) as e:
         return fail("plan", e)
@@ -387,4 +404,6 @@ def print_frame_plan(fp: FramePlan) -> None:
     if fp.verified is not None:
         v = fp.verified
         held = "held" if v.held else "none held; kept the one that lasted longest"
-        print(f"verified on the observed solid: {len(v.tried)} plans simulated ({', '.join(v.labels)}): {held}")
+        print(
+            f"verified on the {ESTIMATE_NAMES[fp.estimate]}: {len(v.tried)} plans simulated ({', '.join(v.labels)}): {held}"
+        )

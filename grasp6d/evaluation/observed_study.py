@@ -7,8 +7,9 @@ protocol (one shake, ten shakes).
 Rows: the mesh-aware planner of today's study (the true mesh, its top-down image in the resting
 orientation, no table), the same with the true table as a second obstacle, and from the frame
 alone: BFGS from the problem's start with the
-observed barrier (solid and plane), the same without a barrier, and verified planning on the
-observed solid. Also: how often a plan's open hand enters the table, and the precision and
+observed barrier (solid and plane), the same without a barrier, and verified planning on an
+estimate of the object from the frame (the observed solid, or its symmetric completion:
+`grasp6d.observation.completion`). Also: how often a plan's open hand enters the table, and the precision and
 recall of verification (a plan "held on the estimate" against "held on the true object").
 """
 
@@ -27,6 +28,7 @@ from ..geometry.depth import Camera, render_depth
 from ..geometry.hand import core_hand
 from ..geometry.sampling import sample_qualified
 from ..observation import synthetic
+from ..observation.completion import DEFAULT_ESTIMATE, check_estimate, estimate_object
 from ..observation.frame import FrameError
 from ..observation.observed import observe
 from ..observation.segment import segment
@@ -118,19 +120,20 @@ def _mesh_aware(model, hand, obj, sc: Scene, pr: Problem, config, random_starts,
     return plans, seconds
 
 
-def _observed(model, obj, sc: Scene, pr: Problem, config, random_starts, verify_k, verify_shakes, vseed):
+def _observed(model, sc: Scene, pr: Problem, config, random_starts, verify_k, verify_shakes, vseed, estimate):
     """From the frame alone: BFGS with and without the barrier from the problem's start, and
-    verified planning. Poses come back in the true object frame, with the tried plans' labels
-    on the estimate."""
+    verified planning on the `estimate`. Poses come back in the true object frame, with the tried
+    plans' labels on the estimate."""
     t0 = time.perf_counter()
     obs = observe(sc.frame.frame, segment(sc.frame.frame, seed=vseed))
     pl = observed_planner(model, obs, config)
+    est = estimate_object(sc.frame.frame, obs, estimate)
     # the observation's object frame -> the true object frame
     to_true = np.linalg.inv(sc.frame.object_in_camera) @ obs.object_in_camera
     start = np.linalg.inv(to_true) @ pr.start
     r = pl.plan(encode(pl.object_in_camera @ start))
     many = pl.plan_many(encode(pl.object_in_camera @ clear_starts(pl, random_starts, vseed)))
-    checked = verify(pl, [r, *many], k=verify_k, shakes=verify_shakes, seed=vseed)
+    checked = verify(pl, [r, *many], k=verify_k, shakes=verify_shakes, seed=vseed, estimate=est)
     seconds = time.perf_counter() - t0
     nb = Planner(
         model, pl.hand, obs.obj, pl.depth[0, 0].numpy(), pl.camera, config=dataclasses.replace(config, barrier=False)
@@ -179,9 +182,12 @@ def evaluate_observed(
     verify_k: int = VERIFY_K,
     verify_shakes: int = VERIFY_SHAKES,
     sensor: synthetic.SensorModel | None = None,
+    estimate: str = DEFAULT_ESTIMATE,
 ) -> dict:
     """Runs the study (see the module); returns its figures. `sensor`: the frames' noise
-    (default: the Kinect model; `SensorModel.none()` for noiseless frames)."""
+    (default: the Kinect model; `SensorModel.none()` for noiseless frames); `estimate`: the
+    object verified planning simulates on (`completion.ESTIMATES`)."""
+    check_estimate(estimate)
     hand = model.config.the_hand()
     config = config or PlanConfig()
     sensor = sensor or synthetic.SensorModel()
@@ -198,7 +204,7 @@ def evaluate_observed(
         vseed = seeds.item_seed(seed, "verify-problems", j)
         try:
             observed, tried, held, s_obs = _observed(
-                model, obj, sc, pr, config, random_starts, verify_k, verify_shakes, vseed
+                model, sc, pr, config, random_starts, verify_k, verify_shakes, vseed, estimate
             )
         except FrameError as e:
             failures.append({"problem": j, "reason": str(e)})
@@ -221,6 +227,7 @@ def evaluate_observed(
         "left_out": failures,
         "verify_k": verify_k,
         "verify_shakes": verify_shakes,
+        "estimate": estimate,
         "sensor": dataclasses.asdict(sensor),
         "config": dataclasses.asdict(config),
         "seconds_per_problem_mesh": float(np.mean(seconds["mesh"])) if kept else None,
@@ -260,7 +267,7 @@ def observed_text(res: dict) -> str:
     v = res["verification"]
     pct = lambda x: "n/a" if x is None else f"{100 * x:.0f} %"  # noqa: E731
     lines.append(
-        f"verification on the estimate: precision {pct(v['precision'])}, recall {pct(v['recall'])} "
+        f"verification on the estimate ({res.get('estimate', 'solid')}): precision {pct(v['precision'])}, recall {pct(v['recall'])} "
         f"over {v['plans']} simulated plans"
     )
     if res["seconds_per_problem_mesh"] is not None:

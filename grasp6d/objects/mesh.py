@@ -148,6 +148,11 @@ class Object:
         """Where the centre of mass was in the input's (scaled) coordinates."""
         return np.asarray(self.shape.input_center)
 
+    def origin_in(self, other: Object) -> np.ndarray:
+        """(3,) where this object's origin lies in `other`'s object frame, both built from the same
+        input coordinates: a pose's translation in this frame plus it is the same pose in `other`'s."""
+        return self.input_center - other.input_center
+
     def __repr__(self) -> str:
         ext = self.bounds[1] - self.bounds[0]
         return f"Object({self.name!r}, {len(self.faces)} faces, extent {np.round(ext, 3).tolist()} m)"

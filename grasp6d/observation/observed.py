@@ -3,7 +3,8 @@
 The observed solid is the space behind the observed surface within the object's silhouette,
 down to the support plane along the camera's rays (built in the Rust core:
 `grasp6d._core.observed_solid`). It is what the planner's barrier keeps the hand out of, and
-the estimate verified planning simulates on; no mesh of the object enters.
+by default the estimate verified planning simulates on (`completion` completes it by symmetry);
+no mesh of the object enters.
 
 Frames: the *object frame* of an observation has its origin at the solid's centre of mass (all a
 frame can know of the true one), z along the plane's normal (up, toward the camera) and x along

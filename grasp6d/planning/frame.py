@@ -2,8 +2,8 @@
 camera sees. The frame is segmented (support plane and object, `grasp6d.observation.segment`),
 the object's observed solid built and seen from the model's own top-down camera
 (`grasp6d.observation.observed`); the planner's barrier keeps the hand out of that solid and
-above the plane, and verified planning simulates the best plans on the solid, the only object
-estimate there is.
+above the plane, and verified planning simulates the best plans on an estimate of the object from
+the frame: the solid itself, or its symmetric completion (`grasp6d.observation.completion`).
 """
 
 from __future__ import annotations
@@ -19,6 +19,8 @@ from ..geometry.depth import Camera
 from ..geometry.hand import core_hand
 from ..geometry.sampling import sample_qualified
 from ..labels import ROBUST
+from ..objects.mesh import Object
+from ..observation.completion import DEFAULT_ESTIMATE, check_estimate, estimate_object
 from ..observation.frame import Frame, FrameError, Intrinsics
 from ..observation.observed import Observation, observe
 from ..observation.segment import segment
@@ -44,11 +46,12 @@ class FramePlan:
     probability: float  #: the model's P(robust) at the plan
     command: dict  #: the hand's command at the plan: close to `close`, fingers spread to `posture`
     result: PlanResult  #: the optimisation (its poses in the observation's frames)
-    verified: VerifiedPlan | None  #: verified planning's simulations on the observed solid
+    verified: VerifiedPlan | None  #: verified planning's simulations on the estimate
     frame: Frame  #: the frame it was planned from
     observation: Observation
     planner: Planner
-    seconds: dict  #: segmentation, solid, planning and verification
+    seconds: dict  #: segmentation, solid (and the estimate), planning and verification
+    estimate: str = DEFAULT_ESTIMATE  #: the object estimate verification simulated on
 
     def to_dict(self) -> dict:
         """The plan as a JSON-ready dict (what `grasp6d plan --frame --out` writes)."""
@@ -61,6 +64,7 @@ class FramePlan:
             "plan": self.result.to_dict(),
             "plane_camera": self.observation.segmentation.plane.to_dict(),
             "object_pixels": int(self.observation.segmentation.mask.sum()),
+            "estimate": self.estimate,
         }
         if self.verified is not None:
             out["verified"] = self.verified.to_dict()
@@ -107,17 +111,23 @@ def observed_planner(model, observation: Observation, config: PlanConfig | None 
 
 
 def plan_observation(
-    planner: Planner, starts: int = 16, verify_k: int = VERIFY_K, verify_shakes: int = VERIFY_SHAKES, seed: int = 0
+    planner: Planner,
+    starts: int = 16,
+    verify_k: int = VERIFY_K,
+    verify_shakes: int = VERIFY_SHAKES,
+    seed: int = 0,
+    estimate: Object | None = None,
 ) -> tuple[PlanResult, VerifiedPlan | None, float]:
     """Plans from `starts` qualified grasps clear of the plane; with `verify_k`, verified planning
-    on the observed solid. Returns the plan, the verification, and the seconds of planning."""
+    on `estimate` (default: the observed solid). Returns the plan, the verification, and the
+    seconds of planning."""
     t0 = time.perf_counter()
     S = clear_starts(planner, starts, seed)
     results = planner.plan_many(encode(planner.object_in_camera @ S))
     seconds = time.perf_counter() - t0
     if not verify_k:
         return planner.best(results), None, seconds
-    checked = verify(planner, results, k=verify_k, shakes=verify_shakes, seed=seed)
+    checked = verify(planner, results, k=verify_k, shakes=verify_shakes, seed=seed, estimate=estimate)
     return checked.result, checked, seconds
 
 
@@ -131,11 +141,14 @@ def plan_from_frame(
     verify_k: int = VERIFY_K,
     seed: int = 0,
     config: PlanConfig | None = None,
+    estimate: str = DEFAULT_ESTIMATE,
 ) -> FramePlan:
     """Plans a grasp of the object nearest the image centre (or of `mask`) in one depth frame:
     `depth` (H, W) metres with 0 or NaN where missing, `intrinsics` of the frame, `model` a
     loaded model (`grasp6d.model.files.load_model`), `camera_pose` (4, 4) the camera in the
-    world if known. Raises `FrameError` with what to do when the frame cannot be used."""
+    world if known, `estimate` the object verification simulates on (`completion.ESTIMATES`).
+    Raises `FrameError` with what to do when the frame cannot be used."""
+    check_estimate(estimate)
     if isinstance(intrinsics, dict):
         intrinsics = Intrinsics.from_dict(intrinsics)
     t = [time.perf_counter()]
@@ -144,8 +157,9 @@ def plan_from_frame(
     t.append(time.perf_counter())
     obs = observe(frame, seg)
     planner = observed_planner(model, obs, config)
+    est = estimate_object(frame, obs, estimate) if verify_k else obs.obj
     t.append(time.perf_counter())
-    result, checked, plan_seconds = plan_observation(planner, starts, verify_k, seed=seed)
+    result, checked, plan_seconds = plan_observation(planner, starts, verify_k, seed=seed, estimate=est)
     t.append(time.perf_counter())
     pose_camera = obs.object_in_camera @ result.pose_object
     hand = planner.hand
@@ -166,4 +180,5 @@ def plan_from_frame(
             "verification": t[3] - t[2] - plan_seconds,
             "total": t[3] - t[0],
         },
+        estimate=estimate,
     )

@@ -14,6 +14,7 @@ import numpy as np
 
 from .._internal import seeds
 from ..labels import ROBUST
+from ..objects.mesh import Object
 from ..simulation import simulate
 from .config import PlanResult
 
@@ -71,9 +72,15 @@ def _close(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 def verify(
-    planner, results: list[PlanResult], k: int = VERIFY_K, shakes: int = VERIFY_SHAKES, seed: int = 0
+    planner,
+    results: list[PlanResult],
+    k: int = VERIFY_K,
+    shakes: int = VERIFY_SHAKES,
+    seed: int = 0,
+    estimate: Object | None = None,
 ) -> VerifiedPlan:
-    """Simulates the `k` best distinct of `results` on the planner's object and returns the best
+    """Simulates the `k` best distinct of `results` on the planner's object, or on `estimate` (an
+    object built in the same input coordinates, as `observation.completion`'s), and returns the best
     predicted one that held (robust); if none did, the one that survived the most shakes."""
     if k < 1:
         raise ValueError(f"k must be >= 1, got {k}")
@@ -82,7 +89,15 @@ def verify(
     t0 = time.perf_counter()
     tried = distinct_best(results, k)
     poses = np.stack([r.pose_object for r in tried])
-    sim = simulate(planner.hand, planner.obj, poses, shakes=shakes, seed=seeds.item_seed(seed, "verify"))
+    if estimate is not None:  # the same poses in the estimate's object frame
+        poses[:, :3, 3] += planner.obj.origin_in(estimate)
+    sim = simulate(
+        planner.hand,
+        planner.obj if estimate is None else estimate,
+        poses,
+        shakes=shakes,
+        seed=seeds.item_seed(seed, "verify"),
+    )
     robust = np.flatnonzero(sim.labels == ROBUST)
     # np.argmax takes the first of equals: the best predicted among those that lasted longest
     pick = int(robust[0]) if len(robust) else int(np.argmax(sim.shakes_survived))
