@@ -1,5 +1,5 @@
 """Draws docs/figures/vendor-hands.png: the four vendor hands as their vendors ship them (their
-actuation files in tests/hands/vendor/, and fixtures/hand/ for the two the project ships), each
+URDFs and actuation files listed in tests/hands/vendor/index.json), each
 closed on the object of its test (tests/test_real_hands.py, tests/test_vendor_hands.py),
 simulated, its label in the title. The downloads come from
 scripts/fetch-hands.sh (GRASP6D_HANDS, default ~/.cache/grasp6d/hands).
@@ -7,6 +7,7 @@ scripts/fetch-hands.sh (GRASP6D_HANDS, default ~/.cache/grasp6d/hands).
     python scripts/vendor-hands-figure.py [OUT.png]
 """
 
+import json
 import os
 import sys
 from pathlib import Path
@@ -20,8 +21,8 @@ from grasp6d.simulation import LABEL_NAMES, default_params, simulate
 from grasp6d.viz.figures import closed_grasps_figure
 
 ROOT = Path(__file__).resolve().parent.parent
-ACTUATION = ROOT / "tests" / "hands" / "vendor"
-SHIPPED = ROOT / "fixtures" / "hand"  # the actuation files of the vendor hands the project ships
+#: each vendor hand's URDF under HANDS and its actuation file under ROOT, as the tests have them
+FILES = json.loads((ROOT / "tests" / "hands" / "vendor" / "index.json").read_text())
 HANDS = Path(os.environ.get("GRASP6D_HANDS", Path.home() / ".cache" / "grasp6d" / "hands"))
 
 
@@ -38,11 +39,10 @@ def at(x, y, z):
 
 def panels():
     ball = grasp6d.Object.from_trimesh(trimesh.creation.icosphere(subdivisions=3, radius=0.0325))
-    # (actuation, URDF under HANDS, label, object, its centre in the hand frame, view)
+    # (vendor hand, label, object, its centre in the hand frame, view)
     cases = [
         (
             "barrett_bhand_dexsuite",
-            "dexsuite/barrett/bhand_model.urdf",
             "Barrett BH8-282 (dexsuite), 3 cm cube",
             box(0.03, 0.03, 0.03),
             None,
@@ -50,7 +50,6 @@ def panels():
         ),
         (
             "robotiq_2f85_airo",
-            "airo-models/robotiq_2f_85/urdf/robotiq_2f_85.urdf",
             "Robotiq 2F-85 (airo-models), 3 cm cube",
             box(0.03, 0.03, 0.03),
             (0.0, 0.0, 0.13),
@@ -58,7 +57,6 @@ def panels():
         ),
         (
             "franka_hand",
-            "example-robot-data/robots/panda_description/urdf/panda.urdf",
             "Franka hand (example-robot-data), 4 cm cube",
             box(0.04, 0.04, 0.04),
             (0.0, 0.0, 0.1),
@@ -66,7 +64,6 @@ def panels():
         ),
         (
             "allegro_right_hand",
-            "example-robot-data/robots/allegro_hand_description/urdf/allegro_right_hand.urdf",
             "Allegro (example-robot-data), 6.5 cm ball",
             ball,
             (0.005, 0.0, 0.037),
@@ -74,12 +71,11 @@ def panels():
         ),
     ]
     out = []
-    for name, rel, label, obj, place, view in cases:
-        urdf = HANDS / rel
+    for name, label, obj, place, view in cases:
+        urdf = HANDS / FILES[name]["urdf"]
         if not urdf.is_file():
             sys.exit(f"{urdf} is missing: run scripts/fetch-hands.sh")
-        actuation = next(p for p in (SHIPPED / f"{name}.hand.json", ACTUATION / f"{name}.hand.json") if p.is_file())
-        hand = grasp6d.Hand.load(urdf, actuation)
+        hand = grasp6d.Hand.load(urdf, ROOT / FILES[name]["actuation"])
         centre = hand.grasp_center() if place is None else place
         result = simulate(hand, obj, at(*centre)[None], shakes=10, seed=0)
         step = "its step, " + step_text(default_params(hand)) if hand.core.simulation_defaults else "default step"
