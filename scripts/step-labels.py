@@ -17,9 +17,10 @@ import grasp6d
 from grasp6d.objects.sources import discover, load_objects
 from grasp6d.simulation import LABEL_NAMES
 
-#: The steps compared, the default first and the finest last.
+#: The steps compared, the simulation's default first (stated, since a hand may state its own)
+#: and the finest last.
 STEPS = {
-    "1/120 s x 3": {},
+    "1/120 s x 3": {"dt": 1 / 120, "solver_iterations": 3},
     "1/120 s x 8": {"solver_iterations": 8},
     "1/240 s x 8": {"dt": 1 / 240, "solver_iterations": 8},
     "1/480 s x 8": {"dt": 1 / 480, "solver_iterations": 8},

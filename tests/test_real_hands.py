@@ -89,10 +89,10 @@ def test_the_franka_hand_holds_a_4cm_cube(refined):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known defect (docs/results.md, Hands): the Franka's rubber tips are not sensed (a finger senses "
-    "each phalanx's first shape only) and its jaws bounce on the point contact; 1/1920 s x 16 holds it",
+    reason="known defect (docs/results.md, Hands): at the hand's 1/480 s x 8 the jaws bounce on "
+    "the point contact and pass into the sphere; 1/1920 s x 16 holds it",
 )
-def test_the_franka_hand_pinches_a_4cm_sphere_at_the_default_step():
+def test_the_franka_hand_pinches_a_4cm_sphere_at_its_step():
     """A real Franka hand holds a 4 cm ball between its rubber tips' centres."""
     hand = grasp6d.Hand.shipped("franka_hand")
     ball = grasp6d.Object.from_trimesh(trimesh.creation.icosphere(subdivisions=3, radius=0.02))
