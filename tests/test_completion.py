@@ -1,7 +1,8 @@
 """The symmetric completion of the observed object (Bohg et al. 2011): from a tilted frame of a
 symmetric object it is close to the true volume, much closer than the observed solid, a closed mesh
 inside the solid with its convex parts set, in the solid's input coordinates; verified planning
-simulates on it when asked, and a wrong estimate's name is refused before any work."""
+simulates on it when asked, the planner's barrier can keep the hand out of it instead of the solid
+(in the solid's frames), and a wrong estimate's name is refused before any work."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ import trimesh
 from grasp6d import _core
 from grasp6d._internal.shipped import OBJECTS_DIR
 from grasp6d.evaluation.observed_study import evaluate_observed, observed_text
+from grasp6d.geometry.hand import core_hand
+from grasp6d.geometry.queries import hand_distance
 from grasp6d.objects.mesh import Object
 from grasp6d.objects.sources import fixture_object
 from grasp6d.observation import synthetic
@@ -23,7 +26,8 @@ from grasp6d.observation.completion import (
 )
 from grasp6d.observation.observed import MAX_PARTS, observe
 from grasp6d.observation.segment import segment
-from grasp6d.planning.frame import plan_from_frame
+from grasp6d.planning.frame import clear_starts, observed_planner, plan_from_frame
+from grasp6d.poses import encode
 
 #: The tilt that casts the longest shadow the synthetic study draws (degrees).
 TILT = 30.0
@@ -116,6 +120,45 @@ def test_a_plan_from_a_frame_is_verified_on_the_completion(seen, model):
     assert fp.to_dict()["estimate"] == "symmetric"
 
 
+def test_a_barrier_on_the_completion_measures_it_in_its_own_frame_and_changes_nothing_else(seen, model):
+    """The planner with the completion as its barrier: the same image and frames as the solid's
+    planner, its distance the completion's (and the plane's) at the pose shifted into the
+    completion's frame, with an exact gradient."""
+    _, _, obs, est = seen
+    pl, pc = observed_planner(model, obs), observed_planner(model, obs, barrier=est)
+    assert pc.obj is obs.obj and pc.barrier_obj is est and pl.barrier_obj is obs.obj
+    np.testing.assert_array_equal(pc.depth, pl.depth)
+    np.testing.assert_array_equal(pc.object_in_camera, pl.object_in_camera)
+    np.testing.assert_array_equal(pc.plane, pl.plane)
+    shift = obs.obj.origin_in(est)
+    assert np.linalg.norm(shift) > 1e-3, "the completion's centre of mass is not the solid's"
+    hand = pc.hand
+    poses = clear_starts(pl, 6, seed=1)
+    G = encode(pl.object_in_camera @ poses)
+    d_solid = [pl.distance(g)[0] for g in G]
+    d = np.array([pc.distance(g)[0] for g in G])
+    P = np.stack([pc.pose_object(g) for g in G])
+    np.testing.assert_allclose(P, poses, atol=1e-9)  # poses stay in the solid's frame
+    in_est = P.copy()
+    in_est[:, :3, 3] += shift
+    d_est = hand_distance(hand, est, in_est)[0]
+    d_plane = _core.plane_distance(core_hand(hand), P, tuple(obs.plane[:3]), float(obs.plane[3]))["distance"]
+    np.testing.assert_allclose(d, np.minimum(d_est, d_plane), atol=1e-6)
+    assert not np.allclose(d, d_solid), "the barrier is not the solid's"
+    g = G[int(np.argmax(d))]
+    h = 1e-4
+    fd = [(pc.distance(g + h * e)[0] - pc.distance(g - h * e)[0]) / (2 * h) for e in np.eye(6)]
+    np.testing.assert_allclose(pc.distance(g)[1], fd, atol=3e-3)
+
+
+def test_a_plan_from_a_frame_can_keep_out_of_the_completion(seen, model):
+    _, sf, _, _ = seen
+    fp = plan_from_frame(sf.frame.depth, sf.frame.intrinsics, model, starts=4, verify_k=2, barrier="symmetric")
+    assert fp.planner.barrier_obj is not fp.observation.obj and fp.to_dict()["barrier"] == "symmetric"
+    with pytest.raises(ValueError, match="estimate must be one of"):
+        plan_from_frame(sf.frame.depth, sf.frame.intrinsics, model=None, barrier="mirror")
+
+
 def test_the_observed_study_verifies_on_the_completion(model):
     res = evaluate_observed(
         model,
@@ -129,6 +172,11 @@ def test_the_observed_study_verifies_on_the_completion(model):
     )
     assert res["estimate"] == "symmetric" and res["verification"]["plans"] >= res["problems"] >= 1
     assert "verification on the estimate (symmetric)" in observed_text(res)
+    for name in ("observed_bfgs_completion_barrier", "observed_verified_completion_barrier"):
+        row = res[name]
+        assert 0.0 <= row["robust_10"] <= row["robust_1"] <= 1.0 and len(row["robust_1_each"]) == res["problems"]
+        assert 0.0 <= row["enters_table"] <= 1.0 and 0.0 <= row["enters_object"] <= 1.0
+    assert "observed BFGS, completion" in observed_text(res)
 
 
 def test_the_command_line_refuses_an_unknown_estimate_and_one_without_frames(capsys):

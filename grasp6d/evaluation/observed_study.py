@@ -9,8 +9,10 @@ orientation, no table), the same with the true table as a second obstacle, and f
 alone: BFGS from the problem's start with the
 observed barrier (solid and plane), the same without a barrier, and verified planning on an
 estimate of the object from the frame (the observed solid, or its symmetric completion:
-`grasp6d.observation.completion`). Also: how often a plan's open hand enters the table, and the precision and
-recall of verification (a plan "held on the estimate" against "held on the true object").
+`grasp6d.observation.completion`); and BFGS and verified planning again with the barrier on the
+symmetric completion (and the plane) instead of the solid, the image and starts unchanged. Also:
+how often a plan's open hand enters the table and the true object, and the precision and recall
+of verification (a plan "held on the estimate" against "held on the true object").
 """
 
 from __future__ import annotations
@@ -26,9 +28,10 @@ from .. import _core
 from .._internal import seeds
 from ..geometry.depth import Camera, render_depth
 from ..geometry.hand import core_hand
+from ..geometry.queries import hand_distance
 from ..geometry.sampling import sample_qualified
 from ..observation import synthetic
-from ..observation.completion import DEFAULT_ESTIMATE, check_estimate, estimate_object
+from ..observation.completion import DEFAULT_ESTIMATE, check_estimate, estimate_object, symmetric_completion
 from ..observation.frame import FrameError
 from ..observation.observed import observe
 from ..observation.segment import segment
@@ -49,6 +52,8 @@ ROWS = (
     "observed_bfgs",
     "observed_no_barrier",
     "observed_verified",
+    "observed_bfgs_completion_barrier",
+    "observed_verified_completion_barrier",
 )
 
 
@@ -139,14 +144,28 @@ def _observed(model, sc: Scene, pr: Problem, config, random_starts, verify_k, ve
         model, pl.hand, obs.obj, pl.depth[0, 0].numpy(), pl.camera, config=dataclasses.replace(config, barrier=False)
     )
     r_nb = nb.plan(encode(nb.object_in_camera @ start))
+    # the same with the barrier on the symmetric completion (and the plane): the image, the starts
+    # and the estimate verified on as above
+    completion = est if estimate == "symmetric" else symmetric_completion(sc.frame.frame, obs)
+    pc = observed_planner(model, obs, config, barrier=completion)
+    r_c = pc.plan(encode(pc.object_in_camera @ start))
+    many_c = pc.plan_many(encode(pc.object_in_camera @ clear_starts(pc, random_starts, vseed)))
+    checked_c = verify(pc, [r_c, *many_c], k=verify_k, shakes=verify_shakes, seed=vseed, estimate=est)
     tried = np.stack([to_true @ t.pose_object for t in checked.tried])
     held = np.array([lab == "robust" for lab in checked.labels])
-    return (
-        (to_true @ r.pose_object, to_true @ r_nb.pose_object, to_true @ checked.result.pose_object),
-        tried,
-        held,
-        seconds,
-    )
+    plans = (r.pose_object, r_nb.pose_object, checked.result.pose_object, r_c.pose_object, checked_c.result.pose_object)
+    return tuple(to_true @ P for P in plans), tried, held, seconds
+
+
+def _enters_object(hand, objects, problems: list[Problem], poses: list[np.ndarray]) -> float:
+    """The fraction of `poses` (one per problem, true object frame) whose open hand penetrates the
+    true object (a barrier on an estimate smaller than the solid may let it into the hidden part)."""
+    if not problems:
+        return 0.0
+    inside = np.zeros(len(problems), bool)
+    for k, pr in enumerate(problems):
+        inside[k] = hand_distance(hand, objects[pr.object_index], poses[k][None])[0][0] < 0
+    return float(inside.mean())
 
 
 def _verification_quality(hand, objects, found: list[tuple[int, np.ndarray, np.ndarray]], seed: int) -> dict:
@@ -236,6 +255,7 @@ def evaluate_observed(
     for name in ROWS:
         res[name] = _robust_fractions(hand, objects, kept, rows[name], seed)
         res[name]["enters_table"] = float(np.mean(~above_table(hand, np.stack(table[name])))) if kept else 0.0
+        res[name]["enters_object"] = _enters_object(hand, objects, kept, rows[name])
     res["verification"] = _verification_quality(hand, objects, found, seed)
     res["seconds"] = time.perf_counter() - t0
     return res
@@ -250,6 +270,8 @@ LABELS = {
     "observed_bfgs": "observed BFGS",
     "observed_no_barrier": "observed BFGS, no barrier",
     "observed_verified": "observed verified",
+    "observed_bfgs_completion_barrier": "observed BFGS, completion",
+    "observed_verified_completion_barrier": "observed verified, completion",
 }
 
 
@@ -258,12 +280,13 @@ def observed_text(res: dict) -> str:
     lines = [
         f"planning from frames: {res['problems']} problems on {res['objects']} objects "
         f"({res['problems_made'] - res['problems']} left out)",
-        f"{'':28}{'robust, 1 shake':>18}{'robust, 10 shakes':>20}{'enters table':>15}",
+        f"{'':31}{'robust, 1 shake':>18}{'robust, 10 shakes':>20}{'enters table':>15}{'enters object':>16}",
     ]
     for name in ROWS:
         row = res[name]
         cells = [f"{100 * row[k]:.1f}%" for k in ("robust_1", "robust_10")]
-        lines.append(f"{LABELS[name]:<28}{cells[0]:>18}{cells[1]:>20}{100 * row['enters_table']:>14.1f}%")
+        inside = f"{100 * row['enters_object']:.1f}%" if "enters_object" in row else "n/a"
+        lines.append(f"{LABELS[name]:<31}{cells[0]:>18}{cells[1]:>20}{100 * row['enters_table']:>14.1f}%{inside:>16}")
     v = res["verification"]
     pct = lambda x: "n/a" if x is None else f"{100 * x:.0f} %"  # noqa: E731
     lines.append(

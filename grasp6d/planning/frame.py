@@ -35,6 +35,9 @@ from .verify import VERIFY_K, VERIFY_SHAKES, VerifiedPlan, verify
 #: reach under the table and are dropped.
 CANDIDATES_PER_START = 32
 MAX_CANDIDATES = 8192
+#: The object the planner's barrier keeps the hand out of by default (one of
+#: `completion.ESTIMATES`): the observed solid, which always holds the true object.
+DEFAULT_BARRIER = "solid"
 
 
 @dataclass
@@ -52,6 +55,7 @@ class FramePlan:
     planner: Planner
     seconds: dict  #: segmentation, solid (and the estimate), planning and verification
     estimate: str = DEFAULT_ESTIMATE  #: the object estimate verification simulated on
+    barrier: str = DEFAULT_BARRIER  #: the object estimate the planner's barrier kept the hand out of
 
     def to_dict(self) -> dict:
         """The plan as a JSON-ready dict (what `grasp6d plan --frame --out` writes)."""
@@ -65,6 +69,7 @@ class FramePlan:
             "plane_camera": self.observation.segmentation.plane.to_dict(),
             "object_pixels": int(self.observation.segmentation.mask.sum()),
             "estimate": self.estimate,
+            "barrier": self.barrier,
         }
         if self.verified is not None:
             out["verified"] = self.verified.to_dict()
@@ -100,14 +105,20 @@ def clear_starts(planner: Planner, n: int, seed: int) -> np.ndarray:
     return cand[:n]
 
 
-def observed_planner(model, observation: Observation, config: PlanConfig | None = None) -> Planner:
+def observed_planner(
+    model, observation: Observation, config: PlanConfig | None = None, barrier: Object | None = None
+) -> Planner:
     """The planner of an observation: the model's view of the solid, the solid and the plane as
-    the barrier."""
+    the barrier; with `barrier` (an estimate of the object from the frame, `estimate_object`'s),
+    that estimate and the plane, everything else unchanged (the image, the frames of its poses and
+    plane: the solid's)."""
     assert model.config.camera is not None  # set by ModelConfig.__post_init__
     camera = Camera.from_dict(model.config.camera)
     hand = model.config.the_hand()
     image = observation.model_view(camera)
-    return Planner(model, hand, observation.obj, image, camera, config=config, plane=observation.plane)
+    if barrier is observation.obj:
+        barrier = None
+    return Planner(model, hand, observation.obj, image, camera, config=config, plane=observation.plane, barrier=barrier)
 
 
 def plan_observation(
@@ -142,13 +153,16 @@ def plan_from_frame(
     seed: int = 0,
     config: PlanConfig | None = None,
     estimate: str = DEFAULT_ESTIMATE,
+    barrier: str = DEFAULT_BARRIER,
 ) -> FramePlan:
     """Plans a grasp of the object nearest the image centre (or of `mask`) in one depth frame:
     `depth` (H, W) metres with 0 or NaN where missing, `intrinsics` of the frame, `model` a
     loaded model (`grasp6d.model.files.load_model`), `camera_pose` (4, 4) the camera in the
-    world if known, `estimate` the object verification simulates on (`completion.ESTIMATES`).
+    world if known, `estimate` the object verification simulates on and `barrier` the one the
+    planner's barrier keeps the hand out of (both `completion.ESTIMATES`).
     Raises `FrameError` with what to do when the frame cannot be used."""
     check_estimate(estimate)
+    check_estimate(barrier)
     if isinstance(intrinsics, dict):
         intrinsics = Intrinsics.from_dict(intrinsics)
     t = [time.perf_counter()]
@@ -156,8 +170,9 @@ def plan_from_frame(
     seg = segment(frame, seed=seed)
     t.append(time.perf_counter())
     obs = observe(frame, seg)
-    planner = observed_planner(model, obs, config)
     est = estimate_object(frame, obs, estimate) if verify_k else obs.obj
+    fence = est if verify_k and barrier == estimate else estimate_object(frame, obs, barrier)
+    planner = observed_planner(model, obs, config, barrier=fence)
     t.append(time.perf_counter())
     result, checked, plan_seconds = plan_observation(planner, starts, verify_k, seed=seed, estimate=est)
     t.append(time.perf_counter())
@@ -181,4 +196,5 @@ def plan_from_frame(
             "total": t[3] - t[0],
         },
         estimate=estimate,
+        barrier=barrier,
     )

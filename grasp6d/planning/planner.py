@@ -26,7 +26,7 @@ from .. import _core
 from .._internal.checks import as_g, as_g_batch
 from ..geometry import depth as depth_images
 from ..geometry.hand import core_hand
-from ..objects.mesh import core_object
+from ..objects.mesh import Object, core_object
 from ..poses import decode, features_of_rpy
 from .config import PlanConfig, PlanResult
 from .head import pose_head
@@ -66,11 +66,28 @@ class Planner:
     for an object rendered as it is), which places the object frame in the camera frame; a (4, 4)
     pose also shifts it (an observed object, whose camera is above its estimated centre of mass).
     `plane`: a support plane (nx, ny, nz, offset) in the object frame, n.p + offset >= 0 free, that
-    the barrier keeps the hand above as well (a table under an observed object)."""
+    the barrier keeps the hand above as well (a table under an observed object). `barrier`: another
+    object, built from the same input coordinates as `obj` (an estimate of an observed object:
+    `grasp6d.observation.completion`), that the barrier keeps the hand out of instead of `obj`;
+    everything else stays in `obj`'s frame (the image's frames, poses, the plane, the starts
+    `frame.clear_starts` samples and what `verify` simulates on)."""
 
-    def __init__(self, model, hand, obj, depth, camera, rotation=None, config: PlanConfig | None = None, plane=None):
+    def __init__(
+        self,
+        model,
+        hand,
+        obj,
+        depth,
+        camera,
+        rotation=None,
+        config: PlanConfig | None = None,
+        plane=None,
+        barrier: Object | None = None,
+    ):
         self.model, self.hand, self.obj, self.camera = model, hand, obj, camera
-        shape = core_object(obj)
+        #: the object the barrier keeps the hand out of (`obj` unless given another)
+        self.barrier_obj = obj if barrier is None else barrier
+        shape = core_object(self.barrier_obj)
         model.config.check_hand(hand, "planning")
         model.config.check_camera(camera, "the planner's image")
         self.config = config or PlanConfig()
@@ -102,17 +119,31 @@ class Planner:
             self.features = model.features(self.depth).detach()  # once per image
         # the objective's head: x1, or the log-odds under which log_prob is taken too
         self._score_head = pose_head(model, self.features, "x1" if self.config.score == "x1" else "log_odds")
-        # the farthest corner of the object's bounding box from its centre of mass, plus the margin
+        # The core measures the hand in the barrier object's frame: `obj`'s shifted by where its
+        # origin lies there (zero without another barrier), the plane with it.
+        shift = np.zeros(3) if barrier is None else obj.origin_in(barrier)
+        #: (3,) where the object frame's origin lies in the barrier object's frame
+        self.barrier_offset = shift
+        camera_in_barrier = self.camera_in_object.copy()
+        camera_in_barrier[:3, 3] += shift
+        core_plane = None
+        if plane is not None:
+            nx, ny, nz, offset = as_plane(plane)
+            core_plane = (nx, ny, nz, offset - float(np.dot((nx, ny, nz), shift)))
+        # the farthest corner of the object's bounding box from the core frame's origin (the
+        # object's centre of mass, or the barrier object's), plus the margin: the workspace is
+        # centred there
         lo, hi = obj.bounds
-        self.workspace_radius = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi)))) + self.config.workspace_margin
+        corner = np.maximum(np.abs(lo + shift), np.abs(hi + shift))
+        self.workspace_radius = float(np.linalg.norm(corner)) + self.config.workspace_margin
         self._objective = _core.PlanObjective(
             self._score_head,
             core_hand(hand),
             shape,
             self.encoding,
-            np.ascontiguousarray(self.camera_in_object),
+            np.ascontiguousarray(camera_in_barrier),
             self.workspace_radius,
-            plane=None if plane is None else as_plane(plane),
+            plane=core_plane,
         )
         self.plane = None if plane is None else np.asarray(plane, dtype=np.float64)
         self.evaluations = 0
@@ -184,14 +215,16 @@ class Planner:
         return self.camera_in_object @ decode(as_g(g))
 
     def distance(self, g):
-        """d(g) and its gradient (6,) w.r.t. g: the core's object-frame twist gradient brought to g
-        by the chain rule (`grasp6d.planning` in the core's documentation)."""
+        """d(g) (to the barrier object, and the plane if any) and its gradient (6,) w.r.t. g: the
+        core's object-frame twist gradient brought to g by the chain rule (`grasp6d.planning` in
+        the core's documentation)."""
         t = self.terms(as_g(g)[None], barrier=True)
         return float(t.distance[0]), t.distance_grad[0]
 
     def workspace(self, g):
         """The workspace penalty and its gradient (6,) w.r.t. g: w * max(0, |p| - R)^2 with p the
-        palm origin in the object frame and R the object's bounding radius plus the margin."""
+        palm origin in the object frame (the barrier object's, with another barrier) and R the
+        object's bounding radius from there plus the margin."""
         t = self.terms(as_g(g)[None], barrier=False)
         return float(t.workspace[0]), t.workspace_grad[0]
 
