@@ -116,8 +116,6 @@ def observed_planner(
     camera = Camera.from_dict(model.config.camera)
     hand = model.config.the_hand()
     image = observation.model_view(camera)
-    if barrier is observation.obj:
-        barrier = None
     return Planner(model, hand, observation.obj, image, camera, config=config, plane=observation.plane, barrier=barrier)
 
 

@@ -121,9 +121,7 @@ class Planner:
         self._score_head = pose_head(model, self.features, "x1" if self.config.score == "x1" else "log_odds")
         # The core measures the hand in the barrier object's frame: `obj`'s shifted by where its
         # origin lies there (zero without another barrier), the plane with it.
-        shift = np.zeros(3) if barrier is None else obj.origin_in(barrier)
-        #: (3,) where the object frame's origin lies in the barrier object's frame
-        self.barrier_offset = shift
+        shift = obj.origin_in(self.barrier_obj)
         camera_in_barrier = self.camera_in_object.copy()
         camera_in_barrier[:3, 3] += shift
         core_plane = None

@@ -95,9 +95,9 @@ impl RigJoint {
 pub struct RigFinger {
     /// From the palm outward.
     pub joints: Vec<RigJoint>,
-    /// Every collider of each phalanx (its boxes, cylinders, spheres and mesh pieces): a touch on
-    /// any of them is the phalanx's.
-    pub colliders: Vec<Vec<ColliderHandle>>,
+    /// Every shape of each phalanx (its boxes, cylinders, spheres and mesh pieces), as indices
+    /// into `Rig::boxes`: a touch on any of them is the phalanx's.
+    pub shapes: Vec<Vec<usize>>,
     pub coupling: Coupling,
 }
 
@@ -325,15 +325,15 @@ fn rig_finger(
         let (lower, upper) = (j.lower as f32, j.upper as f32);
         rj.push(RigJoint { handle, prismatic, body1: b1, body2: b2, frame1, frame2, lower, upper, torque, stiffness, damping, saturation });
     }
-    let col = |k: usize| {
-        let cs: Vec<ColliderHandle> = boxes.iter().filter(|b| b.link == f.links[k]).map(|b| b.collider).collect();
-        if cs.is_empty() {
+    let shapes_of = |k: usize| {
+        let idx: Vec<usize> = (0..boxes.len()).filter(|&i| boxes[i].link == f.links[k]).collect();
+        if idx.is_empty() {
             return Err(Error::Hand(format!("phalanx {} has no collision box", urdf.links[f.links[k]].name)));
         }
-        Ok(cs)
+        Ok(idx)
     };
-    let colliders = (0..f.links.len()).map(col).collect::<Result<Vec<_>>>()?;
-    Ok(RigFinger { joints: rj, colliders, coupling: Coupling::of(hand, fi) })
+    let shapes = (0..f.links.len()).map(shapes_of).collect::<Result<Vec<_>>>()?;
+    Ok(RigFinger { joints: rj, shapes, coupling: Coupling::of(hand, fi) })
 }
 
 /// Joint k of finger fi, at the open pose: its torque limit (grip force x the lever from the
@@ -585,7 +585,12 @@ impl<'r> GraspWorld<'r> {
 
     /// Which rig finger and phalanx a hand collider is (None: the palm).
     fn phalanx_of(&self, collider: ColliderHandle) -> Option<(usize, usize)> {
-        self.rig.fingers.iter().enumerate().find_map(|(f, rf)| rf.colliders.iter().position(|cs| cs.contains(&collider)).map(|k| (f, k)))
+        let boxes = &self.rig.boxes;
+        self.rig
+            .fingers
+            .iter()
+            .enumerate()
+            .find_map(|(f, rf)| rf.shapes.iter().position(|idx| idx.iter().any(|&i| boxes[i].collider == collider)).map(|k| (f, k)))
     }
 
     /// A rig joint's hinge (or slider) in the world: a point on its axis and the axis (the
@@ -604,16 +609,7 @@ impl<'r> GraspWorld<'r> {
     pub fn finger_senses(&self, dists: &[Option<f32>], within: f32, p: &SimParams) -> Vec<FingerSense> {
         let mut out: Vec<FingerSense> = self.rig.fingers.iter().map(|_| FingerSense::default()).collect();
         for (f, rf) in self.rig.fingers.iter().enumerate() {
-            out[f].contact = rf
-                .colliders
-                .iter()
-                .map(|cs| {
-                    cs.iter().any(|&c| {
-                        let i = self.rig.boxes.iter().position(|b| b.collider == c).expect("rig collider");
-                        dists[i].is_some_and(|d| d <= within)
-                    })
-                })
-                .collect();
+            out[f].contact = rf.shapes.iter().map(|idx| idx.iter().any(|&i| dists[i].is_some_and(|d| d <= within))).collect();
         }
         // torque[f][j]: about joint j of finger f, from the contacts on its phalanges j and beyond
         let mut torque: Vec<Vec<f32>> = self.rig.fingers.iter().map(|f| vec![0.0f32; f.joints.len()]).collect();
